@@ -10,6 +10,19 @@ Each accumulator holds, per pixel, the sample count n, the mean and the sum of s
 which is exact in arithmetic and, applied in task order, bit-reproducible however tasks were
 scheduled. The standard error of the mean is sqrt(M2 / (n (n - 1))).
 
+**How far the error bar can be trusted.** For the band totals the accumulator also keeps the third
+and fourth central-moment sums M3, M4 (merged with Pebay's 2008 pairwise formulas, the same exactness
+and order as M2) and the largest single-sample magnitude. From them :func:`variance_rel_error` gives
+the estimated relative standard error of the variance estimate s^2,
+
+    Var(s^2) = (mu_4 - sigma^4 (n - 3) / (n - 1)) / n   (the finite-sample variance of s^2),
+    r = sqrt(Var(s^2)) / sigma^2 = sqrt((kappa - (n - 3) / (n - 1)) / n),   kappa = mu_4 / sigma^4,
+
+with mu_4 and sigma^2 estimated by M4 / n and M2 / n. r ~ sqrt(2 / n) for Gaussian samples; a heavy
+tail (a rare bright path: a caustic) makes kappa, and so r, large. The error bar sigma / sqrt(n) then
+has a relative uncertainty of about r / 2. r says nothing of a tail no sample has reached yet; the
+peak share (largest single sample / sum of all) is the companion indicator of one sample dominating.
+
 Statistics are kept in units of a power-of-two ``scale`` near the largest magnitude seen, so squared
 deviations neither overflow (values up to the float64 limit) nor underflow (values down to 1e-300):
 rescaling by a power of two is exact. An accumulator that has seen only zeros has scale 0.
@@ -26,8 +39,26 @@ def _power_of_two_above(x):
     return float(np.ldexp(1.0, int(exponent)))
 
 
+def variance_rel_error(count, m2, m4):
+    """Estimated relative standard error of the sample variance (see the module docstring).
+
+    ``count`` (n), ``m2``, ``m4`` (sums of squared and fourth-power deviations) per pixel, any
+    consistent unit. NaN where it cannot be estimated (n < 4, or every sample equal: a zero variance
+    has no relative error to speak of).
+    """
+    n = np.asarray(count, dtype=np.float64)
+    m2, m4 = np.asarray(m2, dtype=np.float64), np.asarray(m4, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kurtosis = n * m4 / (m2 * m2)
+        r2 = (kurtosis - (n - 3.0) / (n - 1.0)) / n
+        return np.where((n >= 4) & (m2 > 0), np.sqrt(np.maximum(r2, 0.0)), np.nan)
+
+
 class Accumulator:
-    """Per-pixel statistics of per-sample values (spectral (P, bins) and total (P,))."""
+    """Per-pixel statistics of per-sample values (spectral (P, bins) and total (P,)).
+
+    For the totals also M3, M4 and the largest |sample|, for the error bar's reliability.
+    """
 
     def __init__(self, n_pixels, bins):
         self.count = np.zeros(n_pixels, dtype=np.int64)
@@ -37,6 +68,9 @@ class Accumulator:
         self._m2 = np.zeros((n_pixels, bins))
         self._total_mean = np.zeros(n_pixels)
         self._total_m2 = np.zeros(n_pixels)
+        self._total_m3 = np.zeros(n_pixels)
+        self._total_m4 = np.zeros(n_pixels)
+        self._total_peak = np.zeros(n_pixels)
 
     @classmethod
     def from_samples(cls, n_pixels, pixel, values, totals):
@@ -52,7 +86,12 @@ class Accumulator:
             acc._mean[0] = values.mean(axis=1)
             acc._m2[0] = ((values - acc._mean[0][:, None]) ** 2).sum(axis=1)
             acc._total_mean[0] = totals.mean()
-            acc._total_m2[0] = ((totals - acc._total_mean[0]) ** 2).sum()
+            d = totals - acc._total_mean[0]
+            d2 = d * d
+            acc._total_m2[0] = d2.sum()
+            acc._total_m3[0] = (d2 * d).sum()
+            acc._total_m4[0] = (d2 * d2).sum()
+            acc._total_peak[0] = np.max(np.abs(totals), initial=0.0)
             return acc
         count = np.bincount(pixel, minlength=n_pixels)
         safe = np.maximum(count, 1)
@@ -63,7 +102,12 @@ class Accumulator:
             acc._mean[:, b] = mean
             acc._m2[:, b] = np.bincount(pixel, weights=(row - mean[pixel]) ** 2, minlength=n_pixels)
         acc._total_mean = np.bincount(pixel, weights=totals, minlength=n_pixels) / safe
-        acc._total_m2 = np.bincount(pixel, weights=(totals - acc._total_mean[pixel]) ** 2, minlength=n_pixels)
+        d = totals - acc._total_mean[pixel]
+        d2 = d * d
+        acc._total_m2 = np.bincount(pixel, weights=d2, minlength=n_pixels)
+        acc._total_m3 = np.bincount(pixel, weights=d2 * d, minlength=n_pixels)
+        acc._total_m4 = np.bincount(pixel, weights=d2 * d2, minlength=n_pixels)
+        np.maximum.at(acc._total_peak, pixel, np.abs(totals))
         return acc
 
     def _rescale(self, scale):
@@ -74,6 +118,9 @@ class Accumulator:
             self._total_mean *= ratio
             self._m2 *= ratio * ratio
             self._total_m2 *= ratio * ratio
+            self._total_m3 *= ratio**3
+            self._total_m4 *= ratio**4
+            self._total_peak *= ratio
             self.scale = scale
 
     def merge(self, other, start=0):
@@ -92,8 +139,18 @@ class Accumulator:
         self._mean[sl] += delta * fb[:, None]
         self._m2[sl] += other._m2 * (ratio * ratio) + delta**2 * cross[:, None]
         dt = other._total_mean * ratio - self._total_mean[sl]
+        m2a, m3a = self._total_m2[sl], self._total_m3[sl]
+        m2b, m3b = other._total_m2 * ratio**2, other._total_m3 * ratio**3
+        with np.errstate(divide="ignore", invalid="ignore"):  # Pebay (2008), eqs. 2.1-2.3 for p = 3, 4
+            inv = np.where(n > 0, 1.0 / n, 0.0)
+            self._total_m4[sl] += (other._total_m4 * ratio**4 + dt**4 * cross * (na * na - na * nb + nb * nb) * inv**2
+                                   + 6.0 * dt**2 * (na * na * m2b + nb * nb * m2a) * inv**2
+                                   + 4.0 * dt * (na * m3b - nb * m3a) * inv)
+            self._total_m3[sl] += (m3b + dt**3 * cross * (na - nb) * inv
+                                   + 3.0 * dt * (na * m2b - nb * m2a) * inv)
         self._total_mean[sl] += dt * fb
-        self._total_m2[sl] += other._total_m2 * (ratio * ratio) + dt**2 * cross
+        self._total_m2[sl] += m2b + dt**2 * cross
+        np.maximum(self._total_peak[sl], other._total_peak * ratio, out=self._total_peak[sl])
         self.count[sl] += other.count
         self.nonzero[sl] += other.nonzero
 
@@ -130,6 +187,21 @@ class Accumulator:
     def total_error(self):
         """Standard error of the total means (P,)."""
         return self._error(self._total_m2)
+
+    @property
+    def total_variance_rel_error(self):
+        """Estimated relative standard error of each pixel's total variance estimate (P,); NaN where
+        it cannot be estimated (:func:`variance_rel_error`)."""
+        return variance_rel_error(self.count, self._total_m2, self._total_m4)
+
+    @property
+    def total_peak_share(self):
+        """Largest single-sample |total| over the sum of the totals, n |mean| (P, at most 1): 1 / n for
+        equal samples, near 1 when one sample carries the estimate; NaN with no signal."""
+        n = self.count.astype(np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = self._total_peak / (n * np.abs(self._total_mean))
+        return np.where((n > 0) & (self._total_mean != 0), np.minimum(share, 1.0), np.nan)
 
 
 class RandomisedEstimate:
@@ -191,3 +263,25 @@ class RandomisedEstimate:
     @property
     def total_error(self):
         return self._spread("total_mean", "total_error")[1]
+
+    @property
+    def total_variance_rel_error(self):
+        """Relative error of the variance of the randomisations' means (the error bar's basis), from
+        their fourth moment (:func:`variance_rel_error` over the R means; NaN with fewer than 4)."""
+        counts = np.array([p.count for p in self.parts])  # (R, P)
+        reached = counts > 0
+        values = np.array([p.total_mean for p in self.parts])
+        n = reached.sum(axis=0)
+        mean = np.where(reached, values, 0.0).sum(axis=0) / np.maximum(n, 1)
+        d = np.where(reached, values - mean, 0.0)
+        return variance_rel_error(n, (d**2).sum(axis=0), (d**4).sum(axis=0))
+
+    @property
+    def total_peak_share(self):
+        """Largest single-sample |total| of any randomisation over the pooled sum of totals."""
+        count = self.count.astype(np.float64)
+        peak = np.max([p._total_peak * p.scale for p in self.parts], axis=0)
+        mean = self.total_mean
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = peak / (count * np.abs(mean))
+        return np.where((count > 0) & (mean != 0), np.minimum(share, 1.0), np.nan)
