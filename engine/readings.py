@@ -10,6 +10,14 @@ Quantities (each with its standard error):
 * ``spectral_radiance_W_m2_sr_nm`` — per bin.
 * ``etendue_m2_sr`` — G per pixel.
 
+How far each error bar can be trusted (per pixel for images; :mod:`.estimators`):
+
+* ``variance_rel_error`` — the estimated relative standard error of the variance behind the error bar
+  (from the fourth moment of the band totals; the error bar itself is uncertain by about half of it);
+  NaN where it cannot be estimated (fewer than 4 samples, or no spread).
+* ``peak_share`` — the largest single sample's share of the band total (1/n for equal samples; near 1
+  when one rare path carries the estimate).
+
 Imaging observers give arrays of shape (ny, nx) (and (ny, nx, bins)); single observers give scalars
 (and (bins,)). Spectrally flat scenes are traced with one bin; every bin then holds the same value.
 """
@@ -45,6 +53,8 @@ class Reading:
     effects: list = field(default_factory=list)
     effects_skipped: list = field(default_factory=list)
     counters: dict = field(default_factory=dict)
+    variance_rel_error: object = float("nan")
+    peak_share: object = float("nan")
 
     @property
     def rel_error(self):
@@ -61,11 +71,13 @@ class Reading:
     def from_accumulator(cls, session, acc, status, seconds):
         """The reading of an accumulator's per-sample statistics."""
         return cls.from_statistics(session, acc.count, acc.mean, acc.error, acc.total_mean, acc.total_error,
-                                   status, seconds)
+                                   status, seconds, acc.total_variance_rel_error, acc.total_peak_share)
 
     @classmethod
-    def from_statistics(cls, session, count, mean, error, total_mean, total_error, status, seconds):
-        """The reading of per-pixel estimates: spectral (P, bins) and total (P,) means and errors."""
+    def from_statistics(cls, session, count, mean, error, total_mean, total_error, status, seconds,
+                        variance_rel_error, peak_share):
+        """The reading of per-pixel estimates: spectral (P, bins) and total (P,) means and errors, and
+        the per-pixel reliability of the totals' error bars (P,)."""
         obs, band = session.observer, session.band
         shape = (obs.pixels[1], obs.pixels[0]) if obs.imaging else ()
         spectral = np.broadcast_to(mean, (mean.shape[0], band.bins))
@@ -101,7 +113,8 @@ class Reading:
             spectral_radiance_error_W_m2_sr_nm=spec_rad_err, units="photons/s" if session.photons else "W",
             quasi_random=session.quasi_random,
             effects=_effects(session, counters), effects_skipped=list(session.compiled.effects.skipped),
-            counters=counters,
+            counters=counters, variance_rel_error=image(variance_rel_error, False),
+            peak_share=image(peak_share, False),
         )
 
     def record(self, name):
@@ -125,7 +138,17 @@ class Reading:
             "wavelengths_nm": plain(self.wavelengths_nm),
             "spectral_power_W_nm": plain(self.spectral_power_W_nm),
             "spectral_power_error_W_nm": plain(self.spectral_power_error_W_nm),
+            "variance_rel_error": _finite_or_none(self.variance_rel_error),
+            "peak_share": _finite_or_none(self.peak_share),
         }
+
+
+def _finite_or_none(value):
+    """A JSON-ready scalar or nested list with NaN (unknown) as None (null)."""
+    array = np.asarray(value, dtype=np.float64)
+    if array.ndim == 0:
+        return float(array) if np.isfinite(array) else None
+    return [_finite_or_none(v) for v in array]
 
 
 def _effects(session, counters):
