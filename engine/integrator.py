@@ -330,7 +330,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
         if collided is not None:
             seen[:, collided] = 0.0  # rays that collided in a medium met no surface and did not escape
         mis = np.flatnonzero(~specular & seen.any(axis=0))
-        if mis.size and cs.lights.n_cones:
+        if mis.size and cs.lights.n_smooth:
             light_pdf = cs.lights.pdf_given(prev_selection.take(prev_index[mis]), d[:, mis])
             seen[:, mis] *= sampling.power_heuristic(1, prev_pdf[mis], 1, light_pdf)
         if depth == 0 and medium is None:

@@ -8,13 +8,22 @@ Non-surface emitters (all spectral quantities per nm, SI units):
   surface facing it. With ``angular_radius`` a > 0 it is a uniform disk of radiance
   E / (pi sin^2 a) (the sun); with a = 0 it is a delta.
 
-The :class:`LightSampler` implements the *projection method*: each targeted emitter is wrapped in its
-bounding sphere, and from a shading point the cone subtending that sphere is sampled uniformly. A
-distant light of finite size is its own cone. An emitter is chosen with selection probability s_k
-proportional to (cone solid angle x its largest radiance), or (intensity / r^2) for deltas, among those
-whose cones are not entirely outside the acceptance (a surface's hemisphere or an observer's cone).
-The light-sampling pdf of a direction w is the sum over all cone emitters,
-``p_light(w) = sum_k s_k 1[w in C_k] / Omega_k``, not only the one that was sampled.
+The :class:`LightSampler` samples a direction towards one emitter per shading point:
+
+* flat emitters (a :class:`~.shapes.Disk` or :class:`~.shapes.Rectangle` under any affine transform:
+  :class:`PlanarTarget`) by a point uniform over their world area, which in solid angle has the
+  density p(w) = t^2 / (A |cos theta_e|) (t the distance along w to the emitter, theta_e the angle to
+  its normal) where w meets the emitter's front (or either face, two-sided), 0 elsewhere;
+* every other targeted emitter by the *projection method*: it is wrapped in its bounding sphere, and the
+  cone subtending that sphere is sampled uniformly (exact for a sphere, and for a distant light of finite
+  size, which is its own cone);
+* delta lights (points, spots, delta suns) by their one direction.
+
+An emitter is chosen with selection probability s_k proportional to (its solid angle x its largest
+radiance) — the cone's solid angle, or min(2 pi, A cos theta_e / d^2) from the centre of a flat one —
+or (intensity / r^2) for deltas, among those that can reach the acceptance (a surface's hemisphere or
+an observer's cone). The light-sampling pdf of a direction w is the sum over all non-delta emitters,
+``p_light(w) = sum_k s_k p_k(w)``, not only the one that was sampled.
 """
 
 from dataclasses import dataclass
@@ -22,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import sampling
+from .shapes import Disk, Rectangle
 from .spectrum import as_spectrum
 from .transform import Transform
 
@@ -109,33 +119,88 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
+class PlanarTarget:
+    """A flat emitting primitive (disk or rectangle, any affine transform) sampled by area.
+
+    ``scale`` is its largest bin radiance (the selection weight's radiance factor); a one-sided emitter
+    radiates from its front, the side of its transformed local +Z normal.
+    """
+
+    def __init__(self, shape, transform, two_sided, scale):
+        if not isinstance(shape, (Disk, Rectangle)):
+            raise ValueError(f"a planar target is a Disk or a Rectangle, not a {type(shape).__name__}")
+        self.shape, self.transform, self.two_sided, self.scale = shape, transform, bool(two_sided), float(scale)
+        self._local = (sampling.DiskSampler(shape.radius) if isinstance(shape, Disk)
+                       else sampling.RectangleSampler(shape.width, shape.height))
+        self.centre = transform.origin
+        normal = transform.normal(np.array([[0.0], [0.0], [1.0]]))[:, 0]
+        self.normal = normal / np.linalg.norm(normal)
+        e_x = transform.vector(np.array([[1.0], [0.0], [0.0]]))[:, 0]
+        e_y = transform.vector(np.array([[0.0], [1.0], [0.0]]))[:, 0]
+        #: World area (m^2): an affine map scales every area of the plane by |M e_x x M e_y|.
+        self.area = shape.area * float(np.linalg.norm(np.cross(e_x, e_y)))
+        self.bounding_radius = shape.bounding_sphere[1] * transform.max_scale
+
+    def _faces(self, points):
+        """Where the emitter shows an emitting face to ``points`` (3, m), strictly off its plane."""
+        height = _dot(points - self.centre[:, None], self.normal[:, None])
+        return (height != 0) if self.two_sided else (height > 0)
+
+    def solid_angle_estimate(self, points):
+        """min(2 pi, A |cos theta_e| / d^2) from its centre (m,): 0 where no emitting face is seen."""
+        d = self.centre[:, None] - points
+        r2 = _dot(d, d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            omega = self.area * np.abs(_dot(d, self.normal[:, None])) / (r2 * np.sqrt(r2))
+        return np.where(self._faces(points) & (r2 > 0), np.minimum(omega, 2.0 * np.pi), 0.0)
+
+    def sample(self, u, points):
+        """Unit directions (3, m) from ``points`` to points uniform over the emitter (``u`` (2, m))."""
+        d = self.transform.point(self._local.sample(u)) - points
+        return d / np.sqrt(_dot(d, d))
+
+    def pdf(self, points, directions):
+        """Solid-angle density (m,) of :meth:`sample`'s directions: t^2 / (A |cos theta_e|) where the
+        ray meets an emitting face of the emitter, else 0."""
+        o = self.transform.to_local_point(points)
+        t, _ = self.shape.intersect(o, self.transform.to_local_vector(directions))
+        cos = np.abs(_dot(directions, self.normal[:, None]))
+        # From a point that sees an emitting face, every ray that meets the emitter meets that face.
+        ok = np.isfinite(t) & (cos > 0) & self._faces(points)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(ok, t * t / (self.area * cos), 0.0)
+
+
 class LightSampler:
     """Chooses an emitter and a direction towards it, and evaluates the light pdf of any direction.
 
     Built by the compiled scene for one band. Candidates are, in order: targeted emitting primitives
-    (bounding spheres), finite distant lights (fixed cones), point/spot lights and delta distant lights.
+    (bounding spheres), finite distant lights (fixed cones), flat targeted emitters (:class:`PlanarTarget`),
+    point/spot lights and delta distant lights; the first ``n_smooth`` have solid-angle densities.
     The acceptance of a sampling point is a cone (``axis`` (3, m) or (3,), half-angle ``acceptance``,
     a number or one per point): pi/2 for a surface's hemisphere, pi for a surface that also transmits,
     the fibre's acceptance angle for a fibre. Points and directions
     are (3, m) structure-of-arrays; per-candidate arrays are lists indexed by candidate.
     """
 
-    def __init__(self, spheres, suns, points, delta_suns):
+    def __init__(self, spheres, suns, points, delta_suns, planes=()):
         # spheres: (centres (K,3), radii (K,), scale (K,)); suns: (axes (S,3), sin2 (S,), scale (S,));
         # points: (positions (D,3), axes (D,3), spots [SpotProfile|None], intensity (D,nb), scale (D,));
-        # delta_suns: (axes towards the light (E,3), irradiance (E,nb), scale (E,))
+        # delta_suns: (axes towards the light (E,3), irradiance (E,nb), scale (E,)); planes: [PlanarTarget]
         self.sphere_centres, self.sphere_radii, self.sphere_scale = spheres
         self.sun_axes, self.sun_sin2, self.sun_scale = suns
         self.point_positions, self.point_axes, self.point_spots, self.point_intensity, self.point_scale = points
         self.dsun_axes, self.dsun_irradiance, self.dsun_scale = delta_suns
+        self.planes = list(planes)
         self.bins = self.point_intensity.shape[1]
         self.n_cones = len(self.sphere_radii) + len(self.sun_sin2)
+        self.n_smooth = self.n_cones + len(self.planes)
         self.n_deltas = len(self.point_scale) + len(self.dsun_scale)
         self.cone_scale = np.concatenate([self.sphere_scale, self.sun_scale])
 
     @property
     def empty(self):
-        return self.n_cones + self.n_deltas == 0
+        return self.n_smooth + self.n_deltas == 0
 
     def _cones(self, points):
         """Per-point cones of every cone candidate: lists of axes (3, m) and sin2_half (m,).
@@ -187,6 +252,15 @@ class LightSampler:
             half = 2.0 * np.arcsin(np.sqrt(np.minimum(s2, 1.0)))
             visible = angle_between(a, axis) < half + acceptance
             weights.append(np.where(visible, sampling.cone_solid_angle(s2) * self.cone_scale[k], 0.0))
+        plane_omega = []
+        for plane in self.planes:
+            # Reachable unless its bounding sphere, seen from outside, lies wholly beyond the acceptance.
+            a, s2, inside = sampling.sphere_subtended_cone(points, plane.centre, plane.bounding_radius)
+            half = 2.0 * np.arcsin(np.sqrt(np.minimum(s2, 1.0)))
+            visible = inside | (angle_between(a, axis) < half + acceptance)
+            omega = plane.solid_angle_estimate(points)
+            plane_omega.append(omega)
+            weights.append(np.where(visible, omega * plane.scale, 0.0))
         deltas = self.delta_geometry(points) if with_deltas and self.n_deltas else []
         for w, _, value in deltas:
             accepted = angle_between(w, axis) < acceptance
@@ -195,7 +269,7 @@ class LightSampler:
         prob = np.array(weights).reshape(len(weights), m)
         total = prob.sum(axis=0)
         prob = np.divide(prob, total, out=np.zeros_like(prob), where=total > 0)
-        return Selection(prob, cone_axes, sin2, deltas)
+        return Selection(prob, cone_axes, sin2, points, plane_omega, deltas)
 
     def pdf(self, points, axis, acceptance, directions, with_deltas=True):
         """Light-sampling solid-angle pdf (1/sr) of ``directions`` (3, m) from ``points`` (3, m).
@@ -213,6 +287,11 @@ class LightSampler:
             inside = sampling.in_cone(directions, _as_axis(selection.cone_axes[k]), s2) & (prob > 0)
             omega = sampling.cone_solid_angle(s2)
             total += np.where(inside, prob / np.where(inside, omega, 1.0), 0.0)
+        for j, plane in enumerate(self.planes):
+            prob = selection.prob[self.n_cones + j]
+            rows = np.flatnonzero(prob > 0)
+            if rows.size:
+                total[rows] += prob[rows] * plane.pdf(selection.points[:, rows], directions[:, rows])
         return total
 
     def sample(self, u, points, axis, acceptance, with_deltas=True):
@@ -241,13 +320,17 @@ class LightSampler:
                 a = _as_axis(selection.cone_axes[k])
                 a = a[:, rows] if a.ndim == 2 else a
                 directions[:, rows] = sampling.sample_cone_about(u[1:, rows], a, selection.sin2[k][rows])
-        for j, (w, r, value) in enumerate(selection.deltas):
+        for j, plane in enumerate(self.planes):
             rows = np.flatnonzero(valid & (choice == self.n_cones + j))
+            if rows.size:
+                directions[:, rows] = plane.sample(u[1:, rows], points[:, rows])
+        for j, (w, r, value) in enumerate(selection.deltas):
+            rows = np.flatnonzero(valid & (choice == self.n_smooth + j))
             if rows.size:
                 directions[:, rows] = w[:, rows]
                 distance[rows] = r[rows]
                 delta_value[:, rows] = value[:, rows]
-        is_delta = valid & (choice >= self.n_cones)
+        is_delta = valid & (choice >= self.n_smooth)
         pdf = self.pdf_given(selection, directions)
         return LightSample(valid, is_delta, directions, pdf, distance, delta_value, chosen, selection)
 
@@ -268,14 +351,23 @@ class LightSample:
 
 @dataclass
 class Selection:
-    """Per-point candidate cones and selection probabilities (reused to evaluate pdfs)."""
+    """Per-point candidate cones, flat emitters' solid-angle estimates and selection probabilities, at
+    the shading ``points`` (3, m) (reused to evaluate pdfs)."""
 
     prob: np.ndarray
     cone_axes: list
     sin2: list
+    points: np.ndarray
+    plane_omega: list
     deltas: list
 
     def take(self, index):
         """The selection at points ``index`` only (what :meth:`LightSampler.pdf_given` needs)."""
         axes = [a if a.shape[1] == 1 else a[:, index] for a in self.cone_axes]
-        return Selection(self.prob[:, index], axes, [s2[index] for s2 in self.sin2], [])
+        return Selection(self.prob[:, index], axes, [s2[index] for s2 in self.sin2], self.points[:, index],
+                         [o[index] for o in self.plane_omega], [])
+
+    def solid_angles(self):
+        """Per non-delta candidate, the solid angle (m,) it was weighted by: cones exactly, flat
+        emitters by their estimate."""
+        return [sampling.cone_solid_angle(s2) for s2 in self.sin2] + list(self.plane_omega)

@@ -12,7 +12,7 @@ estimated from N samples as P ~ (1/N) sum W_j L_j with W_j = A cos(theta_j) / p(
 * cosine hemisphere   W = pi A                     (pdf cos / pi)
 * uniform cone        W = Omega A cos(theta)       (pdf 1 / Omega, Omega = 2 pi (1 - cos theta_max))
 * targeted            W = A cos(theta) / (c p_light + (1 - c) p_own): a one-sample MIS mixture of
-  the projection-method light sampler and the observer's own distribution (balance heuristic), with
+  the light sampler (:mod:`.lights`) and the observer's own distribution (balance heuristic), with
   c the probability of sampling the lights: 0.9 for emitters whose bounding cones are small, less as
   those cones approach a hemisphere, 0 where no targeted emitter is within reach.
 
@@ -142,8 +142,8 @@ class ApertureObserver(Observer):
         """
         state = light.selection_state
         omega = np.zeros(len(light.valid))
-        for k, s2 in enumerate(state.sin2):
-            omega += state.prob[k] * samplers.cone_solid_angle(s2)
+        for k, solid_angle in enumerate(state.solid_angles()):
+            omega += state.prob[k] * solid_angle
         fill = np.minimum(omega / (2.0 * np.pi), 1.0)
         # Light cones far wider than the acceptance send most of their samples outside it. Below 1 %
         # useful the lights are not sampled at all: the few light samples that would land inside the

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .lights import DistantLight, LightSampler, PointLight
+from .lights import DistantLight, LightSampler, PlanarTarget, PointLight
 from .fluorescence import CompiledFluorescence
 from .media import MediaTables, Medium, PhaseModel
 from .effects import analyse
@@ -288,8 +288,12 @@ class CompiledScene:
 
     def _light_sampler(self, scene_lights, names=None):
         nb = self.bins
-        targets = [p for p in self.primitives if p.material.emission is not None
-                   and (p.target if names is None else p.name in names)]
+        chosen = [p for p in self.primitives if p.material.emission is not None
+                  and (p.target if names is None else p.name in names)]
+        flat = [isinstance(p.shape, (Disk, Rectangle)) for p in chosen]
+        planes = [PlanarTarget(p.shape, p.transform, p.material.two_sided, self._emission_bins(p.material.emission).max())
+                  for p, f in zip(chosen, flat) if f]
+        targets = [p for p, f in zip(chosen, flat) if not f]
         spheres = [p.world_bounding_sphere() for p in targets]
         sphere_scale = np.array([self._emission_bins(p.material.emission).max() for p in targets])
         centres = np.array([c for c, _ in spheres]).reshape(-1, 3)
@@ -312,6 +316,7 @@ class CompiledScene:
                 p_intensity.max(axis=1) if len(points) else np.zeros(0),
             ),
             (np.array([-l.direction for l in dsuns]).reshape(-1, 3), ds_irr, ds_irr.max(axis=1) if dsuns else np.zeros(0)),
+            planes,
         )
 
     def intersect(self, origins, directions, t_max=None, among=None):

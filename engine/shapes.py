@@ -10,7 +10,8 @@ parameter):
 * :meth:`offset_length` -> a local length that bounds the float error of a hit point, used to spawn
   rays off the surface without an absolute epsilon.
 
-``bounding_sphere`` (local centre, radius) is what light sampling by projection targets.
+``bounding_sphere`` (local centre, radius) is what light sampling by projection targets (spheres and
+meshes; disks and rectangles are sampled by area, :class:`~.lights.PlanarTarget`).
 """
 
 import numpy as np

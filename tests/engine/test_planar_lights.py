@@ -1,0 +1,139 @@
+"""Flat emitters (disks, rectangles) sampled by area for next-event estimation.
+
+References are independent of the sampler: direct quadrature of the irradiance integral
+E = L int cos(theta) cos(theta_e) / r^2 dA over the emitter (scipy), and the normalisation of the
+solid-angle pdf estimated by uniform directions on the sphere.
+"""
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from etendue import engine as et
+from etendue.engine.lights import PlanarTarget
+from etendue.engine.sampling import UniformSphere
+
+
+def _irradiance_under(shape, height, radiance, offset=(0.0, 0.0)):
+    """Irradiance (W/m^2/nm) on an upward-facing point at ``offset`` (x, y), ``height`` below a flat
+    emitter of uniform radiance in the plane z = height, by quadrature: for a point at the origin and a
+    parallel emitter, cos(theta) = cos(theta_e) = h / r, so E = L int h^2 / (x^2 + y^2 + h^2)^2 dx dy."""
+    ox, oy = offset
+
+    def f(y, x):
+        return height**2 / ((x - ox) ** 2 + (y - oy) ** 2 + height**2) ** 2
+
+    if isinstance(shape, et.Rectangle):
+        w, h = 0.5 * shape.width, 0.5 * shape.height
+        value, _ = integrate.dblquad(f, -w, w, -h, h, epsabs=1e-13, epsrel=1e-11)
+    else:
+        r = shape.radius
+        value, _ = integrate.dblquad(f, -r, r, lambda x: -np.sqrt(r * r - x * x), lambda x: np.sqrt(r * r - x * x),
+                                     epsabs=1e-13, epsrel=1e-11)
+    return radiance * value
+
+
+@pytest.mark.parametrize("shape, offset, budget", [(et.Rectangle(0.6, 0.3), (0.0, 0.0), 2e-3),
+                                                   (et.Rectangle(0.6, 0.3), (0.5, -0.2), 5e-3),
+                                                   (et.Disk(0.25), (0.1, 0.3), 2.9e-3)])
+def test_lambert_floor_under_a_flat_emitter_is_lit_by_light_sampling(shape, offset, budget):
+    """A sight line sees one point of a Lambert floor (rho = 0.5) under a one-sided emitter facing down,
+    height 0.4 m; the emitter's back is black, so the point's radiance is exactly rho E / pi with E the
+    quadrature above. Light samples must do the work (counted), and the reading must agree within 4
+    sigma. The relative error must be within ``budget``: sampling the emitters' bounding-sphere cones
+    gave 5.8e-3, 7.1e-3 and 3.2e-3 here (same seed and samples), area sampling 1.2e-3, 3.7e-3, 2.6e-3."""
+    height, radiance, rho = 0.4, 2.0, 0.5
+    scene = et.Scene()
+    scene.add(et.Rectangle(20.0, 20.0), et.lambertian(rho))
+    scene.add(shape, et.emitter(radiance), et.translate(0, 0, height) @ et.rotate_x(np.pi))
+    target = np.array([*offset, 0.0])
+    eye = target + np.array([0.3, 0.0, 0.1])
+    line = et.SightLine(et.look_at(eye, target))
+    band = et.Band(500, 510, 1)
+    session = et.Session(scene, line, band=band, seed=3)
+    reading = session.run(40_000)
+    expected = rho * _irradiance_under(shape, height, radiance, offset) / np.pi * band.width_nm
+    assert session.counters["light_rays"] >= 30_000
+    assert abs(reading.radiance_W_m2_sr - expected) < 4 * reading.radiance_error_W_m2_sr
+    assert reading.rel_error < budget
+
+
+def test_one_sided_flat_emitter_lights_nothing_behind_it():
+    """A floor point above a one-sided rectangle facing down gets no light: the light sampler offers no
+    sample there (the emitter is not a candidate), none is traced towards its back, and the reading is 0;
+    a point in front of it is offered one."""
+    scene = et.Scene()
+    scene.add(et.Rectangle(20.0, 20.0), et.lambertian(0.5), et.translate(0, 0, 1.0))
+    scene.add(et.Rectangle(0.5, 0.5), et.emitter(1.0), et.rotate_x(np.pi))
+    line = et.SightLine(et.look_at((0.3, 0.0, 1.2), (0.0, 0.0, 1.0)))
+    session = et.Session(scene, line, band=et.Band(500, 510, 1), seed=1)
+    reading = session.run(2000)
+    assert session.counters["light_rays"] == 0
+    assert reading.radiance_W_m2_sr == 0.0
+    lights = session.compiled.lights
+    # Points 0.2 m above it (behind) and 0.5 m below (in front), each with a hemisphere facing it.
+    points = np.array([[0.0, 0.2], [0.0, 0.1], [0.2, -0.5]])
+    facing = np.array([[0.0, 0.0], [0.0, 0.0], [-1.0, 1.0]])
+    sample = lights.sample(np.full((3, 2), 0.5), points, facing, np.pi / 2)
+    assert sample.valid.tolist() == [False, True]
+
+
+@pytest.mark.parametrize("two_sided", [False, True])
+def test_area_pdf_integrates_to_one_over_directions(two_sided):
+    """For a sheared, non-uniformly scaled rectangle, E_uniform[p(w) / p_uniform(w)] over the sphere of
+    directions from a point that sees its front is 1 (the sampler's directions all meet the emitter),
+    from a point behind a one-sided emitter 0; and sampled directions have pdf > 0 and meet it."""
+    m = np.eye(4)
+    m[:3, :3] = [[0.7, 0.2, 0.0], [0.0, 0.4, 0.1], [0.0, 0.0, 1.0]]
+    m[:3, 3] = [0.1, -0.2, 0.5]
+    transform = et.Transform(m)
+    plane = PlanarTarget(et.Rectangle(1.0, 2.0), transform, two_sided, 1.0)
+    rng = np.random.default_rng(11)
+    n = 2_000_000
+    w = UniformSphere().sample(rng.random((2, n)))
+    for point, expected in (((0.3, 0.1, 1.5), 1.0), ((0.3, 0.1, -0.7), 1.0 if two_sided else 0.0)):
+        p = np.repeat(np.array(point, dtype=float)[:, None], n, axis=1)
+        values = plane.pdf(p, w) * 4.0 * np.pi
+        assert values.mean() == pytest.approx(expected, abs=5 * values.std() / np.sqrt(n) + 1e-12)
+    p = np.repeat(np.array([[0.3], [0.1], [1.5]]), 1000, axis=1)
+    d = plane.sample(rng.random((2, 1000)), p)
+    assert np.all(plane.pdf(p, d) > 0)
+    t, _ = plane.shape.intersect(transform.to_local_point(p), transform.to_local_vector(d))
+    assert np.all(np.isfinite(t))
+
+
+def test_targeted_pixel_under_a_rectangle_matches_quadrature():
+    """A 1 cm targeted pixel 0.3 m under an emitting 0.4 m x 0.2 m rectangle, off-centre: its power is
+    E A with E the quadrature over the rectangle (the pixel's own extent changes E by < 1e-4 here),
+    within 4 sigma; its relative error 9.3e-4 (bounding-sphere cones: 3.3e-3) within 1.5e-3."""
+    height, radiance = 0.3, 1.0
+    scene = et.Scene()
+    rect = et.Rectangle(0.4, 0.2)
+    scene.add(rect, et.emitter(radiance), et.translate(0.05, 0.02, height) @ et.rotate_x(np.pi))
+    pixel = et.Pixel(0.01, 0.01, sampling="targeted", transform=et.rotate_x(np.pi))
+    band = et.Band(500, 510, 1)
+    reading = et.observe(scene, pixel, 200_000, band=band, seed=2)
+    expected = _irradiance_under(rect, height, radiance, (-0.05, -0.02)) * 1e-4 * band.width_nm
+    assert abs(reading.power_W - expected) < 4 * reading.power_error_W
+    assert reading.rel_error < 1.5e-3
+
+
+def test_flat_emitters_are_chosen_in_proportion_to_solid_angle_times_radiance():
+    """Two one-sided rectangles facing down, centred at (-2, 0, 1) and (2, 0, 1), sqrt(5) m from the
+    origin: 0.2 x 0.2 m of radiance 3, and 0.4 x 0.2 m of radiance 1 tilted by 60 deg towards the origin. The origin's
+    selection weights are A |cos theta_e| / d^2 x L, theta_e the angle between each normal and the line
+    to its centre, computed here by hand."""
+    scene = et.Scene()
+    scene.add(et.Rectangle(0.2, 0.2), et.emitter(3.0), et.translate(-2, 0, 1) @ et.rotate_x(np.pi))
+    scene.add(et.Rectangle(0.4, 0.2), et.emitter(1.0), et.translate(2, 0, 1) @ et.rotate_x(np.pi) @ et.rotate_y(np.radians(-60)))
+    lights = et.Session(scene, et.SightLine(), band=et.Band(500, 510, 1)).compiled.lights
+    point = np.zeros((3, 1))
+    d = np.sqrt(5.0)
+    up = np.array([0.0, 0.0, 1.0])
+    sample = lights.sample(np.array([[0.1], [0.5], [0.5]]), point, up, np.pi / 2)
+    w1 = 0.04 * (1.0 / d) / d**2 * 3.0
+    n2 = et.rotate_x(np.pi) @ et.rotate_y(np.radians(-60))
+    normal2 = n2.normal(np.array([[0.0], [0.0], [1.0]]))[:, 0]
+    cos2 = abs(np.dot(normal2, np.array([2.0, 0.0, 1.0]) / d))
+    w2 = 0.08 * cos2 / d**2 * 1.0
+    assert sample.selection[0] == pytest.approx(w1 / (w1 + w2), rel=1e-12)
