@@ -1,4 +1,6 @@
-"""Étendue vs Raysect 0.9.1: ``python -m bench [--quick] [--repeats N] [--out DIR]`` (see bench/README.md)."""
+"""Étendue vs Raysect 0.9.1, Mitsuba 3 and Cycles: ``python -m bench [--quick] [--repeats N] [--out DIR]``
+(see bench/README.md): (a)-(d) and (f) against Raysect here, (e) object scaling in :mod:`.scaling`, (g) the
+room camera against Mitsuba and Cycles in :mod:`.room_camera`."""
 
 import argparse
 import json
@@ -13,7 +15,7 @@ import numpy as np
 
 from . import etendue_side as E
 from . import raysect_side as R
-from . import scenes
+from . import room_camera, scaling, scenes
 
 OUT = Path(__file__).resolve().parent / "out"
 # Étendue batch candidates; None = the Session's own choice (65536 rays per task for flat scenes, 32768
@@ -52,17 +54,17 @@ def _race(runners, repeats, long_round_s=None, log=None):
     return best
 
 
-def _prepare_etendue(label, scene, obs, samples, max_depth, warmups, log):
+def _prepare_etendue(label, scene, obs, samples, max_depth, warmups, log, band=E.BAND):
     """Warm up (Embree build), choose the batch; returns the timed runner and the calibration."""
     t = time.perf_counter()
-    E.observe(scene, obs, 1 if obs.pixels != (1, 1) else 20_000, None, THREADS, max_depth)
+    E.observe(scene, obs, 1 if obs.pixels != (1, 1) else 20_000, None, THREADS, max_depth, band=band)
     warmups[f"etendue {label}"] = time.perf_counter() - t
-    batch, rates = _choose_batch(scene, obs, samples[1], max_depth, log)
+    batch, rates = _choose_batch(scene, obs, samples[1], max_depth, log, band=band)
 
     auto = next(int(k.split("(")[1].rstrip(")")) for k in rates if k.startswith("auto"))
 
     def runner():
-        m = E.observe(scene, obs, samples[0], batch, THREADS, max_depth)
+        m = E.observe(scene, obs, samples[0], batch, THREADS, max_depth, band=band)
         m["batch_calibration"] = rates
         m["batch_auto"] = auto
         return m
@@ -84,7 +86,7 @@ def _batch_label(batch, used=None):
     return str(batch) if batch is not None else (f"auto ({used})" if used is not None else "auto")
 
 
-def _choose_batch(scene, observer, samples, max_depth, log, rounds=CALIBRATION_ROUNDS):
+def _choose_batch(scene, observer, samples, max_depth, log, rounds=CALIBRATION_ROUNDS, band=E.BAND):
     """Short runs with each batch size (None = the Session's automatic one), ``rounds`` interleaved rounds;
     the fastest is used for the timed runs. Rates are samples / the session's own run time
     (``reading.seconds``): scene compilation and building the Reading do not depend on the batch and only
@@ -93,7 +95,7 @@ def _choose_batch(scene, observer, samples, max_depth, log, rounds=CALIBRATION_R
     rates, by_label = {}, {}
     for _ in range(rounds):
         for batch in BATCHES:
-            m = E.observe(scene, observer, samples, batch, THREADS, max_depth)
+            m = E.observe(scene, observer, samples, batch, THREADS, max_depth, band=band)
             label = _batch_label(batch, m["batch_used"])
             rates[label] = max(rates.get(label, 0.0), m["samples"] / m["reading_seconds"])
             by_label[label] = batch
@@ -238,6 +240,25 @@ def run(quick=False, repeats=3, out=OUT, log=print):
     best.append(_entry("d", strategy, et_d, rs_d, "targeted variants not run: in (b) neither tool's targeted "
                                                   "pixel beats its cosine one"))
 
+    # ------------------------------------------------------------------ (f) pixel in a closed grey room
+    rm = scenes.RoomScene()
+    log(f"\n(f) {rm.pixel_size * 100:g} cm cosine pixel on the floor of a closed Lambert room (rho = "
+        f"{rm.reflectance:g}) lit by a {rm.patch:g} m emitting patch; {rm.band_nm[0]:g}-{rm.band_nm[1]:g} nm, 1 bin")
+    n_room = n0d // 20
+    scene, obs = E.room_pixel(rm)
+    runners = {"etendue": _prepare_etendue("f room", scene, obs, (n_room, n_room // 4), 1000, warmups, log,
+                                           band=E.room_band(rm))}
+    world, robs, pipe = R.room_pixel(rm)
+    runners["raysect"] = _prepare_raysect("f room", robs, pipe, n_room, warmups)
+    got = _race(runners, repeats, LONG_ROUND_S, log)
+    comparisons.append(_entry("f", "Pixel(cosine) vs Pixel, multi-bounce room", got["etendue"], got["raysect"],
+                              "Étendue: NEE + MIS at every Lambert vertex; Raysect: importance sampling of the "
+                              "patch (importance = 1)"))
+    best.append(_entry("f", "Pixel(cosine) vs Pixel, multi-bounce room", got["etendue"], got["raysect"]))
+    agreement["f"] = {"etendue_W": [got["etendue"]["value"], got["etendue"]["value_error"]],
+                      "raysect_W": [got["raysect"]["value"], got["raysect"]["value_error"]],
+                      "etendue_vs_raysect": _agreement(got["etendue"], got["raysect"])}
+
     machine["loadavg_end"] = list(os.getloadavg())
     results = {
         "comparisons": comparisons,
@@ -254,8 +275,10 @@ def run(quick=False, repeats=3, out=OUT, log=print):
                       "Reading included) / of Raysect observe()",
         },
         "machine": machine,
-        "total_seconds": time.perf_counter() - started,
     }
+    results["scaling"] = scaling.run(quick=quick, log=log, counts=scaling.COUNTS[:-1] if quick else scaling.COUNTS)
+    results["room_camera"] = room_camera.run(quick=quick, log=log)
+    results["total_seconds"] = time.perf_counter() - started
     (out / "results.json").write_text(json.dumps(results, indent=2, default=_json_default))
     _print_report(results, log)
     log(f"\nwrote {out / 'results.json'} ({results['total_seconds']:.0f} s)")
@@ -462,6 +485,12 @@ def _print_report(results, log):
         log(f"    pixel checks (Raysect frame flipped by {d[orient]}): scatter/sigma Étendue "
             f"{d[scatter]['etendue']:.3f}, Raysect {d[scatter]['raysect']:.3f}; "
             f"{chi} {d[chi]:.2f}; mean pixel z^2 {d[z2]:.2f}")
+    f = ag.get("f")
+    if f:
+        log(f"(f) room pixel: Étendue {f['etendue_W'][0]:.6e} +/- {f['etendue_W'][1]:.1e} W, Raysect "
+            f"{f['raysect_W'][0]:.6e} +/- {f['raysect_W'][1]:.1e} W; "
+            f"{f['etendue_vs_raysect']['relative_difference']:+.2e} relative, "
+            f"{f['etendue_vs_raysect']['n_sigma']:.1f} combined sigma")
     log("warm-up (first observation: BVH / kd-tree build, Raysect worker spin-up), s: " + ", ".join(
         f"{k} {v:.2f}" for k, v in results["warmup_seconds"].items()))
     chosen = {f"({r['scene']}) {r['strategy'].split(' vs ')[0]}":

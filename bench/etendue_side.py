@@ -59,14 +59,14 @@ def camera(spec: scenes.CameraScene):
     return scene, observer
 
 
-def observe(scene, observer, samples, batch, threads=2, max_depth=1000, seed=0):
+def observe(scene, observer, samples, batch, threads=2, max_depth=1000, seed=0, band=BAND):
     """One timed observation -> a measurement dict (plus the images under "_image").
 
     ``batch`` None lets the Session choose (its automatic batch); "batch_used" is what it ran with.
     ``et.Session(...).run()`` is exactly what ``et.observe()`` does; the session is kept to read its batch.
     """
     start = time.perf_counter()
-    session = et.Session(scene, observer, band=BAND, seed=seed, threads=threads, batch=batch, max_depth=max_depth)
+    session = et.Session(scene, observer, band=band, seed=seed, threads=threads, batch=batch, max_depth=max_depth)
     reading = session.run(samples)
     wall = time.perf_counter() - start
     n_pixels = observer.pixels[0] * observer.pixels[1]
@@ -102,3 +102,47 @@ def observe(scene, observer, samples, batch, threads=2, max_depth=1000, seed=0):
         "max_depth": max_depth,
         "_image": (mean_img, err_img),
     }
+
+
+def box_field(spec: scenes.BoxField, instanced):
+    """(e): every box its own world-space mesh (flat copies), or one box mesh placed by translations."""
+    scene = et.Scene()
+    material = et.lambertian(spec.reflectance)
+    lower, size = spec.placements()
+    box = et.TriangleMesh(*scenes.box_mesh((0, 0, 0), size))
+    for corner in lower:
+        if instanced:
+            scene.add(box, material, et.translate(*corner))
+        else:
+            scene.add(et.TriangleMesh(*scenes.box_mesh(corner, corner + size)), material)
+    scene.add(et.Sphere(spec.lamp_radius), et.emitter(spec.lamp_radiance), et.translate(*spec.lamp_centre))
+    observer = et.Pixel(spec.pixel_size, spec.pixel_size, transform=et.translate(0, 0, spec.pixel_height))
+    return scene, observer
+
+
+def room(spec: scenes.RoomScene):
+    """(f), (g): the walls as 12-triangle boxes, the patch a one-sided Rectangle facing down."""
+    scene = et.Scene()
+    wall = et.lambertian(spec.reflectance)
+    for lower, upper in spec.walls():
+        scene.add(et.TriangleMesh(*scenes.box_mesh(lower, upper)), wall)
+    scene.add(et.Rectangle(spec.patch, spec.patch), et.emitter(spec.radiance),
+              et.translate(0, 0, spec.patch_height) @ LOOK_UP)
+    return scene
+
+
+def room_band(spec: scenes.RoomScene):
+    return et.Band(*spec.band_nm, 1)
+
+
+def room_pixel(spec: scenes.RoomScene):
+    return room(spec), et.Pixel(spec.pixel_size, spec.pixel_size, sampling="cosine",
+                                transform=et.translate(0, 0, spec.pixel_height) @ LOOK_UP)
+
+
+def room_camera(spec: scenes.RoomScene):
+    forward, up, right = spec.camera_frame()
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, up, -forward, spec.camera_position
+    camera = et.PinholeCamera(spec.camera_pixels, np.radians(spec.camera_fov_deg), transform=et.Transform(m))
+    return room(spec), camera

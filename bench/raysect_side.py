@@ -19,6 +19,8 @@ from . import scenes
 
 SPECTRAL = dict(spectral_bins=scenes.BAND_BINS, min_wavelength=scenes.BAND_MIN_NM,
                 max_wavelength=scenes.BAND_MAX_NM, quiet=True)
+# Flat-spectrum scenes ((e)): one bin over the same band (Étendue traces them with one bin too).
+SPECTRAL_FLAT = dict(SPECTRAL, spectral_bins=1)
 
 
 def fibre(spec: scenes.FibreScene):
@@ -104,6 +106,49 @@ def camera(spec: scenes.CameraScene):
                              frame_sampler=FullFrameSampler2D(), transform=AffineMatrix3D(m.tolist()))
     for key, value in SPECTRAL.items():  # PinholeCamera takes these as attributes only
         setattr(observer, key, value)
+    return world, observer, pipeline
+
+
+def box_field(spec: scenes.BoxField, instanced):
+    """(e): every box its own ``Mesh`` (flat copies), or translated ``instance()``s of one box mesh
+    (Raysect's instancing: the triangles and their kd-tree shared)."""
+    world = World()
+    material = Lambert(ConstantSF(spec.reflectance))
+    lower, size = spec.placements()
+    unit = Mesh(*scenes.box_mesh((0, 0, 0), size), closed=True) if instanced else None
+    for corner in lower:
+        if instanced:
+            unit.instance(parent=world, transform=translate(*corner), material=material)
+        else:
+            Mesh(*scenes.box_mesh(corner, corner + size), closed=True, parent=world, material=material)
+    lamp = UniformSurfaceEmitter(ConstantSF(spec.lamp_radiance))
+    lamp.importance = 1.0
+    Sphere(spec.lamp_radius, parent=world, transform=translate(*spec.lamp_centre), material=lamp)
+    pipeline = PowerPipeline0D(accumulate=False)
+    # Raysect observers look along local +Z: rotate 180 deg about x to look down.
+    observer = Pixel([pipeline], x_width=spec.pixel_size, y_width=spec.pixel_size, parent=world,
+                     transform=translate(0, 0, spec.pixel_height) * AffineMatrix3D(np.diag([1.0, -1.0, -1.0, 1.0]).tolist()),
+                     **SPECTRAL_FLAT)
+    return world, observer, pipeline
+
+
+def room_pixel(spec: scenes.RoomScene):
+    """(f): Box walls; the patch a two-triangle ``Mesh`` (its emitter also emits from the back, into the
+    0.1 mm gap under the ceiling, whose light the patch's black back absorbs); importance = 1 on the
+    patch, Raysect's way of aiming Lambert bounces at a light."""
+    world = World()
+    wall = Lambert(ConstantSF(spec.reflectance))
+    for lower, upper in spec.walls():
+        Box(Point3D(*lower), Point3D(*upper), parent=world, material=wall)
+    h, z = 0.5 * spec.patch, spec.patch_height
+    lamp = UniformSurfaceEmitter(ConstantSF(spec.radiance))
+    lamp.importance = 1.0
+    Mesh(np.array([[-h, -h, z], [h, -h, z], [h, h, z], [-h, h, z]]), np.array([[0, 2, 1], [0, 3, 2]]),
+         closed=False, parent=world, material=lamp)
+    pipeline = PowerPipeline0D(accumulate=False)
+    observer = Pixel([pipeline], x_width=spec.pixel_size, y_width=spec.pixel_size, parent=world,
+                     transform=translate(0, 0, spec.pixel_height), min_wavelength=spec.band_nm[0],
+                     max_wavelength=spec.band_nm[1], spectral_bins=1, quiet=True)
     return world, observer, pipeline
 
 

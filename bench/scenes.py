@@ -244,3 +244,98 @@ def lit_rms_rel_error(mean, error, mask=None):
     if not lit.any():
         return float("inf")
     return float(np.sqrt(np.mean((error[lit] / mean[lit]) ** 2)))
+
+
+# ---------------------------------------------------------------------------------------------------
+# (e) a pixel over a field of boxes: cost against the number of objects
+
+
+@dataclass(frozen=True)
+class BoxField:
+    """``count`` Lambert boxes on a square grid over a 10 m x 10 m patch of the z = 0 plane, lit by an
+    emitting sphere high above, seen by a 1 cm cosine pixel 3 m up looking down (at the boxes, never
+    at the lamp). Each box is half its grid spacing wide and 0.1 m tall; box k is the box
+    ``box_mesh((0, 0, 0), size)`` translated to its corner, so the instanced and the flat scene are the
+    same geometry. Flat spectrum (traced with one bin) over the common band."""
+
+    count: int = 1
+    extent: float = 10.0
+    height: float = 0.1
+    reflectance: float = 0.5
+    pixel_size: float = 0.01
+    pixel_height: float = 3.0
+    lamp_centre: tuple = (1.0, 0.5, 8.0)
+    lamp_radius: float = 0.5
+    lamp_radiance: float = 1.0  # W/m^2/sr/nm, flat
+
+    def placements(self):
+        """(count, 3) lower corners and the (3,) size shared by every box."""
+        per_side = int(np.ceil(np.sqrt(self.count)))
+        spacing = self.extent / per_side
+        i = np.arange(self.count)
+        centres = (np.stack([i % per_side, i // per_side], axis=1) + 0.5) * spacing - 0.5 * self.extent
+        size = np.array([0.5 * spacing, 0.5 * spacing, self.height])
+        lower = np.column_stack([centres - 0.5 * size[:2], np.zeros(self.count)])
+        return lower, size
+
+
+# ---------------------------------------------------------------------------------------------------
+# (f), (g) a closed grey room: many bounces
+
+
+@dataclass(frozen=True)
+class RoomScene:
+    """A closed room, inside [-0.5, 0.5] x [-0.5, 0.5] x [0, 1] m, of six 2 cm Lambert walls
+    (reflectance 0.5, flat), with a 0.5 m x 0.5 m emitting patch facing down 0.1 mm under the ceiling
+    (flat 1 W/m^2/sr/nm, one-sided: its back faces the ceiling across the 0.1 mm gap).
+
+    (f): a 1 cm cosine pixel 1 mm above the floor's centre looking up. (g): a 128 x 128 pinhole camera, 60 deg
+    field of view, near one wall looking at the opposite one. A wall re-emits half of what reaches it:
+    a path bounces rho / (1 - rho) = 1 time on average, and 0.5^10 ~ 1e-3 of paths survive 10 bounces.
+    """
+
+    half: float = 0.5
+    height: float = 1.0
+    wall: float = 0.02
+    reflectance: float = 0.5
+    patch: float = 0.5
+    gap: float = 1e-4
+    radiance: float = 1.0  # W/m^2/sr/nm
+    pixel_size: float = 0.01
+    pixel_height: float = 1e-3
+    camera_pixels: tuple = (128, 128)
+    camera_fov_deg: float = 60.0
+    camera_position: tuple = (0.0, -0.45, 0.5)
+    camera_target: tuple = (0.0, 0.5, 0.45)
+    band_nm: tuple = (400.0, 700.0)
+
+    def walls(self):
+        """Six (lower, upper) boxes: floor, ceiling and four side walls, overlapping at the edges."""
+        h, t, z = self.half, self.wall, self.height
+        return [
+            ((-h - t, -h - t, -t), (h + t, h + t, 0.0)),
+            ((-h - t, -h - t, z), (h + t, h + t, z + t)),
+            ((-h - t, -h - t, 0.0), (-h, h + t, z)),
+            ((h, -h - t, 0.0), (h + t, h + t, z)),
+            ((-h, -h - t, 0.0), (h, -h, z)),
+            ((-h, h, 0.0), (h, h + t, z)),
+        ]
+
+    @property
+    def patch_height(self):
+        return self.height - self.gap
+
+    def camera_frame(self):
+        """(forward, up, right) world unit vectors of the camera (+Z up)."""
+        forward = np.subtract(self.camera_target, self.camera_position).astype(float)
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, (0.0, 0.0, 1.0))
+        right /= np.linalg.norm(right)
+        return forward, np.cross(right, forward), right
+
+
+def two_seed_noise(a, b):
+    """Relative noise of one image from two independent renders A, B of it: RMS of (A - B) / sqrt(2)
+    over the mean of both (each image's own noise, whatever the renderer's error estimate says)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.sqrt(np.mean((a - b) ** 2 / 2.0)) / (0.5 * (a.mean() + b.mean())))
