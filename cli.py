@@ -22,6 +22,10 @@ import numpy as np
 
 from . import __version__
 from .engine import cluster
+from .engine.readings import describe
+
+
+TARGET_CAP = 10**8  # samples per observer (over all pixels of a CCD) when --target-error is given alone
 
 
 def _arguments(argv):
@@ -40,11 +44,13 @@ def _arguments(argv):
         where.add_argument("--scheduler", help="run on the Dask cluster whose scheduler is at ADDRESS")
     for sub in (render, demo):
         sub.add_argument("--out", required=True, type=Path, help="output folder (created if missing)")
-        budget = sub.add_mutually_exclusive_group()
-        budget.add_argument("--samples", type=int, help="samples per fibre/pixel observer")
-        budget.add_argument("--target-error", type=float, help="stop each observer at this relative error")
-        sub.add_argument("--pixel-samples", type=int, help="samples per camera/CCD pixel")
-        sub.add_argument("--time-limit", type=float, help="seconds per observer")
+        sub.add_argument("--samples", type=int, help="samples per fibre/pixel observer (with --target-error: "
+                         f"the cap, default {TARGET_CAP:,})")
+        sub.add_argument("--target-error", type=float, help="run each observer until this relative error (0-1] "
+                         "is reached with a trusted error bar, the cap or the time limit")
+        sub.add_argument("--pixel-samples", type=int, help="samples per camera/CCD pixel (with --target-error: "
+                         f"a CCD's cap, default {TARGET_CAP:,} / pixels)")
+        sub.add_argument("--time-limit", type=float, help="seconds per observer and for the camera (> 0)")
         sub.add_argument("--seed", type=int)
         sub.add_argument("--batch", type=int, help="rays per task (default: automatic; larger tasks suit clusters)")
         sub.add_argument("--observer", action="append", help="measure only these observers (repeatable)")
@@ -88,17 +94,20 @@ def _apply_overrides(bpy, args):
         scene.etendue.samples = args.pixel_samples
     if getattr(args, "batch", None) is not None:
         scene.etendue.batch = args.batch
+    if args.time_limit is not None:
+        scene.etendue.time_limit = args.time_limit
     for obj in bpy.data.objects:
         settings = obj.etendue.observer
         if settings.kind == "NONE":
             continue
         imaging = settings.kind == "CCD"
+        if args.target_error is not None:  # the sample count becomes the cap
+            settings.target_error = args.target_error
+            settings.samples = max(1, TARGET_CAP // (settings.pixels_x * settings.pixels_y if imaging else 1))
         if args.samples is not None and not imaging:
             settings.samples = args.samples
         if args.pixel_samples is not None and imaging:
             settings.samples = args.pixel_samples
-        if args.target_error is not None:
-            settings.target_error = args.target_error
         if args.time_limit is not None:
             settings.time_limit = args.time_limit
 
@@ -141,8 +150,7 @@ def _render_frames(bpy, args, scene_name, client):
                                         "rel_error": planes["RelError"][..., 0],
                                         "samples": planes["Samples"][..., 0]})
             files.append({"name": scene.camera.name, "file": name, "frame": frame})
-            print(f"{scene.camera.name:10s} camera    mean L = {np.mean(reading.radiance_W_m2_sr):.6e} W/m^2/sr, "
-                  f"{reading.samples} samples/pixel, {reading.seconds:.2f} s -> {name}")
+            print(f"{_camera_summary(scene.camera.name, reading)} -> {name}")
             for message in warnings:
                 print(f"warning: {message}")
     document = {"scene": scene_name, "version": __version__, "observers": observers, "images": files}
@@ -192,19 +200,43 @@ def _convergence(bpy, args, client):
 
 
 def _summary(record):
-    power = record["power_W"]
-    text = f"P = {power:.6e} +/- {record['power_error_W']:.2e} {record['units']}" if power is not None else ""
-    return (f"{record['name']:10s} {record['kind']:9s} {text}, {record['samples']} samples, "
-            f"{record['seconds']:.2f} s, {record['status']}")
+    """An observer's line: power +/- error (or why there is none), seconds, and how the run went
+    (:func:`etendue.engine.readings.describe`: status, samples, the target and forecast, an untrusted
+    error bar)."""
+    power, error = record["power_W"], record["power_error_W"]
+    if power is not None:
+        text = f"P = {power:.6e} +/- {'unknown' if error is None else f'{error:.2e}'} {record['units']}"
+    else:
+        text = f"P unavailable ({record['power_note']})" if record.get("power_note") else ""
+    return f"{record['name']:10s} {record['kind']:9s} {text}, {record['seconds']:.2f} s, {describe(record)}"
+
+
+def _camera_summary(name, reading):
+    """The camera's line: mean radiance over the pixels that have samples, seconds, how the run went."""
+    sampled = reading.pixel_samples > 0
+    mean = np.mean(np.asarray(reading.radiance_W_m2_sr)[sampled]) if sampled.any() else 0.0
+    unsampled = f" ({np.count_nonzero(~sampled):,} pixels without samples)" if not sampled.all() else ""
+    return (f"{name:10s} camera    mean L = {mean:.6e} W/m^2/sr{unsampled}, {reading.seconds:.2f} s, "
+            f"{describe(reading.outcome())}")
+
+
+def _checked_options(args):
+    """Refuse counts < 1 and float options out of range, naming the option (before Blender starts)."""
+    for name in ("samples", "pixel_samples", "workers", "batch"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be an integer >= 1, got {value}")
+    target, limit = getattr(args, "target_error", None), getattr(args, "time_limit", None)
+    if target is not None and not (np.isfinite(target) and 0 < target <= 1):
+        raise ValueError(f"--target-error must be a relative error in (0, 1] (0.01 is 1 %), got {target}")
+    if limit is not None and not (np.isfinite(limit) and limit > 0):
+        raise ValueError(f"--time-limit must be a finite number of seconds > 0, got {limit}")
 
 
 def main(argv=None):
     args = _arguments(sys.argv[1:] if argv is None else argv)
     try:
-        for name in ("samples", "pixel_samples", "workers", "batch"):
-            value = getattr(args, name, None)
-            if value is not None and value < 1:
-                raise ValueError(f"--{name.replace('_', '-')} must be an integer >= 1, got {value}")
+        _checked_options(args)
         bpy = _blender()
         args.out.mkdir(parents=True, exist_ok=True)
         if args.command == "demo":

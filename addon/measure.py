@@ -32,6 +32,7 @@ class Measurement:
     name: str
     record: dict = None
     error: str = None
+    reading: engine.Reading = None
 
 
 @dataclass
@@ -57,7 +58,7 @@ class Job:
             return Measurement(self.name, error=f"{self.name}: {error}")
         record = reading.record(self.name)
         record["warnings"] = list(self.warnings)
-        return Measurement(self.name, record=record)
+        return Measurement(self.name, record=record, reading=reading)
 
 
 def prepare(depsgraph, names=None):
@@ -93,24 +94,27 @@ def store(job, measurement):
     """Keep a successful reading on the job's object (a failed one changes nothing).
 
     A CCD array's power map goes to a float image datablock named "<object> power" (R: power in W per
-    pixel, G: its standard error; displayed the right way up); the stored JSON, and the Measurement,
-    then hold its total and the image's name.
+    pixel, G: its standard error, NaN where unknown, B: samples per pixel; displayed the right way up);
+    the stored JSON, and the Measurement, then hold its total (``power_W`` null, with the reason in
+    ``power_note``, when the total is unavailable: :meth:`engine.Reading.from_accumulator`) and the
+    image's name.
     """
-    record = measurement.record
+    record, reading = measurement.record, measurement.reading
     if record is None:
         return
-    if np.ndim(record["power_W"]) == 2:
-        power_map(job.object_name, np.asarray(record["power_W"]), np.asarray(record["power_error_W"]))
-        record = dict(record, image=f"{job.object_name} power", power_W=float(np.sum(record["power_W"])),
-                      power_error_W=float(np.sqrt(np.sum(np.square(record["power_error_W"])))),
+    if reading.pixel_samples is not None:
+        power_map(job.object_name, reading.power_W, reading.power_error_W, reading.pixel_samples)
+        record = dict(record, image=f"{job.object_name} power", power_W=reading.total_power_W,
+                      power_error_W=reading.total_power_error_W, power_note=reading.total_power_note,
                       radiance_W_m2_sr=None, radiance_error_W_m2_sr=None,
                       spectral_power_W_nm=None, spectral_power_error_W_nm=None)
     bpy.data.objects[job.object_name].etendue.observer.reading = json.dumps(record)
     measurement.record = record
 
 
-def power_map(object_name, power, error):
-    """Write (ny, nx) power and error maps into the float image "<object> power" (created if needed)."""
+def power_map(object_name, power, error, samples):
+    """Write (ny, nx) power, error and sample-count maps into the float image "<object> power" (created
+    if needed)."""
     ny, nx = power.shape
     name = f"{object_name} power"
     image = bpy.data.images.get(name)
@@ -121,6 +125,7 @@ def power_map(object_name, power, error):
     rgba = np.zeros((ny, nx, 4), dtype=np.float32)
     rgba[..., 0] = power[::-1]  # Blender images run bottom to top
     rgba[..., 1] = error[::-1]
+    rgba[..., 2] = samples[::-1]
     rgba[..., 3] = 1.0
     image.pixels.foreach_set(rgba.ravel())
     image.update()

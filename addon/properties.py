@@ -40,17 +40,19 @@ class EtendueObserverSettings(bpy.types.PropertyGroup):
                          subtype="DISTANCE", unit="LENGTH", precision=5)
     height: FloatProperty(name="Height", description="Pixel or sensor height", default=0.01, min=0.0,
                           subtype="DISTANCE", unit="LENGTH", precision=5)
-    pixels_x: IntProperty(name="Pixels X", default=32, min=1, max=16384)
-    pixels_y: IntProperty(name="Pixels Y", default=32, min=1, max=16384)
+    # 4096 x 4096 pixels of one bin need ~3 GB; the session refuses what exceeds its memory budget.
+    pixels_x: IntProperty(name="Pixels X", default=32, min=1, max=4096)
+    pixels_y: IntProperty(name="Pixels Y", default=32, min=1, max=4096)
     sampling: EnumProperty(name="Sampling", items=SAMPLING, default="AUTO")
-    samples: IntProperty(name="Samples", description="Samples (per pixel for CCD arrays)", default=100_000,
-                         min=1)
+    samples: IntProperty(name="Samples", description="Samples (per pixel for CCD arrays); with a target "
+                         "error, the most the run may take (the cap)", default=100_000, min=1)
     quasi_random: BoolProperty(name="Quasi-random", description="Randomised quasi-Monte Carlo: scrambled "
                                "Sobol points in 16 independent randomisations (the error bar is their spread); "
                                "faster convergence on smooth integrands. Not combined with a target error "
                                "(plain Monte Carlo then)", default=False)
-    target_error: FloatProperty(name="Target error", description="Stop at this relative standard error "
-                                "(0: run all samples)", default=0.0, min=0.0, max=1.0, precision=4)
+    target_error: FloatProperty(name="Target error", description="Run until this relative standard error "
+                                "is reached with a trusted error bar, at most Samples samples and the time "
+                                "limit (0: run all samples)", default=0.0, min=0.0, max=1.0, precision=4)
     time_limit: FloatProperty(name="Time limit", description="Stop after this many seconds (0: no limit)",
                               default=0.0, min=0.0, unit="TIME_ABSOLUTE")
     band_min: FloatProperty(name="Band min (nm)", default=380.0, min=1.0, max=1.0e5)
@@ -112,13 +114,15 @@ class EtendueMaterialSettings(bpy.types.PropertyGroup):
 class EtendueSceneSettings(bpy.types.PropertyGroup):
     """Render settings of the Étendue engine."""
 
-    samples: IntProperty(name="Samples", description="Camera samples per pixel", default=16, min=1)
+    samples: IntProperty(name="Samples", description="Camera samples per pixel (with a target error, the "
+                         "cap)", default=16, min=1)
     quasi_random: BoolProperty(name="Quasi-random", description="Randomised quasi-Monte Carlo: scrambled "
                                "Sobol points in 16 independent randomisations (the error bar is their spread); "
                                "faster convergence on smooth integrands. Not combined with a target error "
                                "(plain Monte Carlo then)", default=False)
-    target_error: FloatProperty(name="Target error", description="Stop the render at this RMS relative "
-                                "error over lit pixels (0: run all samples)", default=0.0, min=0.0, max=1.0,
+    target_error: FloatProperty(name="Target error", description="Render until this RMS relative error over "
+                                "lit pixels is reached with trusted error bars, at most Samples per pixel and "
+                                "the time limit (0: run all samples)", default=0.0, min=0.0, max=1.0,
                                 precision=4)
     time_limit: FloatProperty(name="Time limit", description="Stop the render after this many seconds "
                               "(0: no limit)", default=0.0, min=0.0, unit="TIME_ABSOLUTE")
@@ -126,7 +130,7 @@ class EtendueSceneSettings(bpy.types.PropertyGroup):
     max_depth: IntProperty(name="Max depth", default=1000, min=1)
     band_min: FloatProperty(name="Band min (nm)", default=380.0, min=1.0, max=1.0e5)
     band_max: FloatProperty(name="Band max (nm)", default=780.0, min=1.0, max=1.0e5)
-    bins: IntProperty(name="Bins", default=20, min=1, max=10_000)
+    bins: IntProperty(name="Bins", default=20, min=1, max=1000)  # an image holds pixels x bins values
     threads: IntProperty(name="Threads", default=2, min=1, max=256)
     batch: IntProperty(name="Rays per task", description="Rays per task (0: automatic, 32768-65536); larger "
                        "tasks amortise a cluster's per-task cost", default=0, min=0)

@@ -2,9 +2,11 @@
 
 Passes (float32): Combined = linear Rec.709 of the spectral estimate (a band-less radiance S renders
 as S, see :mod:`.translate`), ``Radiance`` = radiance over the observation band (W/m^2/sr),
-``RelError`` = its relative standard error, ``Samples`` = samples per pixel. The image refines pass
-by pass (``update_result``), progress and statistics are reported, ``test_break`` cancels within one
-task (the partial image is kept and the stats say "partial"), and engine errors reach the user through
+``RelError`` = its relative standard error (NaN where unknown: a pixel with fewer than 2 samples),
+``Samples`` = samples each pixel got. The image refines pass by pass (``update_result``), progress and
+statistics are reported (the final stats say how the render ended: complete, partial and why, the
+target error reached or not with the forecast, an error bar not trusted), ``Scene.etendue.time_limit``
+stops it, ``test_break`` cancels within one task (the partial image is kept), and engine errors reach the user through
 ``report`` and ``error_set``. Every path shares the engine :class:`~etendue.engine.Session` loop.
 """
 
@@ -13,6 +15,7 @@ import numpy as np
 
 from .. import engine
 from ..engine.colour import spectrum_to_linear_rec709
+from ..engine.readings import describe
 from .observers import engine_camera
 from .translate import REFERENCE_WIDTH_NM, translate
 
@@ -33,8 +36,8 @@ def images(reading, band):
     error = np.asarray(reading.radiance_error_W_m2_sr, dtype=np.float64)
     rgb = spectrum_to_linear_rec709(reading.spectral_radiance_W_m2_sr_nm, band) * REFERENCE_WIDTH_NM
     combined = np.concatenate([rgb, np.ones(radiance.shape + (1,))], axis=2)
-    rel = np.divide(error, radiance, out=np.zeros_like(error), where=radiance != 0)
-    samples = np.full(radiance.shape, float(reading.samples))
+    rel = np.divide(error, radiance, out=np.zeros_like(error), where=radiance != 0)  # NaN: unknown
+    samples = reading.pixel_samples.astype(np.float64)
     return {"Combined": combined, "Radiance": radiance[..., None], "RelError": rel[..., None],
             "Samples": samples[..., None]}
 
@@ -155,8 +158,9 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
             if self.test_break():
                 cancel.cancel()
             self.update_progress(p.samples_done / p.samples_total)
+            trust = "" if p.error_trusted else " (error bar not trusted yet)"
             self.update_stats("Étendue", f"{p.samples_done / max(p.seconds, 1e-9):,.0f} samples/s, "
-                              f"error {p.rel_error:.2%}, {p.seconds_left:.1f} s left")
+                              f"error {p.rel_error:.2%}{trust}, {p.seconds_left:.1f} s left")
             if p.pass_complete and not cancel.cancelled:
                 self._fill(result, p.snapshot(), band)
                 self.update_result(result)
@@ -169,10 +173,8 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
         for message in warnings:
             self.report({"WARNING"}, message)
         self._fill(result, reading, band)
-        state = "partial (cancelled)" if reading.status == "partial" else "complete"
-        self.update_stats("Étendue", f"{state}: {reading.samples} samples/pixel, {reading.seconds:.2f} s, "
-                          f"error {reading.rel_error:.2%}; simulated: {', '.join(reading.effects)}; "
-                          f"skipped: {', '.join(reading.effects_skipped)}")
+        self.update_stats("Étendue", f"{describe(reading.outcome())}, {reading.seconds:.2f} s; "
+                          f"simulated: {', '.join(reading.effects)}; skipped: {', '.join(reading.effects_skipped)}")
         self.end_result(result)
 
     @staticmethod

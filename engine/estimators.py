@@ -23,12 +23,26 @@ tail (a rare bright path: a caustic) makes kappa, and so r, large. The error bar
 has a relative uncertainty of about r / 2. r says nothing of a tail no sample has reached yet; the
 peak share (largest single sample / sum of all) is the companion indicator of one sample dominating.
 
+**When an error bar is trusted** (:func:`trusted`): its variance estimate has an estimated relative
+error r <= :data:`TRUSTED_VARIANCE_REL_ERROR` (0.5: the error bar good to about 25 %), no single sample
+carries more than :data:`TRUSTED_PEAK_SHARE` (10 %) of the estimate (so about ten samples of the largest
+size have been seen), and at least :data:`TRUSTED_NONZERO` (10) samples were non-zero. An image's RMS
+error is trusted when pixels trusted so carry 90 % of it (:func:`headline`). Below 2 samples,
+or with no non-zero sample, the error bar itself is unknown (NaN), never 0: a run whose samples all
+missed says nothing about what it missed.
+
 Statistics are kept in units of a power-of-two ``scale`` near the largest magnitude seen, so squared
 deviations neither overflow (values up to the float64 limit) nor underflow (values down to 1e-300):
 rescaling by a power of two is exact. An accumulator that has seen only zeros has scale 0.
 """
 
 import numpy as np
+
+
+TRUSTED_VARIANCE_REL_ERROR = 0.5
+TRUSTED_PEAK_SHARE = 0.1
+TRUSTED_NONZERO = 10
+TRUSTED_IMAGE_SHARE = 0.9
 
 
 def _power_of_two_above(x):
@@ -52,6 +66,46 @@ def variance_rel_error(count, m2, m4):
         kurtosis = n * m4 / (m2 * m2)
         r2 = (kurtosis - (n - 3.0) / (n - 1.0)) / n
         return np.where((n >= 4) & (m2 > 0), np.sqrt(np.maximum(r2, 0.0)), np.nan)
+
+
+def trusted(rel, variance_rel_error, peak_share, nonzero):
+    """Whether error bars can be trusted (module docstring), elementwise: a finite relative error
+    ``rel`` whose variance estimate has r <= TRUSTED_VARIANCE_REL_ERROR, a peak share <=
+    TRUSTED_PEAK_SHARE and at least TRUSTED_NONZERO non-zero samples."""
+    rel, r = np.asarray(rel, dtype=np.float64), np.asarray(variance_rel_error, dtype=np.float64)
+    peak = np.asarray(peak_share, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        return (np.isfinite(rel) & np.isfinite(r) & (r <= TRUSTED_VARIANCE_REL_ERROR)
+                & (peak <= TRUSTED_PEAK_SHARE) & (np.asarray(nonzero) >= TRUSTED_NONZERO))
+
+
+def headline(count, nonzero, mean, error, variance_rel_error, peak_share):
+    """An observation's relative standard error and whether it can be trusted: (rel, trusted).
+
+    Per-pixel ``count``, ``nonzero``, total ``mean`` and ``error``, ``variance_rel_error`` and
+    ``peak_share`` (P,). One pixel: rel = error / |mean|, trusted by :func:`trusted`. An image: rel is
+    the RMS of error / |mean| over lit pixels (>= 2 samples, mean != 0); it is trusted when the pixels
+    whose own error bars are trusted carry at least TRUSTED_IMAGE_SHARE of the sum of the relative
+    variances v_p = (error_p / mean_p)^2, and the mean of the v_p, each estimated independently with
+    relative error r_p, has the relative error sqrt(sum (v_p r_p)^2) / sum v_p <=
+    TRUSTED_VARIANCE_REL_ERROR; never while a sampled pixel has a single sample. rel is inf without
+    signal and NaN where no error is known.
+    """
+    count, nonzero = np.asarray(count), np.asarray(nonzero)
+    mean, error = np.asarray(mean, dtype=np.float64), np.asarray(error, dtype=np.float64)
+    r, peak = np.asarray(variance_rel_error, dtype=np.float64), np.asarray(peak_share, dtype=np.float64)
+    lit = (count > 1) & (mean != 0)
+    if not lit.any():
+        return (np.inf if (count > 1).any() else np.nan), False
+    v = (error[lit] / mean[lit]) ** 2
+    rel = float(np.sqrt(np.mean(v)))
+    if count.size == 1:
+        return rel, bool(trusted(rel, r[0], peak[0], nonzero[0]))
+    if (count == 1).any() or not v.sum() > 0:
+        return rel, False
+    good = trusted(np.sqrt(v), r[lit], peak[lit], nonzero[lit])
+    combined = np.sqrt(np.sum((v * r[lit]) ** 2)) / v.sum()
+    return rel, bool(v[good].sum() >= TRUSTED_IMAGE_SHARE * v.sum() and combined <= TRUSTED_VARIANCE_REL_ERROR)
 
 
 class Accumulator:
@@ -159,9 +213,11 @@ class Accumulator:
         self.merge(other, task.pixel_start)
 
     def _error(self, m2):
-        n = self.count.astype(np.float64).reshape((-1,) + (1,) * (m2.ndim - 1))
+        """sqrt(M2 / (n (n - 1))) per pixel; NaN (unknown) with fewer than 2 samples or no non-zero one."""
+        known = ((self.count > 1) & (self.nonzero > 0)).reshape((-1,) + (1,) * (m2.ndim - 1))
+        n = self.count.astype(np.float64).reshape(known.shape)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(n > 1, np.sqrt(np.maximum(m2, 0.0) / (n * (n - 1))), 0.0) * self.scale
+            return np.where(known, np.sqrt(np.maximum(m2, 0.0) / (n * (n - 1))), np.nan) * self.scale
 
     @property
     def mean(self):
@@ -239,6 +295,8 @@ class RandomisedEstimate:
         used = np.maximum(n, 1).reshape(n.shape + (1,) * (values.ndim - 2))
         mean = np.where(mask, values, 0.0).sum(axis=0) / used
         spread = np.sqrt(np.where(mask, (values - mean) ** 2, 0.0).sum(axis=0) / np.maximum(used - 1, 1) / used)
+        dark = (sum(p.nonzero for p in self.parts) == 0).reshape(spread.shape[:1] + (1,) * (spread.ndim - 1))
+        spread = np.where(dark, np.nan, spread)  # no non-zero sample: the error is unknown
         few = n < 2
         if few.any():
             pooled = Accumulator(counts.shape[1], self.parts[0]._mean.shape[1])

@@ -25,6 +25,7 @@ Cameras and sight lines have no area (G = 0): their weight is 1 and they estimat
 
 import numpy as np
 
+from . import arguments
 from . import sampling as samplers
 from .transform import Transform
 
@@ -32,17 +33,18 @@ TARGETED_PROBABILITY = 0.9
 
 
 def _positive(name, value, unit="m"):
-    value = float(value)
-    if not np.isfinite(value) or value <= 0:
+    value = arguments.real(name, value, unit)
+    if value <= 0:
         raise ValueError(f"{name} must be finite and > 0 {unit}, got {value!r}")
     return value
 
 
 def _pixels(pixels):
     try:
-        nx, ny = (int(p) for p in pixels)
+        nx, ny = pixels
     except (TypeError, ValueError):
         raise ValueError(f"pixels must be a pair of integers (nx, ny), got {pixels!r}") from None
+    nx, ny = arguments.integer("pixels (nx)", nx), arguments.integer("pixels (ny)", ny)
     if nx < 1 or ny < 1:
         raise ValueError(f"pixels must be >= 1 in each direction, got {pixels!r}")
     return nx, ny
@@ -229,8 +231,8 @@ class Fibre(ApertureObserver):
 
     def __init__(self, radius, acceptance_angle, sampling="cone", transform=None, targets=None):
         self.radius = _positive("radius", radius)
-        theta = float(acceptance_angle)
-        if not (np.isfinite(theta) and 0 < theta <= np.pi / 2):
+        theta = arguments.real("acceptance_angle", acceptance_angle, "rad")
+        if not 0 < theta <= np.pi / 2:
             raise ValueError(f"acceptance_angle must be in (0, pi/2] rad, got {acceptance_angle!r}")
         if sampling not in ("cone", "targeted"):
             raise ValueError(f"sampling must be 'cone' or 'targeted', got {sampling!r}")
@@ -283,8 +285,8 @@ class PinholeCamera(Observer):
 
     def __init__(self, pixels, fov, transform=None, sensor_fit="auto", shift=(0.0, 0.0)):
         self.pixels = _pixels(pixels)
-        fov = float(fov)
-        if not (np.isfinite(fov) and 0 < fov < np.pi):
+        fov = arguments.real("fov", fov, "rad")
+        if not 0 < fov < np.pi:
             raise ValueError(f"fov must be in (0, pi) rad, got {fov!r}")
         if sensor_fit not in ("auto", "horizontal", "vertical"):
             raise ValueError(f"sensor_fit must be 'auto', 'horizontal' or 'vertical', got {sensor_fit!r}")
@@ -296,7 +298,7 @@ class PinholeCamera(Observer):
         fit = nx if horizontal else ny
         self.half_width = half * nx / fit
         self.half_height = half * ny / fit
-        self.shift = (float(shift[0]) * 2 * half, float(shift[1]) * 2 * half)
+        self.shift = tuple(arguments.real("shift", s) * 2 * half for s in (shift[0], shift[1]))
 
     dimensions = 2
 

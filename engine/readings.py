@@ -17,6 +17,22 @@ How far each error bar can be trusted (per pixel for images; :mod:`.estimators`)
   NaN where it cannot be estimated (fewer than 4 samples, or no spread).
 * ``peak_share`` — the largest single sample's share of the band total (1/n for equal samples; near 1
   when one rare path carries the estimate).
+* ``rel_error`` — the relative standard error reached (RMS over lit pixels for images; inf without
+  signal, NaN where unknown) and ``error_trusted`` — whether that error bar can be trusted
+  (:func:`.estimators.trusted`: the variance's relative error, the peak share, at least 10 non-zero
+  samples).
+
+Errors are unknown, never 0, with fewer than 2 samples or no non-zero sample: ``None`` for single
+observers (``null`` in the record), NaN per pixel for images (``null`` in the record).
+
+How the run went: ``status`` is "complete" when the request was met (every requested sample of every
+pixel ran, or, with a target error, the target was reached), else "partial"; ``stopped_by`` says why it
+stopped ("samples": all ran, "target", "time", "cancel"); ``samples_requested`` (per pixel; the cap
+with a target), ``samples`` (the least any pixel got), ``pixel_samples`` (images: (ny, nx) counts),
+``time_limit_s`` and ``seconds``; with a target, ``target_rel_error``, ``target_reached`` and, when not
+reached, the forecast ``samples_to_target`` (more samples per pixel) and ``seconds_to_target`` from
+t ~ t_N (rel / target)^2. An image's ``total_power_W`` (+ error) sums its pixels: ``None``, with the
+reason in ``total_power_note``, when some pixel has no sample (its error when some has only one).
 
 Imaging observers give arrays of shape (ny, nx) (and (ny, nx, bins)); single observers give scalars
 (and (bins,)). Spectrally flat scenes are traced with one bin; every bin then holds the same value.
@@ -25,6 +41,8 @@ Imaging observers give arrays of shape (ny, nx) (and (ny, nx, bins)); single obs
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .estimators import headline
 
 
 @dataclass
@@ -55,29 +73,64 @@ class Reading:
     counters: dict = field(default_factory=dict)
     variance_rel_error: object = float("nan")
     peak_share: object = float("nan")
-
-    @property
-    def rel_error(self):
-        """Relative standard error of the band total (RMS over lit pixels for images)."""
-        value = self.power_W if self.power_W is not None else self.radiance_W_m2_sr
-        error = self.power_error_W if self.power_W is not None else self.radiance_error_W_m2_sr
-        value, error = np.atleast_1d(value), np.atleast_1d(error)
-        lit = value != 0
-        if not lit.any():
-            return float("inf")
-        return float(np.sqrt(np.mean((error[lit] / np.abs(value[lit])) ** 2)))
+    rel_error: float = float("nan")
+    error_trusted: bool = False
+    samples_requested: int = 0
+    pixel_samples: object = None
+    stopped_by: str = None
+    time_limit_s: float = None
+    target_rel_error: float = None
+    target_reached: bool = None
+    samples_to_target: int = None
+    seconds_to_target: float = None
+    total_power_W: float = None
+    total_power_error_W: float = None
+    total_power_note: str = None
 
     @classmethod
-    def from_accumulator(cls, session, acc, status, seconds):
-        """The reading of an accumulator's per-sample statistics."""
-        return cls.from_statistics(session, acc.count, acc.mean, acc.error, acc.total_mean, acc.total_error,
-                                   status, seconds, acc.total_variance_rel_error, acc.total_peak_share)
+    def from_accumulator(cls, session, acc, run):
+        """The reading of an accumulator's per-sample statistics, for the run ``run`` (a :class:`Run`)."""
+        rel, reliable = headline(acc.count, acc.nonzero, acc.total_mean, acc.total_error,
+                                 acc.total_variance_rel_error, acc.total_peak_share)
+        reading = cls.from_statistics(session, acc.count, acc.mean, acc.error, acc.total_mean, acc.total_error,
+                                      run.status, run.seconds, acc.total_variance_rel_error, acc.total_peak_share)
+        reading.rel_error = rel
+        reading.error_trusted = reliable
+        reading.samples_requested, reading.stopped_by = run.samples_requested, run.stopped_by
+        reading.time_limit_s, reading.target_rel_error = run.time_limit_s, run.target_rel_error
+        if reading.pixel_samples is not None:
+            reading._total(acc.count, acc.nonzero)
+        if run.target_rel_error is not None:
+            reading.target_reached = bool(run.target_reached)
+            growth = (rel / run.target_rel_error) ** 2 - 1.0
+            if not run.target_reached and np.isfinite(growth) and growth > 0:
+                reading.samples_to_target = int(np.ceil(reading.samples * growth))
+                reading.seconds_to_target = float(run.seconds * growth)
+        return reading
+
+    def _total(self, count, nonzero):
+        """An image's total power: the sum of its pixels' unbiased means, with the error of the sum
+        sqrt(sum sigma_p^2) (a pixel whose samples were all 0 adds 0 +/- 0 to it: its sample variance
+        is 0); unavailable when a pixel has no sample, its error unknown when one has a single sample."""
+        if self.power_W is None:
+            return
+        if np.any(count == 0):
+            missing = int(np.sum(count == 0))
+            self.total_power_note = (f"{missing:,} of {count.size:,} pixels have no sample (the run stopped "
+                                     "early): the total over the image is unavailable")
+            return
+        self.total_power_W = float(np.sum(self.power_W))
+        if np.any(count < 2) or not np.any(nonzero > 0):
+            self.total_power_note = "the error of the total is unknown: some pixel has a single sample"
+            return
+        error = np.where(nonzero.reshape(self.power_W.shape) > 0, self.power_error_W, 0.0)
+        self.total_power_error_W = float(np.sqrt(np.sum(np.square(error))))
 
     @classmethod
     def from_statistics(cls, session, count, mean, error, total_mean, total_error, status, seconds,
                         variance_rel_error, peak_share):
-        """The reading of per-pixel estimates: spectral (P, bins) and total (P,) means and errors, and
-        the per-pixel reliability of the totals' error bars (P,)."""
+        """The reading of per-pixel estimates: spectral (P, bins) and total (P,) means and errors (NaN:
+        unknown), and the per-pixel reliability of the totals' error bars (P,)."""
         obs, band = session.observer, session.band
         shape = (obs.pixels[1], obs.pixels[0]) if obs.imaging else ()
         spectral = np.broadcast_to(mean, (mean.shape[0], band.bins))
@@ -91,11 +144,13 @@ class Reading:
 
         total, total_err = image(total_mean, False), image(total_error, False)
         spec, spec_err = image(spectral, True), image(spectral_err, True)
+        if not shape and not np.isfinite(total_err):  # a single observer's unknown error: None
+            total_err = spec_err = None
         if obs.has_power:
             g = obs.etendue
             power, power_err = total, total_err
-            radiance, radiance_err = total / g, total_err / g
-            spec_rad, spec_rad_err = spec / g, spec_err / g
+            radiance, radiance_err = total / g, _scaled(total_err, 1.0 / g)
+            spec_rad, spec_rad_err = spec / g, _scaled(spec_err, 1.0 / g)
         else:
             power = power_err = spec_power = spec_power_err = None
             radiance, radiance_err, spec_rad, spec_rad_err = total, total_err, spec, spec_err
@@ -115,16 +170,15 @@ class Reading:
             effects=_effects(session, counters), effects_skipped=list(session.compiled.effects.skipped),
             counters=counters, variance_rel_error=image(variance_rel_error, False),
             peak_share=image(peak_share, False),
+            pixel_samples=np.asarray(count, dtype=np.int64).reshape(shape) if shape else None,
         )
 
     def record(self, name):
         """The reading as a ``readings.json`` observer entry (JSON-ready; keys as documented in README)."""
         def plain(value):
-            if value is None:
-                return None
-            array = np.asarray(value, dtype=np.float64)
-            return array.tolist() if array.ndim else float(array)
+            return None if value is None else _finite_or_none(value)
 
+        per_bin = (lambda value: None) if self.pixel_samples is not None else plain  # images: in the Reading
         return {
             "name": name, "kind": self.kind, "sampling": self.sampling, "quasi_random": self.quasi_random,
             "band_nm": list(self.band_nm),
@@ -136,11 +190,43 @@ class Reading:
             "radiance_error_W_m2_sr": plain(self.radiance_error_W_m2_sr),
             "etendue_m2_sr": self.etendue_m2_sr, "samples": self.samples, "seconds": self.seconds,
             "wavelengths_nm": plain(self.wavelengths_nm),
-            "spectral_power_W_nm": plain(self.spectral_power_W_nm),
-            "spectral_power_error_W_nm": plain(self.spectral_power_error_W_nm),
+            "spectral_power_W_nm": per_bin(self.spectral_power_W_nm),
+            "spectral_power_error_W_nm": per_bin(self.spectral_power_error_W_nm),
             "variance_rel_error": _finite_or_none(self.variance_rel_error),
             "peak_share": _finite_or_none(self.peak_share),
+            **self.outcome(),
         }
+
+    def outcome(self):
+        """How the run went, JSON-ready (the record's keys of that name; :func:`describe` words them)."""
+        return {
+            "kind": self.kind, "status": self.status, "samples": self.samples, "seconds": self.seconds,
+            "rel_error": _finite_or_none(self.rel_error), "error_trusted": self.error_trusted,
+            "samples_requested": self.samples_requested, "stopped_by": self.stopped_by,
+            "time_limit_s": self.time_limit_s, "target_rel_error": self.target_rel_error,
+            "target_reached": self.target_reached, "samples_to_target": self.samples_to_target,
+            "seconds_to_target": self.seconds_to_target,
+        }
+
+
+@dataclass(frozen=True)
+class Run:
+    """How an observation ran, for its Reading: the status, why it stopped (None while it runs), the
+    samples requested per pixel (the cap with a target), seconds used, the time limit and the target
+    error asked for (None: none) and whether the target was reached."""
+
+    status: str
+    stopped_by: str
+    samples_requested: int
+    seconds: float
+    time_limit_s: float = None
+    target_rel_error: float = None
+    target_reached: bool = False
+
+
+def _scaled(value, factor):
+    """``value`` * ``factor``, or None for an unknown (None) value."""
+    return None if value is None else value * factor
 
 
 def _finite_or_none(value):
@@ -154,3 +240,39 @@ def _finite_or_none(value):
 def _effects(session, counters):
     """The effects simulated, by the scene's analysis (:mod:`etendue.engine.effects`)."""
     return list(session.compiled.effects.simulated)
+
+
+def describe(record):
+    """One line saying how a run went, from a record's keys (:meth:`Reading.outcome`): whether it is
+    complete, why it stopped, the error reached and whether its error bar is trusted; with a target
+    error, whether it was reached and, if not, the forecast. For the command line, the panel and the
+    render stats, e.g. "target 1 % not reached: 3.3 % after 200,000 samples (cap); about 2,000,000
+    more samples / 9.8 s needed"."""
+    per = " per pixel" if record.get("kind") in ("ccd", "camera") else ""
+    done, asked = record.get("samples", 0), record.get("samples_requested") or record.get("samples", 0)
+    rel, target = record.get("rel_error"), record.get("target_rel_error")
+    error = "unknown" if rel is None else _percent(rel)
+    why = {"samples": "cap", "time": f"time limit {record.get('time_limit_s') or 0:g} s",
+           "cancel": "cancelled", "target": "target"}.get(record.get("stopped_by"), "running")
+    if target is not None:
+        if record.get("target_reached"):
+            text = f"target {_percent(target)} reached: {error} after {done:,} samples{per}"
+        else:
+            text = f"target {_percent(target)} not reached: {error} after {done:,} samples{per} ({why})"
+            more, seconds = record.get("samples_to_target"), record.get("seconds_to_target")
+            if more is not None:
+                text += f"; about {more:,} more samples{per} / {seconds:.3g} s needed"
+            elif rel is not None and rel <= target:
+                text += "; the error bar is not trusted yet"
+    elif record.get("status") == "complete":
+        text = f"complete: error {error} after {done:,} samples{per}"
+    else:
+        text = f"partial ({why}): error {error} after {done:,} of {asked:,} samples{per}"
+    if rel is not None and not record.get("error_trusted"):
+        text += " [error bar not trusted]"
+    return text
+
+
+def _percent(fraction):
+    """A relative error as a percentage with 3 significant digits: 0.033 -> "3.3 %"."""
+    return f"{100.0 * fraction:.3g} %"

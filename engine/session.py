@@ -11,6 +11,7 @@ reports the error reached, and everything merged so far is kept. Such a run is r
 its task count: where it stops depends on how fast tasks finish.
 """
 
+import os
 import threading
 import time
 from collections import Counter, deque
@@ -19,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import allocator, integrator, qmc
-from .estimators import Accumulator, RandomisedEstimate
+from . import allocator, arguments, integrator, qmc
+from .estimators import Accumulator, RandomisedEstimate, headline
 from .random import stream
-from .readings import Reading
+from .readings import Reading, Run
 from .spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
 
 DEFAULT_BAND = Band(380.0, 780.0, 40)
@@ -58,6 +59,7 @@ class Progress:
     seconds_left: float
     pass_complete: bool = True
     snapshot: object = None
+    error_trusted: bool = False
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,19 @@ class _Task:
     samples_per_pixel: int
     randomisation: int = -1  # >= 0: the quasi-random randomisation this task draws points from
     first_point: int = 0
+
+
+MIN_BATCH = 256  # rays per task at least, when the memory budget lowers the batch
+SPECTRAL_VALUES_PER_TASK = 2**21  # rays x traced bins per task by default (16 MiB per spectral array)
+MEMORY_BUDGET_FRACTION = 0.5  # of physical memory: the default memory budget of a session
+
+
+def default_memory_budget():
+    """Half the machine's physical memory (bytes); 8 GiB where the system does not say."""
+    try:
+        return MEMORY_BUDGET_FRACTION * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return MEMORY_BUDGET_FRACTION * 16 * 2**30
 
 
 # Key space of the quasi-random randomisations' scramble streams, apart from the tasks' own streams.
@@ -127,25 +142,24 @@ class Session:
     """
 
     def __init__(self, scene, observer, band=DEFAULT_BAND, seed=0, max_depth=1000, roulette_floor=0.05,
-                 response=None, photons=False, threads=2, batch=None, quasi_random=False, randomisations=16):
+                 response=None, photons=False, threads=2, batch=None, quasi_random=False, randomisations=16,
+                 memory_budget=None):
         if not scene.has_emitters:
             raise ValueError("the scene has no emitter: every reading would be 0")
         if response is not None and not isinstance(response, SpectralFunction):
             raise ValueError("response must be a SpectralFunction")
-        if int(max_depth) < 1:
-            raise ValueError(f"max_depth must be an integer >= 1, got {max_depth!r}")
-        if int(threads) < 1 or (batch is not None and int(batch) < 1):
-            raise ValueError("threads and batch must be integers >= 1")
+        max_depth = arguments.integer("max_depth", max_depth, 1)
+        threads = arguments.integer("threads", threads, 1)
+        batch = None if batch is None else arguments.integer("batch", batch, 1)
+        randomisations = arguments.integer("randomisations", randomisations, 2)
         stream(seed, 0)  # validates the seed
         if quasi_random and observer.dimensions == 0:
             raise ValueError(f"quasi_random sampling needs an observer that samples (a {observer.kind} does not)")
-        if quasi_random and int(randomisations) < 2:
-            raise ValueError(f"randomisations must be an integer >= 2, got {randomisations!r}")
-        self.quasi_random, self.randomisations = bool(quasi_random), int(randomisations)
+        self.quasi_random, self.randomisations = bool(quasi_random), randomisations
         allocator.tune()
         self.scene, self.observer, self.band, self.seed = scene, observer, band, int(seed)
-        self.max_depth, self.roulette_floor = int(max_depth), float(roulette_floor)
-        self.threads, self.response = int(threads), response
+        self.max_depth, self.roulette_floor = max_depth, float(roulette_floor)
+        self.threads, self.response = threads, response
         weight = response
         if photons:
             weight = PhotonsPerJoule() if weight is None else ProductSpectrum(weight, PhotonsPerJoule())
@@ -153,11 +167,51 @@ class Session:
         self.compiled = scene.compile(band, emission_weight=weight)
         self.observer_lights = self.compiled.observer_lights(getattr(observer, "targets", None))
         # Measured on the benchmark scenes: 65536 rays per task for flat (one-bin) scenes, 32768 when
-        # every ray carries many bins (larger batches then fall out of the caches).
-        self.batch = int(batch) if batch is not None else (65536 if self.compiled.bins <= 4 else 32768)
+        # every ray carries many bins (larger batches then fall out of the caches); with more bins,
+        # fewer rays, so that a task holds at most SPECTRAL_VALUES_PER_TASK values per spectral array.
+        if batch is None:
+            bins = self.compiled.bins
+            batch = 65536 if bins <= 4 else min(32768, max(MIN_BATCH, SPECTRAL_VALUES_PER_TASK // bins))
+        self.memory_budget = default_memory_budget() if memory_budget is None else \
+            arguments.real("memory_budget", memory_budget, "bytes")
+        self.batch = self._fit_batch(batch)
         self.counters = Counter()
         self._lock = threading.Lock()
         self._sequences = {}
+
+    def memory_estimate(self, batch=None):
+        """Estimated peak memory of a run (bytes), from bins x batch x image size.
+
+        The accumulator holds per pixel a mean and M2 per traced bin and eight per-pixel scalars
+        (P (16 B + 64) bytes, times R randomisations for quasi-random sampling); each running task
+        (one per thread) about 128 B per ray and traced bin plus 512 B per ray (the integrator's
+        spectral throughputs and its per-ray geometry; measured with tracemalloc on scattering
+        scenes: 40-110 B and ~2-4 kB per ray at 40 bins); up to the runner's window of finished tasks
+        wait to be merged; the reading adds about (4 B + 2 B_band + 6) doubles per pixel.
+        """
+        batch = self.batch if batch is None else batch
+        pixels, bins, band_bins = self.observer.n_pixels, self.compiled.bins, self.band.bins
+        parts = self.randomisations if self.quasi_random else 1
+        accumulator = parts * pixels * (16 * bins + 64)
+        reading = 8 * pixels * (4 * bins + 2 * band_bins + 6) * (3 if self.quasi_random else 1)
+        tasks = self.threads * batch * (128 * bins + 512)
+        waiting = 2 * self.threads * min(pixels, batch) * (16 * bins + 64)
+        return accumulator + reading + tasks + waiting
+
+    def _fit_batch(self, batch):
+        """``batch``, halved (down to MIN_BATCH rays) while the run's memory estimate exceeds the budget;
+        ValueError naming the settings if even that does not fit."""
+        while self.memory_estimate(batch) > self.memory_budget and batch > MIN_BATCH:
+            batch = max(MIN_BATCH, batch // 2)
+        need = self.memory_estimate(batch)
+        if need > self.memory_budget:
+            obs = self.observer
+            size = f"{obs.pixels[0]} x {obs.pixels[1]} pixels" if obs.n_pixels > 1 else "1 pixel"
+            raise ValueError(f"the {obs.kind} ({size}, {self.band.bins} bins"
+                             f"{', quasi-random' if self.quasi_random else ''}) needs about {need / 2**30:.1f} GiB, "
+                             f"more than the memory budget of {self.memory_budget / 2**30:.1f} GiB (memory_budget): "
+                             "lower the bins or the pixels (resolution)")
+        return batch
 
     def description(self):
         """The picklable arguments that rebuild this session elsewhere: ``Session(**description)``.
@@ -168,7 +222,7 @@ class Session:
         return dict(scene=self.scene, observer=self.observer, band=self.band, seed=self.seed,
                     max_depth=self.max_depth, roulette_floor=self.roulette_floor, response=self.response,
                     photons=self.photons, threads=1, batch=self.batch, quasi_random=self.quasi_random,
-                    randomisations=self.randomisations)
+                    randomisations=self.randomisations, memory_budget=self.memory_budget)
 
     def _sequence(self, randomisation):
         """The scrambled Sobol sequence of one randomisation (built once, shared by its tasks)."""
@@ -217,17 +271,31 @@ class Session:
             min_samples=10_000, min_nonzero=100, passes=1, client=None):
         """Observe with ``samples`` samples (per pixel for imaging observers); returns a Reading.
 
-        Stops early when ``cancel`` is set (status "partial"), when ``time_limit`` seconds have passed,
-        or when the relative standard error of the total (RMS over lit pixels for images) falls to
-        ``target_rel_error`` after at least ``min_samples`` samples and ``min_nonzero`` non-zero ones
-        (so a run whose first samples all miss never reports 0 +/- 0).
+        Runs until every sample ran, ``cancel`` is set, ``time_limit`` seconds (>= 0; None: no limit)
+        have passed, or, with ``target_rel_error`` (in (0, 1]; ``samples`` is then the cap), the relative
+        standard error of the total (RMS over lit pixels for images) is at or below the target with an
+        error bar that can be trusted (:func:`.estimators.trusted`), after at least ``min_samples``
+        samples and ``min_nonzero`` non-zero ones in all. The reading says which (``stopped_by``) and is
+        "complete" only if the request was met (:mod:`.readings`). The time limit is checked while tasks
+        run: at most the tasks already running (one task's time) finish after it, and are kept.
         ``passes``: refinement passes for imaging observers (see :class:`Progress`).
         ``client``: a ``distributed.Client``: run the tasks on its cluster instead of this process's
         threads (:mod:`.cluster`); the reading of a fixed sample count is the same bit for bit.
+        Target errors need plain Monte Carlo (``quasi_random=False``): RQMC's error bar comes from its
+        randomisations only at the end of a round.
         """
-        samples = int(samples)
-        if samples < 1:
-            raise ValueError(f"samples must be an integer >= 1, got {samples!r}")
+        samples = arguments.integer("samples", samples, 1)
+        if time_limit is not None:
+            time_limit = arguments.real("time_limit", time_limit, "s")
+            if time_limit < 0:
+                raise ValueError(f"time_limit must be >= 0 s (None: no limit), got {time_limit!r}")
+        if target_rel_error is not None:
+            target_rel_error = arguments.real("target_rel_error", target_rel_error)
+            if not 0 < target_rel_error <= 1:
+                raise ValueError(f"target_rel_error must be in (0, 1] (a relative error), got {target_rel_error!r}")
+        min_samples = arguments.integer("min_samples", min_samples, 0)
+        min_nonzero = arguments.integer("min_nonzero", min_nonzero, 0)
+        passes = arguments.integer("passes", passes, 1)
         obs = self.observer
         if self.quasi_random:
             if target_rel_error is not None:
@@ -244,46 +312,61 @@ class Session:
 
             runner = DaskRunner(self, client)
         start = time.perf_counter()
-        status = "complete"
+        watch = _Watch(cancel, None if time_limit is None else start + time_limit)
+        stopped_by, reached = "samples", False
+        rel, trusted_now = np.nan, False
         pending = deque()
         next_task = next(tasks, None)
         total_samples = samples * obs.n_pixels
+
+        def target_met():
+            return (target_rel_error is not None and trusted_now and rel <= target_rel_error
+                    and acc.count.sum() >= min_samples and acc.nonzero.sum() >= min_nonzero)
+
+        def snapshot(a=acc, t=0.0):
+            return Reading.from_accumulator(self, a, Run("partial", None, samples, t, time_limit, target_rel_error))
+
         try:
             while next_task is not None or pending:
-                stop = (cancel is not None and cancel.cancelled) or (
-                    time_limit is not None and time.perf_counter() - start > time_limit)
-                if stop and cancel is not None and cancel.cancelled:
-                    status = "partial"
-                if not stop and target_rel_error is not None and acc.count.sum() >= min_samples \
-                        and acc.nonzero.sum() >= min_nonzero and _rel_error(acc) <= target_rel_error:
-                    stop = True
-                while not stop and next_task is not None and len(pending) < runner.window:
+                reason = watch.reason()
+                if reason is None and target_met():
+                    reason, reached = "target", True
+                while reason is None and next_task is not None and len(pending) < runner.window:
                     pending.append((next_task, runner.submit(next_task)))
                     next_task = next(tasks, None)
-                if stop:
+                if reason is not None:
+                    stopped_by = reason
                     for task, result in runner.stop(list(pending)):
                         self._merge(acc, task, result)
+                    rel, trusted_now = _headline(acc)
                     break
                 task, future = pending[0]
-                result = runner.result(future, cancel)
-                if result is None:  # cancelled while waiting: the stop branch above handles it
+                result = runner.result(future, watch)
+                if result is None:  # cancelled or out of time while waiting: the stop branch handles it
                     continue
                 pending.popleft()
                 self._merge(acc, task, result)
+                rel, trusted_now = _headline(acc)
                 if progress is not None:
                     elapsed = time.perf_counter() - start
                     done_samples = int(acc.count.sum())
-                    rel = _rel_error(acc)
                     left = elapsed * (total_samples - done_samples) / max(done_samples, 1)
                     if target_rel_error is not None and np.isfinite(rel) and rel > 0:
                         left = min(left, elapsed * ((rel / target_rel_error) ** 2 - 1.0))
+                    if time_limit is not None:
+                        left = min(left, time_limit - elapsed)
                     uniform = bool(acc.count.min() == acc.count.max())
                     progress(Progress(done_samples, total_samples, elapsed, rel, max(left, 0.0), uniform,
-                                      lambda a=acc, t=elapsed: Reading.from_accumulator(self, a, "partial", t)))
+                                      lambda a=acc, t=elapsed: snapshot(a, t), trusted_now))
         finally:
             runner.close()
         seconds = time.perf_counter() - start
-        return Reading.from_accumulator(self, acc, status, seconds)
+        reached = reached or target_met()
+        if stopped_by == "samples" and reached:
+            stopped_by = "target"
+        done = reached if target_rel_error is not None else stopped_by == "samples"
+        return Reading.from_accumulator(self, acc, Run("complete" if done else "partial", stopped_by, samples,
+                                                       seconds, time_limit, target_rel_error, reached))
 
     def _merge(self, acc, task, result):
         partial, counters = result
@@ -310,7 +393,13 @@ class _ThreadRunner:
         return self._pool.submit(self._run_task, task)
 
     def result(self, future, cancel):
-        return future.result()
+        """The task's result, or None once ``cancel`` (any object with a ``cancelled`` flag) is set."""
+        while True:
+            try:
+                return future.result(timeout=_POLL_S)
+            except TimeoutError:
+                if cancel is not None and cancel.cancelled:
+                    return None
 
     def stop(self, pending):
         """Tasks not started are cancelled; those already running finish and are kept, in order."""
@@ -322,14 +411,33 @@ class _ThreadRunner:
         self._pool.shutdown()
 
 
-def _rel_error(acc):
-    """Relative standard error of the band total (RMS over lit pixels for images)."""
-    mean = acc.total_mean
-    lit = (acc.count > 1) & (mean != 0)
-    if not lit.any():
-        return np.inf
-    rel = acc.total_error[lit] / np.abs(mean[lit])
-    return float(np.sqrt(np.mean(rel**2)))
+_POLL_S = 0.05  # how often a wait for a task's result looks at the cancel token and the clock
+
+
+class _Watch:
+    """Why a run must stop now, if it must: "cancel" (the token is set) or "time" (past the deadline).
+    Its ``cancelled`` flag is what the runners poll while they wait for a result."""
+
+    def __init__(self, cancel, deadline):
+        self._cancel, self._deadline = cancel, deadline
+
+    def reason(self):
+        if self._cancel is not None and self._cancel.cancelled:
+            return "cancel"
+        if self._deadline is not None and time.perf_counter() >= self._deadline:
+            return "time"
+        return None
+
+    @property
+    def cancelled(self):
+        return self.reason() is not None
+
+
+def _headline(acc):
+    """The relative standard error of an accumulator's total (RMS over lit pixels for images) and
+    whether it can be trusted (:func:`.estimators.trusted`)."""
+    return headline(acc.count, acc.nonzero, acc.total_mean, acc.total_error, acc.total_variance_rel_error,
+                    acc.total_peak_share)
 
 
 def observe(scene, observer, samples, band=DEFAULT_BAND, seed=0, time_limit=None, target_rel_error=None,

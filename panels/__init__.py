@@ -6,6 +6,7 @@ import json
 
 import bpy
 
+from ..engine.readings import describe
 from . import overlay
 
 
@@ -99,17 +100,27 @@ def _props(layout, settings, *names):
 
 
 def reading_summary(record):
-    """Short lines for a stored reading: power +/- error, radiance, étendue, samples, time, sampling."""
+    """Short lines for a stored reading: power +/- error, radiance, étendue, samples, time, sampling, and
+    how the run went (complete or partial and why, the target reached or not with the forecast, an
+    error bar that cannot be trusted is flagged; an unknown error reads "unknown")."""
     lines = []
     if isinstance(record.get("power_W"), float):
-        lines.append(f"P = {record['power_W']:.5g} ± {record['power_error_W']:.2g} {record.get('units', 'W')}")
+        lines.append(f"P = {record['power_W']:.5g} ± {_error(record['power_error_W'])} {record.get('units', 'W')}")
+    elif record.get("power_note"):
+        lines.append(f"P unavailable: {record['power_note']}")
     if isinstance(record.get("radiance_W_m2_sr"), float):
-        lines.append(f"L = {record['radiance_W_m2_sr']:.5g} ± {record['radiance_error_W_m2_sr']:.2g} W/m²/sr")
+        lines.append(f"L = {record['radiance_W_m2_sr']:.5g} ± {_error(record['radiance_error_W_m2_sr'])} W/m²/sr")
     lines.append(f"G = {record['etendue_m2_sr']:.4g} m² sr, {record['samples']} samples, {record['seconds']:.2f} s")
     lines.append(f"sampling {record['sampling']}, {record['status']}")
+    if "stopped_by" in record:  # readings stored before issue 17 lack it
+        lines.append(describe(record))
     if record.get("image"):
         lines.append(f"power map: image '{record['image']}'")
     return lines
+
+
+def _error(value):
+    return "unknown" if value is None else f"{value:.2g}"
 
 
 def convergence_summary(rows):

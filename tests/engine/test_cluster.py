@@ -42,6 +42,16 @@ def _values(reading):
     return record, reading.counters
 
 
+def _estimates(reading):
+    """What a reading estimates: its record without the wall time and how the run was asked for and
+    ended (status, stop reason, request, limit, target)."""
+    record, counters = _values(reading)
+    for key in ("status", "stopped_by", "samples_requested", "time_limit_s", "target_rel_error",
+                "target_reached", "samples_to_target", "seconds_to_target"):
+        del record[key]
+    return record, counters
+
+
 @pytest.fixture(scope="module")
 def two_workers():
     with cluster.connect(workers=2) as client:
@@ -222,7 +232,7 @@ def test_cancel_stops_every_task_and_keeps_the_merged_prefix(two_workers):
     assert reading.samples % BATCH == 0
     assert _wait_until_released(two_workers) == []
     prefix = et.observe(scene, fibre, reading.samples, band=BAND, seed=4, batch=BATCH)
-    assert _values(reading)[0] == dict(_values(prefix)[0], status="partial")
+    assert _estimates(reading) == _estimates(prefix) and reading.stopped_by == "cancel"
 
 
 def test_target_error_run_stops_at_the_target_and_is_reproducible_in_its_task_count(two_workers):
@@ -231,10 +241,10 @@ def test_target_error_run_stops_at_the_target_and_is_reproducible_in_its_task_co
     scene, fibre = _scene(), et.Fibre(1e-3, 0.1, sampling="targeted")
     reading = et.observe(scene, fibre, 1000 * BATCH, band=BAND, seed=9, batch=BATCH, target_rel_error=0.01,
                          client=two_workers)
-    assert reading.status == "complete" and reading.rel_error <= 0.01
+    assert reading.status == "complete" and reading.rel_error <= 0.01 and reading.target_reached
     assert reading.samples < 1000 * BATCH and reading.samples % BATCH == 0
     fixed = et.observe(scene, fibre, reading.samples, band=BAND, seed=9, batch=BATCH)
-    assert _values(reading) == _values(fixed)
+    assert _estimates(reading) == _estimates(fixed)
 
 
 def test_progress_reports_each_merged_task(two_workers):

@@ -314,7 +314,7 @@ def test_distant_light_just_below_horizon_and_tilted_pixel():
     E, e = 5.0, 1e-6
     below = et.Scene(lights=[et.DistantLight(E, (-np.cos(e), 0.0, np.sin(e)))])
     reading = _observe(below, et.Pixel(0.01, 0.02, transform=UP), 2000, seed=1)
-    assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+    assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
     overhead = et.Scene(lights=[et.DistantLight(E, (0.0, 0.0, -1.0))])
     pixel = et.Pixel(0.01, 0.02, transform=UP @ et.rotate_y(np.pi / 2 - e))
     reading = _observe(overhead, pixel, 2000, seed=1)
@@ -325,7 +325,7 @@ def test_distant_light_just_below_horizon_and_tilted_pixel():
     wide = _observe(grazing, et.Fibre(0.01, np.pi / 2, transform=UP), 2000, seed=1)
     assert wide.power_W == pytest.approx(np.pi * 0.01**2 * E * np.sin(e) * DL, rel=1e-12)
     narrow = _observe(grazing, et.Fibre(0.01, np.pi / 2 - 2e-6, transform=UP), 2000, seed=1)
-    assert narrow.power_W == 0.0 and narrow.power_error_W == 0.0
+    assert narrow.power_W == 0.0 and narrow.power_error_W is None  # no non-zero sample: error unknown
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -393,7 +393,7 @@ def test_coincident_emitter_and_absorber(order):
     if order == "emitter first":
         assert reading.power_W == reference.power_W
     else:
-        assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+        assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
 
 
 def test_touching_half_boxes_do_not_leak():
@@ -415,7 +415,7 @@ def test_touching_half_boxes_do_not_leak():
     scene.add(et.Sphere(5.0), et.emitter(1.0, two_sided=True))
     upper = et.Pixel(0.1, 0.1, transform=et.translate(0.0, 0.1, 0.25) @ et.rotate_x(0.3))
     reading = _observe(scene, upper, 30000, seed=3, max_depth=50)
-    assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+    assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
     assert reading.counters["light_rays"] > 10000 and reading.counters["lambert"] > 100000
     lower = et.Pixel(0.1, 0.1, transform=et.translate(-0.2, 0.1, -0.25) @ et.rotate_y(-np.pi / 2))
     assert _observe(scene, lower, 5000, seed=3, max_depth=50).power_W > 0
@@ -451,7 +451,7 @@ def test_thin_shell_does_not_leak(inside):
     else:
         pixel = et.Pixel(0.1, 0.1, transform=et.translate(-0.2, 0.1, 0.3) @ et.rotate_y(-np.pi / 2))
     reading = _observe(scene_with(True), pixel, 30000, seed=3, max_depth=50)
-    assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+    assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
     assert reading.counters["lambert"] > 10000
     if inside == "pixel":
         assert reading.counters["light_rays"] > 1000

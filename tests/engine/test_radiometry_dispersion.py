@@ -66,7 +66,9 @@ def test_prism_spectrum_centroids_follow_snell_and_sellmeier():
     assert reading.counters["dispersed_paths"] > 0
 
     image = reading.spectral_radiance_W_m2_sr_nm  # (ny, nx, bins)
-    error = reading.spectral_radiance_error_W_m2_sr_nm
+    # Dark pixels (no non-zero sample) have unknown errors (NaN); their sample variance, 0, is what
+    # they add to the centroid's.
+    error = np.nan_to_num(reading.spectral_radiance_error_W_m2_sr_nm, nan=0.0)
     nx = PIXELS[0]
     half = np.tan(0.5 * FOV)
     u_pixels = ((np.arange(nx) + 0.5) / nx * 2.0 - 1.0) * half
@@ -111,7 +113,7 @@ def test_one_bin_band_still_disperses():
     nx, half = PIXELS[0], np.tan(0.5 * FOV)
     u_pixels = ((np.arange(nx) + 0.5) / nx * 2.0 - 1.0) * half
     column = reading.radiance_W_m2_sr.sum(axis=0)
-    column_err = np.sqrt((reading.radiance_error_W_m2_sr**2).sum(axis=0))
+    column_err = np.sqrt((np.nan_to_num(reading.radiance_error_W_m2_sr, nan=0.0) ** 2).sum(axis=0))
     c = (column * u_pixels).sum() / column.sum()
     sigma = np.sqrt((column_err**2 * (u_pixels - c) ** 2).sum()) / column.sum()
     frame = camera.transform.linear

@@ -132,7 +132,7 @@ def test_one_sided_sphere_seen_from_inside_is_dark():
     """
     scene = _sphere_cavity(et.emitter(L))
     reading = _observe(scene, et.Pixel(0.1, 0.1, sampling="cosine", transform=POSE), 5000)
-    assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+    assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
 
 
 # ----------------------------------------------------------------------------------------------------

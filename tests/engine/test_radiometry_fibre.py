@@ -138,7 +138,7 @@ def test_sphere_just_outside_fibre_acceptance_is_not_seen():
     for sampling in ("cone", "targeted"):
         reading = et.observe(scene, et.Fibre(r, theta, sampling=sampling, transform=UP), 20000, band=BAND,
                              seed=1, threads=2, max_depth=1)
-        assert reading.power_W == 0.0 and reading.power_error_W == 0.0, sampling
+        assert reading.power_W == 0.0 and reading.power_error_W is None, sampling  # no non-zero sample: error unknown
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -138,7 +138,7 @@ def test_point_light_behind_pixel_is_not_seen():
     """
     scene = et.Scene(lights=[et.PointLight(5.0, et.translate(0.1, 0.0, -0.2))])
     reading = _observe(scene, et.Pixel(0.1, 0.1, transform=UP), 2000, seed=1)
-    assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+    assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -202,7 +202,7 @@ def test_spot_aimed_away_delivers_nothing(transform):
     scene = et.Scene(lights=[et.PointLight(3.0, transform, spot=et.SpotProfile(0.3, 0.2))])
     assert 0.9 - np.arctan(np.sqrt(2) * A_PIX / H_SPOT) > 0.3
     reading = _observe(scene, et.Pixel(2 * A_PIX, 2 * A_PIX, transform=UP), 5000, seed=2)
-    assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+    assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -230,7 +230,7 @@ def test_delta_sun_on_tilted_pixel_is_exact(sampling):
     assert reading.radiance_W_m2_sr == pytest.approx(expected / (np.pi * 2 * a * 0.6 * a), rel=1e-12)
     below = et.Scene(lights=[et.DistantLight(E, (0.3, 0.0, 1.0))])
     reading = _observe(below, pixel, 5000, seed=3)
-    assert reading.power_W == 0.0 and reading.power_error_W == 0.0
+    assert reading.power_W == 0.0 and reading.power_error_W is None  # no non-zero sample: error unknown
 
 
 @pytest.mark.parametrize("observer, sampling, a", [

@@ -153,7 +153,7 @@ def test_back_of_one_sided_disk_is_dark():
     scene.add(et.Disk(0.3), et.emitter(1.0), et.translate(0.0, 0.0, 0.25))
     for sampling in SAMPLINGS:
         reading = _observe(scene, et.Pixel(0.2, 0.2, sampling=sampling, transform=UP), 5000, seed=2)
-        assert reading.power_W == 0.0 and reading.power_error_W == 0.0, sampling
+        assert reading.power_W == 0.0 and reading.power_error_W is None, sampling  # no non-zero sample: error unknown
 
 
 def test_two_sided_disk_seen_from_its_back():

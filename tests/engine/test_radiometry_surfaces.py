@@ -19,7 +19,8 @@ DL = BAND.max_nm - BAND.min_nm
 
 def _radiance(scene, observer, samples, seed=0, **options):
     reading = et.observe(scene, observer, samples, band=BAND, seed=seed, **options)
-    return reading, reading.radiance_W_m2_sr / DL, reading.radiance_error_W_m2_sr / DL
+    error = reading.radiance_error_W_m2_sr  # None: unknown (no non-zero sample)
+    return reading, reading.radiance_W_m2_sr / DL, None if error is None else error / DL
 
 
 def _glass_sphere(n, radius=1.0, background=1.0):
@@ -60,7 +61,7 @@ def test_total_internal_reflection_traps_tangential_rays():
     """
     fibre = et.Fibre(1e-5, 1e-3, transform=et.translate(0.9, 0.0, 0.0) @ et.rotate_x(0.5 * np.pi))
     reading, value, _ = _radiance(_glass_sphere(1.5), fibre, 2000, max_depth=40)
-    assert value == 0.0
+    assert value == 0.0 and reading.radiance_error_W_m2_sr is None
     assert reading.truncated_paths == 2000
 
 

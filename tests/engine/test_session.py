@@ -51,7 +51,8 @@ def test_fixed_seed_is_bit_identical_for_any_thread_count(observer):
     one = et.observe(scene, observer, samples, band=BAND, seed=11, threads=1, batch=8192)
     two = et.observe(scene, observer, samples, band=BAND, seed=11, threads=2, batch=8192)
     other = et.observe(scene, observer, samples, band=BAND, seed=12, threads=2, batch=8192)
-    assert np.array_equal(one.power_W, two.power_W) and np.array_equal(one.power_error_W, two.power_error_W)
+    assert np.array_equal(one.power_W, two.power_W)
+    assert np.array_equal(one.power_error_W, two.power_error_W, equal_nan=True)  # NaN: dark pixels, unknown
     assert not np.array_equal(one.power_W, other.power_W)
 
 
@@ -99,9 +100,12 @@ def test_target_error_stops_when_reached():
 
 
 def test_time_limit_stops():
-    """A time budget stops a run that would otherwise take far longer."""
+    """A time budget stops a run that would otherwise take far longer; fewer samples than asked is
+    "partial" (this test asserted "complete" before issue 14), stopped by the time, with the request
+    and the limit recorded."""
     reading = et.Session(_sphere_scene(), et.Fibre(1e-3, 0.2), band=BAND).run(10**9, time_limit=0.5)
-    assert reading.seconds < 2.0 and reading.samples < 10**9 and reading.status == "complete"
+    assert reading.seconds < 2.0 and reading.samples < 10**9 and reading.status == "partial"
+    assert reading.stopped_by == "time" and reading.samples_requested == 10**9 and reading.time_limit_s == 0.5
 
 
 def test_scene_without_emitter_is_refused():
