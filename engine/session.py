@@ -179,8 +179,9 @@ class Session:
         self._lock = threading.Lock()
         self._sequences = {}
 
-    def memory_estimate(self, batch=None):
-        """Estimated peak memory of a run (bytes), from bins x batch x image size.
+    def memory_estimate(self, samples=None, batch=None):
+        """Estimated peak memory of a run of ``samples`` (per pixel; None: a long run) in bytes, from
+        bins x batch x image size.
 
         The accumulator holds per pixel a mean and M2 per traced bin and eight per-pixel scalars
         (P (16 B + 64) bytes, times R randomisations for quasi-random sampling); each running task
@@ -191,6 +192,9 @@ class Session:
         """
         batch = self.batch if batch is None else batch
         pixels, bins, band_bins = self.observer.n_pixels, self.compiled.bins, self.band.bins
+        if samples is not None:  # a short run's tasks hold all its rays (a randomisation's share, for RQMC)
+            per_task = -(-samples // self.randomisations) if self.quasi_random else samples
+            batch = min(batch, per_task * pixels)
         parts = self.randomisations if self.quasi_random else 1
         accumulator = parts * pixels * (16 * bins + 64)
         reading = 8 * pixels * (4 * bins + 2 * band_bins + 6) * (3 if self.quasi_random else 1)
@@ -201,9 +205,9 @@ class Session:
     def _fit_batch(self, batch):
         """``batch``, halved (down to MIN_BATCH rays) while the run's memory estimate exceeds the budget;
         ValueError naming the settings if even that does not fit."""
-        while self.memory_estimate(batch) > self.memory_budget and batch > MIN_BATCH:
+        while self.memory_estimate(batch=batch) > self.memory_budget and batch > MIN_BATCH:
             batch = max(MIN_BATCH, batch // 2)
-        need = self.memory_estimate(batch)
+        need = self.memory_estimate(batch=batch)
         if need > self.memory_budget:
             obs = self.observer
             size = f"{obs.pixels[0]} x {obs.pixels[1]} pixels" if obs.n_pixels > 1 else "1 pixel"

@@ -169,3 +169,48 @@ def test_render_with_unreachable_scheduler_fails_fast_with_one_line(animated_ble
     assert result.returncode == 1
     lines = [line for line in result.stderr.splitlines() if line.startswith("etendue: error")]
     assert len(lines) == 1 and address in lines[0] and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--target-error", "2"), ("--target-error", "-0.1"), ("--target-error", "nan"), ("--target-error", "0"),
+    ("--time-limit", "-1"), ("--time-limit", "nan"), ("--time-limit", "inf"), ("--time-limit", "0"),
+])
+def test_float_options_out_of_range_fail_with_one_line(tmp_path, option, value):
+    """Out-of-range or non-finite --target-error (a relative error in (0, 1]) and --time-limit (seconds
+    > 0) end with status 1 and one line naming the option, before anything runs."""
+    result = subprocess.run([sys.executable, "-m", "etendue", "demo", "--out", str(tmp_path), option, value],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.startswith("etendue: error")]
+    assert len(lines) == 1 and option in lines[0] and value in lines[0]
+    assert not (tmp_path / "demo.blend").exists()
+
+
+def test_samples_is_the_cap_of_a_target_error(tmp_path):
+    """--samples with --target-error: the demo pixel cannot reach 1 % in 20,000 samples (~10 %): the
+    reading records the target, that it was not reached, the cap as the reason and a forecast; the line
+    on stdout says so."""
+    result = subprocess.run(
+        [sys.executable, "-m", "etendue", "demo", "--out", str(tmp_path), "--observer", "Pixel", "--no-camera",
+         "--samples", "20000", "--target-error", "0.01"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    (pixel,) = json.loads((tmp_path / "readings.json").read_text())["observers"]
+    assert (pixel["status"], pixel["stopped_by"], pixel["target_reached"]) == ("partial", "samples", False)
+    assert pixel["samples"] == pixel["samples_requested"] == 20_000
+    assert pixel["target_rel_error"] == pytest.approx(0.01, rel=1e-7)  # Blender keeps it in float32
+    assert pixel["rel_error"] > 0.01 and pixel["samples_to_target"] > 0 and pixel["seconds_to_target"] > 0
+    line = next(line for line in result.stdout.splitlines() if line.startswith("Pixel"))
+    assert "target 1 % not reached: " in line and "after 20,000 samples (cap); about " in line
+
+
+def test_camera_honours_the_time_limit(tmp_path):
+    """--time-limit also stops the camera: 100,000 samples per pixel cannot run in 1 s, so the camera's line
+    says partial, stopped by the time limit."""
+    result = subprocess.run(
+        [sys.executable, "-m", "etendue", "demo", "--out", str(tmp_path), "--observer", "Fibre", "--samples", "2000",
+         "--pixel-samples", "100000", "--time-limit", "1"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    line = next(line for line in result.stdout.splitlines() if line.startswith("Camera"))
+    assert "partial (time limit 1 s)" in line and "of 100,000 samples per pixel" in line
+    seconds = float(line.split(" s, ")[0].rsplit(", ", 1)[1])
+    assert 1.0 <= seconds < 10.0

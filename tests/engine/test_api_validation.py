@@ -58,3 +58,47 @@ def test_reflectance_above_one_is_refused_for_the_band():
     scene.add(et.Sphere(0.1), et.lambertian(et.TabulatedSpectrum([400, 500], [0.5, 1.5])))
     with pytest.raises(ValueError, match="reflectance"):
         et.observe(scene, et.Fibre(1e-3, 0.1), 10, band=et.Band(400, 500, 4))
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: et.Fibre("1", 0.1), "radius"),
+    (lambda: et.Fibre(1e-3, True), "acceptance_angle"),
+    (lambda: et.Pixel(1e-2, "0.01"), "height"),
+    (lambda: et.CCDArray((2.5, 5), 1e-2, 1e-2), r"pixels \(nx\)"),
+    (lambda: et.CCDArray((4, True), 1e-2, 1e-2), r"pixels \(ny\)"),
+    (lambda: et.CCDArray(4, 1e-2, 1e-2), "pixels"),
+    (lambda: et.PinholeCamera((4, 4), "0.5"), "fov"),
+    (lambda: et.PinholeCamera((4, 4), 0.5, shift=(0.0, "1")), "shift"),
+])
+def test_wrong_argument_types_are_refused_not_converted(make, match):
+    """A float, string or bool where an integer or a number is expected raises, naming the parameter,
+    instead of turning 2.5 into 2, "1" into 1.0 or True into 1."""
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+@pytest.mark.parametrize("session_options, run_options, match", [
+    ({}, {"samples": 2.7}, "samples must be an integer"),
+    ({}, {"samples": True}, "samples must be an integer"),
+    ({}, {"samples": "100"}, "samples must be an integer"),
+    ({}, {"samples": 10, "time_limit": -1.0}, "time_limit"),
+    ({}, {"samples": 10, "time_limit": float("nan")}, "time_limit"),
+    ({}, {"samples": 10, "time_limit": float("inf")}, "time_limit"),
+    ({}, {"samples": 10, "time_limit": "1"}, "time_limit"),
+    ({}, {"samples": 10, "target_rel_error": 2.0}, r"target_rel_error must be in \(0, 1\]"),
+    ({}, {"samples": 10, "target_rel_error": -0.1}, "target_rel_error"),
+    ({}, {"samples": 10, "target_rel_error": 0.0}, "target_rel_error"),
+    ({}, {"samples": 10, "target_rel_error": float("nan")}, "target_rel_error"),
+    ({}, {"samples": 10, "passes": 1.5}, "passes"),
+    ({}, {"samples": 10, "min_nonzero": False}, "min_nonzero"),
+    ({"threads": True}, {"samples": 10}, "threads"),
+    ({"threads": 0}, {"samples": 10}, "threads"),
+    ({"batch": 1024.0}, {"samples": 10}, "batch"),
+    ({"max_depth": 1.5}, {"samples": 10}, "max_depth"),
+    ({"seed": True}, {"samples": 10}, "seed"),
+    ({"seed": 1.0}, {"samples": 10}, "seed"),
+    ({"quasi_random": True, "randomisations": True}, {"samples": 10}, "randomisations"),
+])
+def test_observation_arguments_are_checked_by_type_and_range(session_options, run_options, match):
+    with pytest.raises(ValueError, match=match):
+        et.Session(_scene(), et.Fibre(1e-3, 0.1), **session_options).run(**run_options)
