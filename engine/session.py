@@ -6,9 +6,11 @@ a fixed slice of their samples, so its result depends on nothing but (seed, i). 
 pool (Embree and large numpy operations release the GIL), or on a Dask cluster when :meth:`Session.run`
 is given a client (:mod:`.cluster`), and are merged strictly in task order: a fixed sample count gives
 bit-identical readings for any number of threads or workers. A session can stop early on a cancel
-token, a time limit or a target relative error; the reading then says ``partial`` (cancelled) or
-reports the error reached, and everything merged so far is kept. Such a run is reproducible only in
-its task count: where it stops depends on how fast tasks finish.
+token, a time limit or a target relative error (with a trusted error bar); the reading says why
+(``stopped_by``), is ``partial`` unless the request was met, and keeps everything merged so far. Such a
+run is reproducible only in its task count: where it stops depends on how fast tasks finish.
+Before a run the session estimates its peak memory (:meth:`Session.memory_estimate`) and lowers the
+batch, or refuses, beyond its memory budget.
 """
 
 import os
@@ -139,6 +141,10 @@ class Session:
     of their own (a hashed shift per pixel and randomisation; unbiased, though a rotated net is no
     longer stratified in every elementary interval as a single pixel's scrambled points are). Path
     uniforms stay pseudo-random.
+    ``batch``: rays per task (default 65536 for flat scenes, 32768, fewer beyond 64 bins: at most
+    SPECTRAL_VALUES_PER_TASK rays x bins). ``memory_budget`` (bytes; default half the physical memory):
+    the batch is halved while the estimate exceeds it, and a session that cannot fit even MIN_BATCH rays
+    per task raises ValueError naming the pixels and bins.
     """
 
     def __init__(self, scene, observer, band=DEFAULT_BAND, seed=0, max_depth=1000, roulette_floor=0.05,

@@ -316,3 +316,49 @@ def test_rays_per_task_and_quasi_random_reach_the_sessions(blank, emission_mater
     fibre.etendue.observer.target_error = 0.01
     [job], _ = prepare(bpy.context.evaluated_depsgraph_get())
     assert not job.session.quasi_random
+
+
+def test_cancelled_ccd_stores_per_pixel_samples_and_no_biased_total(blank, emission_material):
+    """A CCD measurement cancelled after its first task: the power image's B channel holds each pixel's
+    samples (the tiles of the tasks that ran have all 256, the rest, most of them, none: 16 tasks of 4
+    pixels, at most the runner's window of 4 in flight), the stored total is null with the reason,
+    and the panel says so and that the run was cancelled."""
+    from etendue.addon.measure import measure
+    from etendue.engine import CancelToken
+    from etendue.panels import reading_summary
+
+    _emitting_sphere(emission_material(400.0), location=(0.0, 0.0, -1.0), radius=0.5)
+    blank.cursor.location = (0.0, 0.0, 0.0)
+    bpy.ops.etendue.add_observer(kind="CCD")
+    settings = bpy.context.object.etendue.observer
+    settings.pixels_x = settings.pixels_y = 8
+    settings.samples, settings.bins = 256, 1
+    blank.etendue.batch, blank.etendue.threads = 1024, 2
+    token = CancelToken()
+    (outcome,) = measure(bpy.context.evaluated_depsgraph_get(), progress=lambda name, p: token.cancel(),
+                         cancel=token)
+    record = json.loads(settings.reading)
+    samples = np.asarray(bpy.data.images[record["image"]].pixels[:]).reshape(8, 8, 4)[::-1, :, 2]
+    assert np.array_equal(samples, outcome.reading.pixel_samples)
+    assert set(np.unique(samples)) == {0, 256} and np.count_nonzero(samples) <= 16
+    assert record["power_W"] is None and "pixels have no sample" in record["power_note"]
+    assert (record["status"], record["stopped_by"]) == ("partial", "cancel")
+    lines = reading_summary(record)
+    assert lines[0].startswith("P unavailable: ") and any(line.startswith("partial (cancelled)") for line in lines)
+
+
+def test_panel_flags_a_target_not_reached_with_its_forecast(blank, emission_material):
+    """A 0.01 % target with a 2,000-sample cap: the panel's lines say the target was not reached, why (the
+    cap) and the forecast; an error bar that cannot be trusted is flagged."""
+    from etendue.panels import reading_summary
+
+    _emitting_sphere(emission_material(400.0))
+    fibre = _fibre(blank, samples=2000)
+    fibre.etendue.observer.target_error = 1e-4
+    bpy.ops.etendue.measure()
+    record = json.loads(fibre.etendue.observer.reading)
+    assert record["target_reached"] is False and record["samples_to_target"] > 0
+    line = next(line for line in reading_summary(record) if line.startswith("target "))
+    assert "not reached" in line and "after 2,000 samples (cap); about " in line
+    record.update(error_trusted=False)
+    assert reading_summary(record)[-1].endswith("[error bar not trusted]")

@@ -95,6 +95,19 @@ def test_render_stops_at_its_target_error(blank, emission_material):
     assert reading.rel_error <= 0.05 and reading.samples < 10**6
 
 
+def test_render_honours_its_time_limit_and_passes_count_samples_per_pixel(blank, emission_material):
+    """Scene.etendue.time_limit stops a camera render asked for 10^6 samples per pixel: partial, stopped by
+    the time, within the limit plus a task; the Samples pass holds each pixel's own count."""
+    from etendue.addon.render import images, render_camera
+
+    _lit_floor_in_view(blank, emission_material)
+    blank.etendue.samples, blank.etendue.time_limit, blank.etendue.bins = 10**6, 0.5, 1
+    reading, band, _ = render_camera(bpy.context.evaluated_depsgraph_get())
+    assert (reading.status, reading.stopped_by) == ("partial", "time") and reading.samples < 10**6
+    assert 0.5 <= reading.seconds < 3.0
+    np.testing.assert_array_equal(images(reading, band)["Samples"][..., 0], reading.pixel_samples)
+
+
 def _lit_floor_in_view(blank, emission_material):
     """An 8 x 8 camera looking down at a wide white floor lit by a small emitting sphere."""
     bpy.ops.object.camera_add(location=(0, 0, 0))

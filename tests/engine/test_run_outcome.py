@@ -96,19 +96,21 @@ def test_time_limit_stops_within_one_task_and_records_it():
 
 
 def test_cancelled_image_has_per_pixel_counts_and_no_biased_total():
-    """A CCD cancelled after its first task (a tile of its pixels): the pixels that ran keep their samples,
-    the rest have none; the total over the image is unavailable (with the reason), not the sum of a
-    part; the sampled pixels read what a full run of those tasks reads."""
+    """A CCD cancelled after its first task: 16 tasks of 4 pixels x 256 samples, at most the runner's window
+    (4) in flight. The pixels that ran keep their samples, the rest have none; the total over the image
+    is unavailable (with the reason), not the sum of a part; the sampled pixels read what a full run of
+    those tasks reads."""
     scene, _, _ = _smooth()
     ccd = et.CCDArray((8, 8), 0.01, 0.01)
     token = et.CancelToken()
-    reading = et.observe(scene, ccd, 64, band=BAND, batch=1024, cancel=token, progress=lambda p: token.cancel())
+    reading = et.observe(scene, ccd, 256, band=BAND, batch=1024, threads=2, cancel=token,
+                         progress=lambda p: token.cancel())
     counts = reading.pixel_samples
     assert counts.shape == (8, 8) and reading.status == "partial" and reading.stopped_by == "cancel"
-    assert counts.max() == 64 and counts.min() == 0 and reading.samples == 0
+    assert set(np.unique(counts)) == {0, 256} and np.count_nonzero(counts) <= 16 and reading.samples == 0
     assert reading.total_power_W is None and "pixels have no sample" in reading.total_power_note
-    full = et.observe(scene, ccd, 64, band=BAND, batch=1024)
-    ran = counts == 64
+    full = et.observe(scene, ccd, 256, band=BAND, batch=1024)
+    ran = counts == 256
     assert np.array_equal(reading.power_W[ran], full.power_W[ran])
     assert full.total_power_W == pytest.approx(full.power_W.sum(), rel=1e-12) and full.total_power_note is None
     assert full.total_power_error_W == pytest.approx(np.sqrt(np.nansum(full.power_error_W**2)), rel=1e-12)
