@@ -171,7 +171,8 @@ class _Ticker:
         now = time.monotonic()
         if now - self._last >= 1.0:
             self._last = now
-            print(f"  {name}: {p.samples_done:,}/{p.samples_total:,} samples, error {p.rel_error:.3%}, "
+            trust = "" if p.error_trusted else " (not trusted yet)"
+            print(f"  {name}: {p.samples_done:,}/{p.samples_total:,} samples, error {p.rel_error:.3%}{trust}, "
                   f"{p.seconds_left:.1f} s left", file=sys.stderr)
 
 
