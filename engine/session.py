@@ -323,7 +323,7 @@ class Session:
             runner = DaskRunner(self, client)
         start = time.perf_counter()
         watch = _Watch(cancel, None if time_limit is None else start + time_limit)
-        stopped_by, reached = "samples", False
+        stopped_by = "samples"
         rel, trusted_now = np.nan, False
         pending = deque()
         next_task = next(tasks, None)
@@ -339,9 +339,12 @@ class Session:
         try:
             while next_task is not None or pending:
                 reason = watch.reason()
-                if reason is None and target_met():
-                    reason, reached = "target", True
-                while reason is None and next_task is not None and len(pending) < runner.window:
+                met = reason is None and target_met()
+                if met and not pending:
+                    reason = "target"
+                # Once the target is met no task is submitted, the pending ones are merged (in order, so
+                # the reading stays that of a prefix of the tasks) and the target checked again.
+                while reason is None and not met and next_task is not None and len(pending) < runner.window:
                     pending.append((next_task, runner.submit(next_task)))
                     next_task = next(tasks, None)
                 if reason is not None:
@@ -371,7 +374,7 @@ class Session:
         finally:
             runner.close()
         seconds = time.perf_counter() - start
-        reached = reached or target_met()
+        reached = target_met()
         if stopped_by == "samples" and reached:
             stopped_by = "target"
         done = reached if target_rel_error is not None else stopped_by == "samples"

@@ -37,19 +37,22 @@ CAUSTIC_R, MIRROR_D, SOURCE_H = 0.01, 1.0, 1.0
 CAUSTIC_P = np.pi * (CAUSTIC_R / 3.0) ** 2 / (2 * np.pi * (1 - np.cos(0.3)))
 
 
-def _caustic():
-    scene = et.Scene()
+def _caustic(background=0.0):
+    """The caustic; ``background`` (radiance per nm) fills every direction that misses the source."""
+    scene = et.Scene(background=background)
     scene.add(et.Disk(0.05), et.mirror(), et.translate(0, 0, -MIRROR_D))
     scene.add(et.Sphere(CAUSTIC_R), et.emitter(1.0), et.translate(0, 0, SOURCE_H))
     fibre = et.Fibre(1e-3, 0.3)
     return scene, fibre, _sphere_power(CAUSTIC_R, 2 * MIRROR_D + SOURCE_H, 1e-3)
 
 
-def _hits(reading, fibre):
+def _hits(reading, fibre, background=0.0):
     """Caustic hits counted from the estimate alone: each hit contributes W L dl with the cone weight
-    W = Omega A cos(theta) and cos(theta) > 1 - 1e-5 across the mirror image."""
+    W = Omega A cos(theta) and cos(theta) > 1 - 1e-5 across the mirror image, in place of the
+    background's W b dl; the background alone reads b G dl (G the fibre's étendue; its sample-to-sample
+    spread, from cos(theta) over the cone, is ~1e-4 of a hit here)."""
     value = 2 * np.pi * (1 - np.cos(fibre.acceptance)) * fibre.area * DL
-    return reading.power_W * reading.samples / value
+    return (reading.power_W - background * fibre.etendue * DL) * reading.samples / (value * (1 - background))
 
 
 def test_all_samples_is_complete_and_says_so():
@@ -157,17 +160,22 @@ def test_cancel_of_a_target_run():
     assert "(cancelled)" in describe(reading.record("f"))
 
 
-def test_heavy_tail_guard_waits_for_ten_caustic_hits():
-    """On the caustic the relative error is ~1 / sqrt(hits): a 40 % target is met from 7 hits on. With the
-    sample and non-zero floors off, only the trust rule holds the run: a peak share <= 10 % needs about
-    ten hits. Every seed must stop with >= 9.5 hits counted from its estimate (plant: drop the trust
-    test from the stop rule, and seeds stop at 7-9 hits)."""
-    scene, fibre, _ = _caustic()
+@pytest.mark.parametrize("background", [0.0, 1e-5])
+def test_heavy_tail_guard_waits_for_ten_caustic_hits(background):
+    """On the caustic the relative error is ~1 / sqrt(hits): a 40 % target is met from ~7 hits on, and
+    the variance's relative error r ~ 1 / sqrt(hits) is below 0.5 from 5 on. With the session's non-zero
+    floor off, the trust rule holds the run: without a background its evidence floor (10 non-zero
+    samples); with a dim background (1e-5: every sample non-zero, ~8 % of the mean) the peak share,
+    ~1 / (1.08 hits) <= 10 %. Every seed must stop with >= 9.5 hits counted from its estimate (planted:
+    without the trust test in the stop rule seeds stop at 7 hits; without the peak share, the
+    background case stops at 6-7). The first check comes after 40,000 samples (~5 hits; these seeds have
+    at least one by then): before any hit the background alone looks smooth, a tail no diagnostic sees."""
+    scene, fibre, _ = _caustic(background)
     for seed in range(8):
         session = et.Session(scene, fibre, band=BAND, seed=seed, batch=2048, threads=1)
-        reading = session.run(10**7, target_rel_error=0.4, min_samples=0, min_nonzero=0)
+        reading = session.run(10**7, target_rel_error=0.4, min_samples=40_000, min_nonzero=0)
         assert reading.target_reached and reading.rel_error <= 0.4
-        assert _hits(reading, fibre) >= 9.5, seed
+        assert _hits(reading, fibre, background) >= 9.5, seed
 
 
 def test_error_bar_trust_on_a_caustic_and_on_a_smooth_case():
