@@ -86,16 +86,26 @@ def test_time_limit_zero_does_not_claim_a_complete_zero():
 
 
 def test_time_limit_stops_within_one_task_and_records_it():
-    """Tasks of ~0.15 s (timed here) under a 0.4 s limit: the run stops at the limit plus at most the tasks
-    already running (one task's time; they run side by side), partial, stopped by the time."""
+    """Tasks made to last 0.5 s (a sleep before each; tiny ray counts), two threads, a 0.75 s limit: tasks
+    0, 1 run 0-0.5 s, 2, 3 run 0.5-1.0 s while 4, 5 wait. The limit is seen while waiting, so 4 and 5
+    are cancelled and the run ends with 2, 3 at ~1.0 s: over by less than one task (a check only after
+    each merged task would also wait for 4 and 5, to ~1.5 s). Partial, stopped by the time, the limit
+    recorded, and exactly the four tasks kept."""
+    import time
+
     scene, fibre, _ = _smooth()
-    batch = 2**17
-    session = et.Session(scene, fibre, band=BAND, batch=batch, threads=2)
-    task = session.run(batch).seconds
-    reading = session.run(10**9, time_limit=0.4)
-    assert (reading.status, reading.stopped_by, reading.time_limit_s) == ("partial", "time", 0.4)
-    assert 0 < reading.samples < 10**9 and reading.samples % batch == 0
-    assert 0.4 <= reading.seconds <= 0.4 + 1.5 * task + 0.25
+    session = et.Session(scene, fibre, band=BAND, batch=256, threads=2)
+    run_task = session._run_task
+
+    def slow(task):
+        time.sleep(0.5)
+        return run_task(task)
+
+    session._run_task = slow
+    reading = session.run(10**9, time_limit=0.75)
+    assert (reading.status, reading.stopped_by, reading.time_limit_s) == ("partial", "time", 0.75)
+    assert reading.samples == 4 * 256 and reading.samples_requested == 10**9
+    assert 0.95 <= reading.seconds < 1.4
 
 
 def test_cancelled_image_has_per_pixel_counts_and_no_biased_total():
