@@ -51,7 +51,9 @@ class Progress:
 
     ``snapshot()`` builds the reading of everything merged so far (status "partial"), e.g. to refine
     a displayed image pass by pass; ``pass_complete`` is True when every pixel has the same number of
-    samples (the end of a refinement pass).
+    samples (the end of a refinement pass); ``error_trusted`` whether ``rel_error``'s error bar can be
+    trusted yet (:func:`.estimators.trusted`); ``seconds_left`` the least of the time to all samples,
+    the forecast time to the target and the time limit's remainder.
     """
 
     samples_done: int
