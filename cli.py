@@ -3,8 +3,9 @@
 ``render`` opens a .blend with Blender as a Python module (PyPI ``bpy``, or Blender's own Python),
 measures its observers and renders its camera, frame by frame, writing ``DIR/readings.json``, the
 camera's float32 EXR (channels R, G, B, A, radiance, rel_error, samples) and each CCD array's power map
-as EXR. ``convergence`` runs every sampling strategy of one observer (plain and quasi-random) and
-writes ``convergence.csv``, ``summary.csv`` and ``convergence.png`` with the efficiency table.
+as EXR. ``convergence`` runs every sampling strategy of one observer (plain and quasi-random), R independent
+replicates per sample count, and writes ``convergence.csv``, ``summary.csv``, ``replicates.csv`` and
+``convergence.png`` with the measured errors, slopes, forecasts and efficiency table.
 ``demo`` builds the built-in demo scene, saves it as ``DIR/demo.blend`` and renders it.
 ``--workers N`` runs the observations on a local Dask cluster of N worker processes (127.0.0.1),
 ``--scheduler ADDRESS`` on an existing one (:mod:`etendue.engine.cluster`); readings are the same.
@@ -33,6 +34,10 @@ def _arguments(argv):
     report.add_argument("scene", type=Path, help="the .blend file")
     report.add_argument("--observer", required=True, help="the observer's object name")
     report.add_argument("--out", required=True, type=Path, help="output folder (created if missing)")
+    report.add_argument("--replicates", type=int, help="independent runs per sample count (>= 8, default 8)")
+    report.add_argument("--max-samples", type=int, help="largest samples per run (default: the observer's / 8)")
+    report.add_argument("--min-samples", type=int, help="smallest samples per run (default: max / 64)")
+    report.add_argument("--points", type=int, default=7, help="sample counts, spaced geometrically (default 7)")
     demo = commands.add_parser("demo", help="build the demo scene, save it as DIR/demo.blend and render it")
     for sub in (render, report, demo):
         where = sub.add_mutually_exclusive_group()
@@ -177,18 +182,38 @@ def _open(bpy, path):
 
 
 def _convergence(bpy, args, client):
-    """Run every strategy of one observer at N/16 .. N samples; write the CSVs, the plot, the table."""
+    """Run every strategy of one observer, R replicates per sample count; write the CSVs and the plot;
+    print the table, why each pre-asymptotic strategy is so, and the verdict."""
     from .addon.measure import convergence_report
+    from .engine.convergence import TARGETS, recommendation
 
-    rows, paths = convergence_report(bpy.context.evaluated_depsgraph_get(), args.observer, args.out, client)
-    print(f"{'strategy':18s} {'efficiency':>12s} {'t(1%)':>10s} {'t(0.1%)':>10s} {'t(0.01%)':>10s}")
+    def ticker(label, samples):
+        print(f"  {label}: {samples:,} samples x {args.replicates or 8} replicates done", file=sys.stderr)
+
+    rows, paths = convergence_report(bpy.context.evaluated_depsgraph_get(), args.observer, args.out, client,
+                                     replicates=args.replicates, max_samples=args.max_samples,
+                                     min_samples=args.min_samples, points=args.points, progress=ticker)
+    print(f"{'strategy':16s} {'status':15s} {'slope [95 %]':>20s} {'efficiency [95 %]':>27s}"
+          + "".join(f" {'t(' + format(100 * e, 'g') + '%) s':>24s}" for e in TARGETS))
     for row in rows:
+        slope = "" if row["slope"] is None else f"{row['slope']:+.2f} [{row['slope_low']:+.2f}, {row['slope_high']:+.2f}]"
+        times = "".join(f" {_range(row[f'seconds_to_{e:g}'], row[f'seconds_to_{e:g}_low'], row[f'seconds_to_{e:g}_high']):>24s}"
+                        for e in TARGETS)
         mark = "  <- recommended" if row["recommended"] else ""
-        print(f"{row['strategy']:18s} {row['efficiency']:12.4g} {row['seconds_to_0.01']:10.3g} "
-              f"{row['seconds_to_0.001']:10.3g} {row['seconds_to_0.0001']:10.3g}{mark}")
+        print(f"{row['strategy']:16s} {row['status']:15s} {slope:>20s} "
+              f"{_range(row['efficiency'], row['efficiency_low'], row['efficiency_high']):>27s}{times}{mark}")
+    for row in rows:
+        if row["reason"]:
+            print(f"{row['strategy']}: {row['status']}: {row['reason']}")
+    print(recommendation(rows))
     for path in paths:
         print(f"wrote {path}")
     return 0
+
+
+def _range(value, low, high):
+    """'value [low, high]', or '-' for a value that is not known (a pre-asymptotic forecast)."""
+    return "-" if value is None else f"{value:.3g} [{low:.2g}, {high:.2g}]"
 
 
 def _summary(record):

@@ -143,12 +143,17 @@ def measure(depsgraph, names=None, progress=None, cancel=None, client=None):
     return results
 
 
-def convergence_report(depsgraph, name, out_dir, client=None):
+def convergence_report(depsgraph, name, out_dir, client=None, replicates=None, max_samples=None,
+                       min_samples=None, points=7, progress=None):
     """Compare the sampling strategies of observer ``name`` (:mod:`etendue.engine.convergence`).
 
-    Runs N/16 .. N samples of each strategy, writes the CSVs and the plot into ``out_dir``, keeps the
-    table on the object (``observer.convergence``, JSON) and the plot as the image "<name> convergence".
-    Returns (rows, paths); ValueError if the observer cannot run. ``client``: as for :func:`measure`.
+    Runs ``replicates`` (default 8) independent observations of each strategy at ``points`` sample
+    counts from ``min_samples`` (default max / 64) to ``max_samples`` (default the observer's samples
+    / 8: with 8 replicates the report then costs about two measurements per strategy), writes the
+    CSVs and the plot into ``out_dir``, keeps the table on the object (``observer.convergence``,
+    JSON) and the plot as the image "<name> convergence". Returns (rows, paths); ValueError if the
+    observer cannot run or a setting is out of range (before anything runs).
+    ``client``: as for :func:`measure`; ``progress(label, samples)`` after each sample count.
     """
     from ..engine import convergence
 
@@ -157,9 +162,11 @@ def convergence_report(depsgraph, name, out_dir, client=None):
         raise ValueError(failed[0].error)
     job = jobs[0]
     session = job.session
-    counts = sorted({max(1024, job.samples >> k) for k in range(5)})
-    all_runs = convergence.runs(session.scene, session.observer, counts, session.band, seed=session.seed,
-                                threads=session.threads, client=client)
+    counts = convergence.sample_counts(max_samples or max(16 * convergence.MIN_POINTS, job.samples // 8),
+                                       min_samples, points)
+    all_runs = convergence.runs(session.scene, session.observer, counts, session.band,
+                                replicates=convergence.MIN_REPLICATES if replicates is None else replicates,
+                                seed=session.seed, threads=session.threads, client=client, progress=progress)
     rows = convergence.table(all_runs)
     paths = convergence.write(all_runs, rows, out_dir)
     bpy.data.objects[job.object_name].etendue.observer.convergence = json.dumps(rows)

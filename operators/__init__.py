@@ -20,6 +20,7 @@ from .. import engine
 from ..addon import preferences
 from ..addon.measure import convergence_report, measure, prepare, store
 from ..engine import cluster
+from ..engine.convergence import recommendation
 
 _KINDS = [("FIBRE", "Fibre", "Optical fibre"), ("PIXEL", "Pixel", "Detector pixel"), ("CCD", "CCD array", "Pixel grid")]
 
@@ -178,8 +179,7 @@ class ETENDUE_OT_convergence(bpy.types.Operator):
         except ValueError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        best = next(row["strategy"] for row in rows if row["recommended"])
-        self.report({"INFO"}, f"recommended sampling: {best} (report in {out})")
+        self.report({"INFO"}, f"{recommendation(rows)} (report in {out})")
         return {"FINISHED"}
 
 

@@ -169,3 +169,24 @@ def test_render_with_unreachable_scheduler_fails_fast_with_one_line(animated_ble
     assert result.returncode == 1
     lines = [line for line in result.stderr.splitlines() if line.startswith("etendue: error")]
     assert len(lines) == 1 and address in lines[0] and "Traceback" not in result.stderr
+
+
+def test_convergence_prints_table_reasons_and_verdict(animated_blend, tmp_path):
+    """``convergence`` with a settable range and replicates: one table line per strategy (status,
+    slope interval), the verdict, and the four files; a replicate count below 8 fails with one line
+    before anything runs."""
+    result = subprocess.run([sys.executable, "-m", "etendue", "convergence", str(animated_blend), "--observer",
+                             "Fibre", "--out", str(tmp_path), "--max-samples", "2048", "--min-samples", "128",
+                             "--points", "5"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    lines = result.stdout.splitlines()
+    table = [line for line in lines if re.match(r"(cone|targeted)( \+ RQMC)? +(asymptotic|pre-asymptotic) ", line)]
+    assert len(table) == 4 and all(re.search(r"[+-]\d\.\d\d \[[+-]\d\.\d\d, [+-]\d\.\d\d\]", t) for t in table)
+    assert any(line.startswith(("recommended:", "no clear winner:", "no recommendation:")) for line in lines)
+    for name in ("convergence.csv", "summary.csv", "convergence.png", "replicates.csv"):
+        assert (tmp_path / name).stat().st_size > 0
+    bad = subprocess.run([sys.executable, "-m", "etendue", "convergence", str(animated_blend), "--observer", "Fibre",
+                          "--out", str(tmp_path / "bad"), "--replicates", "4"], capture_output=True, text=True,
+                         timeout=120)
+    assert bad.returncode == 1 and "replicates" in bad.stderr and "Traceback" not in bad.stderr
+    assert not (tmp_path / "bad" / "summary.csv").exists()

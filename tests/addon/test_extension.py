@@ -233,19 +233,28 @@ def test_scene_without_emitter_is_refused_with_a_message(blank):
 
 def test_convergence_button_keeps_table_and_plot(blank, emission_material):
     """The Convergence Report operator stores the table on the observer (one row per strategy x
-    plain/RQMC, exactly one recommended) and the plot as a packed image datablock."""
+    plain/RQMC, each with its status, at most one recommended) and the plot as a packed image
+    datablock; the panel's summary ends with the verdict. The sphere lies inside the acceptance from
+    every point of the face, so targeted sampling sees a smooth integrand: asymptotic, with forecasts."""
+    from etendue.engine.convergence import recommendation
+    from etendue.panels import convergence_summary
+
     _emitting_sphere(emission_material(400.0))
     fibre = _fibre(blank, samples=16_384)
     bpy.context.view_layer.objects.active = fibre
     assert bpy.ops.etendue.convergence() == {"FINISHED"}
     rows = json.loads(fibre.etendue.observer.convergence)
-    assert {r["strategy"] for r in rows} == {"cone", "cone + RQMC", "targeted", "targeted + RQMC"}
-    assert sum(r["recommended"] for r in rows) == 1
+    assert [r["strategy"] for r in rows] == ["cone", "cone + RQMC", "targeted", "targeted + RQMC"]
+    assert all(r["status"] in ("asymptotic", "pre-asymptotic") for r in rows)
+    assert sum(r["recommended"] for r in rows) <= 1
+    targeted = rows[2]
+    assert targeted["status"] == "asymptotic" and targeted["slope_low"] <= -0.5 <= targeted["slope_high"]
+    assert 0 < targeted["seconds_to_0.01"] < targeted["seconds_to_0.0001"]
     image = bpy.data.images[f"{fibre.name} convergence"]
     assert image.packed_file is not None and image.size[0] > 0
-    from etendue.panels import convergence_summary
-
-    assert any("recommended" in line for line in convergence_summary(rows))
+    lines = convergence_summary(rows)
+    assert lines[-1] == recommendation(rows)
+    assert sum(line.startswith(("cone", "targeted")) for line in lines) == 4
 
 
 class _Layout:

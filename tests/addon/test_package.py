@@ -50,8 +50,10 @@ reading, band, warnings = render.render_camera(bpy.context.evaluated_depsgraph_g
 exr.write_exr(exr_path, {"radiance": reading.radiance_W_m2_sr})
 from pathlib import Path
 from bl_ext.user_default.etendue.engine import convergence  # its PNG needs the bundled matplotlib
-runs = [convergence.Run("cone", quasi, n, 0.1 * (64 / n) ** 0.5, n * 1e-4) for quasi in (False, True)
-        for n in (64, 128, 256)]
+import numpy
+rng = numpy.random.default_rng(1)
+runs = [convergence.Run("cone", quasi, n, k, 1.0 + rng.standard_normal() / n**0.5, 1.0 / n**0.5, n * 1e-4)
+        for quasi in (False, True) for n in (64, 128, 256, 512) for k in range(8)]
 plot = convergence.write(runs, convergence.table(runs), Path(plot_dir))[2]
 import embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numpy
 files = {m.__name__: m.__file__ for m in (embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numpy)}
