@@ -56,6 +56,7 @@ against samples and against time) as PNG (matplotlib, imported only there).
 import csv
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -109,6 +110,7 @@ def _regularised_gamma(a, x):
     return 1.0 - math.exp(log_prefactor) * h
 
 
+@lru_cache(maxsize=None)
 def chi2_quantile(p, dof):
     """The p-quantile of the chi-square distribution with ``dof`` degrees of freedom (bisection on
     P(dof/2, x/2) to a relative 1e-12)."""

@@ -175,6 +175,30 @@ def test_recommendation_needs_separated_efficiency_intervals():
         assert row["efficiency_low"] <= truth * 1e6 <= row["efficiency_high"]
 
 
+def test_measured_error_and_its_interval_are_honest_on_normal_replicates():
+    """2000 points of R = 8 normal values (numpy) with known relative error rho = 0.01: the mean of the
+    measured m^2 is rho^2 (within 4 standard errors: m^2 is chi-square / k, sd sqrt(2 / k) rho^2 per
+    point) and the 95 % chi-square interval contains rho in 95 % of the points (within 4 binomial
+    standard errors, +/- 2 %)."""
+    rng = np.random.default_rng(11)
+    r, rho, count = convergence.MIN_REPLICATES, 0.01, 2000
+    runs = [convergence.Run("a", False, 1000 + i, k, 1.0 + rho * rng.standard_normal(), rho, 1e-3)
+            for i in range(count) for k in range(r)]
+    pts = convergence.points(runs)
+    m2 = np.array([p.measured for p in pts]) ** 2
+    assert abs(m2.mean() / rho**2 - 1.0) < 4.0 * math.sqrt(2.0 / (r - 1) / count)
+    coverage = np.mean([p.measured_low <= rho <= p.measured_high for p in pts])
+    assert abs(coverage - 0.95) < 4.0 * math.sqrt(0.95 * 0.05 / count), coverage
+
+
+def test_rqmc_that_falls_only_like_inverse_square_root_is_still_asymptotic():
+    """RQMC "or faster": an RQMC strategy whose error falls exactly like N^-1/2 (synthetic normal runs)
+    is asymptotic (its slope interval reaches -1/2), with forecasts and ranges around them."""
+    row = convergence.table(_synthetic_runs("a", True, 1.0, 1e-6, 3))[0]
+    assert row["status"] == "asymptotic" and row["slope_low"] <= -0.5 <= row["slope_high"]
+    assert row["seconds_to_0.001_low"] < row["seconds_to_0.001"] < row["seconds_to_0.001_high"]
+
+
 def test_chi_square_quantiles_and_log_spread_match_scipy():
     """The engine's own chi-square quantiles (no scipy in Blender) and sd(ln s) = sqrt(psi'(k/2)) / 2."""
     for dof in (1, 2, 7, 8, 35, 200):
