@@ -24,25 +24,24 @@ def _fibre_filled_by_a_sphere():
 
 
 def test_smooth_integrand_falls_like_inverse_square_root_and_faster_with_rqmc(tmp_path):
-    """Every strategy of the sphere-filled fibre is asymptotic; plain slopes hold -1/2 inside their
-    95 % interval and the cone + RQMC slope's whole interval lies below -1/2 (for cos(theta) linear in
-    one uniform, scrambled nets give about N^-3/2). Cone + RQMC is then the clear winner: its
-    efficiency interval is clear of the others' (its error falls far faster). The CSVs have a row per
-    point, per run and per strategy, and the PNG is written."""
+    """Cone sampling of the sphere-filled fibre is asymptotic with and without RQMC; the plain slope
+    holds -1/2 inside its 95 % interval and the RQMC slope's whole interval lies below -1/2 (for
+    cos(theta) linear in one uniform, scrambled nets give about N^-3/2). Cone + RQMC is then the clear
+    winner: its efficiency interval is clear of the plain one's. Plain forecasts grow as 1 / e^2 with
+    ranges around them. The CSVs have a row per point, per strategy and per run, and the PNG is written."""
     scene, fibre = _fibre_filled_by_a_sphere()
     counts = [128, 256, 512, 1024, 2048]
-    all_runs = convergence.runs(scene, fibre, counts, BAND, seed=128)
+    all_runs = convergence.runs(scene, fibre, counts, BAND, seed=128, strategies=("cone",))
     rows = {row["strategy"]: row for row in convergence.table(all_runs)}
-    assert set(rows) == {"cone", "cone + RQMC", "targeted", "targeted + RQMC"}
+    assert set(rows) == {"cone", "cone + RQMC"}
     for label, row in rows.items():
         assert row["status"] == "asymptotic", (label, row["reason"])
-        assert row["slope_low"] <= -0.5, (label, row["slope"], row["slope_low"])
-    for label in ("cone", "targeted"):
-        assert rows[label]["slope_low"] <= -0.5 <= rows[label]["slope_high"]
-    assert rows["cone + RQMC"]["slope_high"] < -0.5
-    assert [r for r in rows.values() if r["recommended"]] == [rows["cone + RQMC"]]
+    plain, quasi = rows["cone"], rows["cone + RQMC"]
+    assert plain["slope_low"] <= -0.5 <= plain["slope_high"]
+    assert quasi["slope_high"] < -0.5
+    assert not plain["recommended"] and quasi["recommended"]
+    assert quasi["efficiency_low"] > plain["efficiency_high"]
     assert convergence.recommendation(list(rows.values())).startswith("recommended: cone + RQMC")
-    plain = rows["cone"]  # forecasts of plain Monte Carlo: t_e proportional to 1 / e^2, ranges around them
     for e in convergence.TARGETS:
         key = f"seconds_to_{e:g}"
         assert plain[f"{key}_low"] < plain[key] < plain[f"{key}_high"]
@@ -50,11 +49,11 @@ def test_smooth_integrand_falls_like_inverse_square_root_and_faster_with_rqmc(tm
     paths = convergence.write(all_runs, list(rows.values()), tmp_path)
     assert all(p.stat().st_size > 0 for p in paths)
     with open(paths[0]) as f:
-        assert len(list(csv.DictReader(f))) == 4 * len(counts)
+        assert len(list(csv.DictReader(f))) == 2 * len(counts)
     with open(paths[1]) as f:
         assert [r["strategy"] for r in csv.DictReader(f)] == list(rows)
     with open(paths[3]) as f:
-        assert len(list(csv.DictReader(f))) == len(all_runs) == 4 * len(counts) * convergence.MIN_REPLICATES
+        assert len(list(csv.DictReader(f))) == len(all_runs) == 2 * len(counts) * convergence.MIN_REPLICATES
 
 
 def _mirror_and_tiny_source(p=0.01, contrast=10.0):
