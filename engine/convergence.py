@@ -405,7 +405,9 @@ def table(all_runs):
         row.update(samples=last.samples, replicates=last.replicates, measured_rel_error=_number(last.measured),
                    reported_rel_error=_number(last.reported), peak_share=_number(last.peak_share),
                    variance_rel_error=_number(last.variance_rel_error), reason="", recommended=False)
-        if not usable:
+        if not usable and any(p.mean != 0 for p in pts):
+            row.update(status="zero variance", reason="every replicate read the same value: no error at any N")
+        elif not usable:
             row.update(status="no signal", reason="every replicate read 0: no light reaches the observer")
         if regime_fit is not None:
             row.update(slope=regime_fit.slope, slope_low=regime_fit.slope_low, slope_high=regime_fit.slope_high)
@@ -456,7 +458,12 @@ def _forecast(row, e, seconds, low, high):
 
 
 def _recommend(rows):
-    """Mark the clear winner (``recommended``) among asymptotic strategies, if there is one."""
+    """Mark the clear winner (``recommended``): a zero-variance strategy, else the most efficient
+    asymptotic one if its efficiency interval is clear of every other asymptotic strategy's."""
+    exact = [r for r in rows if r["status"] == "zero variance"]
+    if exact:
+        exact[0]["recommended"] = True
+        return
     candidates = [r for r in rows if r["status"] == "asymptotic"]
     if not candidates:
         return
@@ -469,6 +476,8 @@ def recommendation(rows):
     """The verdict in one sentence: the recommended strategy, "no clear winner" (naming the strategies
     whose efficiency intervals overlap the best's), or why there is none."""
     chosen = [r for r in rows if r["recommended"]]
+    if chosen and chosen[0]["status"] == "zero variance":
+        return f"recommended: {chosen[0]['strategy']} (it has no variance here)"
     if chosen:
         return f"recommended: {chosen[0]['strategy']} (its efficiency interval is clear of the others')"
     candidates = [r for r in rows if r["status"] == "asymptotic"]

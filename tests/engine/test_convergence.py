@@ -198,6 +198,23 @@ def test_rqmc_that_falls_only_like_inverse_square_root_is_still_asymptotic():
     assert row["seconds_to_0.001_low"] < row["seconds_to_0.001"] < row["seconds_to_0.001_high"]
 
 
+def test_zero_variance_strategy_is_recommended_without_a_fit():
+    """A pixel inside a two-sided emitting sphere sees uniform radiance over its hemisphere: cosine
+    sampling's weight pi A is constant, so every sample, and every replicate, reads 100 nm x L x pi A
+    exactly; uniform sampling's weight 2 pi A cos(theta) varies (relative variance 1/3 per sample)."""
+    scene = et.Scene()
+    scene.add(et.Sphere(1.0), et.emitter(1.0, two_sided=True))
+    pixel = et.Pixel(1e-3, 1e-3)
+    runs = convergence.runs(scene, pixel, [64, 128, 256, 512], BAND, strategies=("cosine", "uniform"),
+                            quasi_random=(False,))
+    cosine, uniform = convergence.table(runs)
+    assert cosine["status"] == "zero variance" and cosine["recommended"] and cosine["slope"] is None
+    assert all(p.mean == pytest.approx(100.0 * np.pi * 1e-6, rel=1e-12)
+               for p in convergence.points(runs) if p.label == "cosine")
+    assert uniform["status"] != "zero variance" and not uniform["recommended"]
+    assert convergence.recommendation([cosine, uniform]).startswith("recommended: cosine")
+
+
 def test_chi_square_quantiles_and_log_spread_match_scipy():
     """The engine's own chi-square quantiles (no scipy in Blender) and sd(ln s) = sqrt(psi'(k/2)) / 2."""
     for dof in (1, 2, 7, 8, 35, 200):
