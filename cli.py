@@ -185,7 +185,7 @@ def _convergence(bpy, args, client):
     """Run every strategy of one observer, R replicates per sample count; write the CSVs and the plot;
     print the table, why each pre-asymptotic strategy is so, and the verdict."""
     from .addon.measure import convergence_report
-    from .engine.convergence import TARGETS, recommendation
+    from .engine.convergence import TARGETS, interval, recommendation
 
     def ticker(label, samples):
         print(f"  {label}: {samples:,} samples x {args.replicates or 8} replicates done", file=sys.stderr)
@@ -196,12 +196,10 @@ def _convergence(bpy, args, client):
     print(f"{'strategy':16s} {'status':15s} {'slope [95 %]':>20s} {'efficiency [95 %]':>27s}"
           + "".join(f" {'t(' + format(100 * e, 'g') + '%) s':>24s}" for e in TARGETS))
     for row in rows:
-        slope = "" if row["slope"] is None else f"{row['slope']:+.2f} [{row['slope_low']:+.2f}, {row['slope_high']:+.2f}]"
-        times = "".join(f" {_range(row[f'seconds_to_{e:g}'], row[f'seconds_to_{e:g}_low'], row[f'seconds_to_{e:g}_high']):>24s}"
-                        for e in TARGETS)
+        times = "".join(f" {interval(row, f'seconds_to_{e:g}', '.2g'):>24s}" for e in TARGETS)
         mark = "  <- recommended" if row["recommended"] else ""
-        print(f"{row['strategy']:16s} {row['status']:15s} {slope:>20s} "
-              f"{_range(row['efficiency'], row['efficiency_low'], row['efficiency_high']):>27s}{times}{mark}")
+        print(f"{row['strategy']:16s} {row['status']:15s} {interval(row, 'slope', '+.2f'):>20s} "
+              f"{interval(row, 'efficiency', '.2g'):>27s}{times}{mark}")
     for row in rows:
         if row["reason"]:
             print(f"{row['strategy']}: {row['status']}: {row['reason']}")
@@ -209,11 +207,6 @@ def _convergence(bpy, args, client):
     for path in paths:
         print(f"wrote {path}")
     return 0
-
-
-def _range(value, low, high):
-    """'value [low, high]', or '-' for a value that is not known (a pre-asymptotic forecast)."""
-    return "-" if value is None else f"{value:.3g} [{low:.2g}, {high:.2g}]"
 
 
 def _summary(record):

@@ -29,21 +29,27 @@ regime being tested.) The fit's goodness, chi^2 = sum of squared normalised resi
 freedom), must also stay below its 99 % quantile: an error curve that jumps (a rare bright path arriving
 in one replicate) is not falling like N^-1/2 even if its average slope is.
 
-**Asymptotic regime.** A strategy is *asymptotic* from the first point of the longest run of at least
-``MIN_POINTS`` consecutive points ending at the largest N whose fit is consistent: plain Monte Carlo
-with slope -1/2 inside the interval, RQMC with -1/2 or steeper (the interval reaches -1/2 or below),
-and an acceptable chi^2. Otherwise it is *pre-asymptotic*: it gets no forecast and the summary says why
-(the slope and its interval, the heavy-tail indicators). When no replicate reaches a rare path, no
-statistic can see it: the indicators say only what the samples show.
+**Asymptotic regime.** A point is *reliable* when no heavy-tail indicator is beyond its limit
+(``MAX_PEAK_SHARE``, ``MAX_VARIANCE_REL_ERROR``). A strategy is *asymptotic* from the first point of
+the longest run of at least ``MIN_POINTS`` consecutive reliable points ending at the largest N whose
+fit is consistent: plain Monte Carlo with slope -1/2 inside the interval and an acceptable chi^2; RQMC
+with -1/2 or steeper (the interval reaches -1/2 or below; its error jumps from one N to the next more
+than a normal spread allows, so the chi^2 does not apply). Otherwise it is *pre-asymptotic*: it gets
+no forecast and the summary says why (the slope and its interval, the scatter, the heavy-tail
+indicators, the N where the self-reported error is outside the measured interval). When no replicate
+reaches a rare path, no statistic can see it: the indicators say only what the samples show. With
+95 % intervals a smooth strategy is flagged about one time in twenty. A strategy whose replicates all
+read the same non-zero value has *zero variance* (and is recommended); all zeros is *no signal*.
 
 **Forecasts and efficiency** (asymptotic strategies only). Plain Monte Carlo: m^2 N = C^2 is constant,
 pooled over the regime's n points as C_hat^2 = mean(m_i^2 N_i), n (R - 1) C_hat^2 / C^2 being
-chi-square with n (R - 1) degrees of freedom; the time to a relative error e is t_e = c C^2 / e^2, with c the seconds per sample of the
-largest N, and its range is the chi-square interval of C^2. Efficiency 1 / (m^2 t) = 1 / (C^2 c), with
-the same interval. RQMC: the fitted line ln m = a + b (ln N - mean ln N) gives ln N_e, and its range is
-the delta-method 95 % interval from the fit's errors (a, b uncorrelated once centred); efficiency is
-that of the largest N (it grows with N), with the chi-square interval of its m^2. Pre-asymptotic
-strategies get the efficiency of their largest N with the interval, for information only.
+chi-square with n (R - 1) degrees of freedom; the time to a relative error e is t_e = c C^2 / e^2, with
+c the seconds per sample of the largest N, and its range is the chi-square interval of C^2. Efficiency
+1 / (m^2 t) = 1 / (C^2 c) (1/s), with the same interval. RQMC: the fitted line
+ln m = a + b (ln N - mean ln N) gives ln N_e, and its range is the delta-method 95 % interval from the
+fit's errors (a, b uncorrelated once centred); efficiency is that of the largest N (it grows with N),
+with the chi-square interval of its m^2. Pre-asymptotic strategies get the efficiency of their largest
+N with the interval, for information only. Wall times are medians over the replicates.
 
 **Recommendation.** The most efficient asymptotic strategy is recommended if its efficiency interval
 does not overlap any other asymptotic strategy's; otherwise the report says "no clear winner" and names
@@ -487,6 +493,13 @@ def recommendation(rows):
     best = max(candidates, key=lambda r: r["efficiency"])
     tied = [best] + [r for r in candidates if r is not best and r["efficiency_high"] >= best["efficiency_low"]]
     return "no clear winner: " + ", ".join(r["strategy"] for r in tied) + " (efficiency intervals overlap)"
+
+
+def interval(row, key, spec=".3g"):
+    """A row's ``key`` with its 95 % range as text, "value [low, high]" (``spec`` the number format),
+    or "-" where it is unknown (a pre-asymptotic strategy's forecast)."""
+    value, low, high = row[key], row[f"{key}_low"], row[f"{key}_high"]
+    return "-" if value is None else f"{value:{spec}} [{low:{spec}}, {high:{spec}}]"
 
 
 # --- files ------------------------------------------------------------------------------------------

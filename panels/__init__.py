@@ -6,6 +6,7 @@ import json
 
 import bpy
 
+from ..engine.convergence import TARGETS, interval, recommendation
 from . import overlay
 
 
@@ -116,18 +117,14 @@ def convergence_summary(rows):
     """Lines of the convergence table: per strategy its status and slope, efficiency and predicted
     times to 1 % / 0.1 % / 0.01 % with their 95 % ranges (asymptotic strategies), or why it is
     pre-asymptotic; then the verdict (:func:`etendue.engine.convergence.recommendation`)."""
-    from ..engine.convergence import TARGETS, recommendation
-
     lines = ["strategy: slope, efficiency 1/(σ²t), time to 1 % / 0.1 % / 0.01 % (95 % ranges)"]
     for row in rows:
         mark = " ← recommended" if row["recommended"] else ""
-        slope = "" if row["slope"] is None else f", slope {row['slope']:+.2f} [{row['slope_low']:+.2f}, {row['slope_high']:+.2f}]"
+        slope = "" if row["slope"] is None else f", slope {interval(row, 'slope', '+.2f')}"
         lines.append(f"{row['strategy']}: {row['status']}{slope}{mark}")
         if row["status"] == "asymptotic":
-            times = " / ".join(f"{row[f'seconds_to_{e:g}']:.3g} [{row[f'seconds_to_{e:g}_low']:.2g}, "
-                               f"{row[f'seconds_to_{e:g}_high']:.2g}]" for e in TARGETS)
-            lines.append(f"    efficiency {row['efficiency']:.3g} [{row['efficiency_low']:.2g}, "
-                         f"{row['efficiency_high']:.2g}], {times} s")
+            times = " / ".join(interval(row, f"seconds_to_{e:g}", ".2g") for e in TARGETS)
+            lines.append(f"    efficiency {interval(row, 'efficiency', '.2g')}, {times} s")
         lines.extend(f"    {reason}" for reason in row["reason"].split("; ") if reason)
     lines.append(recommendation(rows))
     return lines
