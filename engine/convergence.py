@@ -570,8 +570,12 @@ def _plot(pts, rows, path):
         for axis, x in ((by_samples, n), (by_time, t)):
             axis.errorbar(x, m, yerr=bars, color=colour, marker="o", ms=4, capsize=2, lw=1.2)
             axis.plot(x, reported, color=colour, marker="x", ls=":", lw=1, alpha=0.8)
-        if row["asymptotic_from"] is not None:
-            k = next(j for j, p in enumerate(mine) if p.samples == row["asymptotic_from"])
+        # The guide starts at the asymptotic regime's first point, or else at the first reliable one:
+        # a pre-asymptotic curve is seen leaving it.
+        first = [j for j, p in enumerate(mine) if p.samples == row["asymptotic_from"]] or \
+            [j for j, p in enumerate(mine) if p.reliable]
+        if first:
+            k = first[0]
             guide = m[k] * np.sqrt(n[k] / n[k:])
             by_samples.plot(n[k:], guide, color=colour, ls="--", lw=0.8, alpha=0.7)
             # time grows ~ linearly with N, so the same guide against time is m_k sqrt(t_k / t)
