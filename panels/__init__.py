@@ -6,6 +6,7 @@ import json
 
 import bpy
 
+from ..engine.convergence import TARGETS, interval, recommendation
 from ..engine.readings import describe
 from . import overlay
 
@@ -124,12 +125,19 @@ def _error(value):
 
 
 def convergence_summary(rows):
-    """Lines of the convergence table: efficiency and predicted times per strategy, the recommendation."""
-    lines = ["strategy: efficiency 1/(σ²t), time to 1 % / 0.1 % / 0.01 %"]
+    """Lines of the convergence table: per strategy its status and slope, efficiency and predicted
+    times to 1 % / 0.1 % / 0.01 % with their 95 % ranges (asymptotic strategies), or why it is
+    pre-asymptotic; then the verdict (:func:`etendue.engine.convergence.recommendation`)."""
+    lines = ["strategy: slope, efficiency 1/(σ²t), time to 1 % / 0.1 % / 0.01 % (95 % ranges)"]
     for row in rows:
         mark = " ← recommended" if row["recommended"] else ""
-        lines.append(f"{row['strategy']}: {row['efficiency']:.3g}, {row['seconds_to_0.01']:.3g} / "
-                     f"{row['seconds_to_0.001']:.3g} / {row['seconds_to_0.0001']:.3g} s{mark}")
+        slope = "" if row["slope"] is None else f", slope {interval(row, 'slope', '+.2f')}"
+        lines.append(f"{row['strategy']}: {row['status']}{slope}{mark}")
+        if row["status"] == "asymptotic":
+            times = " / ".join(interval(row, f"seconds_to_{e:g}", ".2g") for e in TARGETS)
+            lines.append(f"    efficiency {interval(row, 'efficiency', '.2g')}, {times} s")
+        lines.extend(f"    {reason}" for reason in row["reason"].split("; ") if reason)
+    lines.append(recommendation(rows))
     return lines
 
 
