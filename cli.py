@@ -1,9 +1,12 @@
-"""Command line: ``python -m etendue render|convergence SCENE.blend ...`` and ``python -m etendue demo --out DIR``.
+"""Command line: ``python -m etendue render|convergence SCENE.blend ...``, ``python -m etendue demo --out DIR``
+and ``python -m etendue compare A.json B.json``.
 
 ``render`` opens a .blend with Blender as a Python module (PyPI ``bpy``, or Blender's own Python),
 measures its observers and renders its camera, frame by frame, writing ``DIR/readings.json``, the
-camera's float32 EXR (channels R, G, B, A, radiance, rel_error, samples) and each CCD array's power map
-as EXR. ``convergence`` runs every sampling strategy of one observer (plain and quasi-random) and
+camera's float32 EXR (channels R, G, B, A, radiance, rel_error, samples), each CCD array's power map
+as EXR, and each observer's plot (``DIR/<observer>_spectrum.png``, ``DIR/<ccd>_power.png``); with a
+readings.json from an earlier run already in DIR it prints each observer's change (difference,
+combined sigma, z). ``compare`` prints that comparison for two readings.json files (no Blender). ``convergence`` runs every sampling strategy of one observer (plain and quasi-random) and
 writes ``convergence.csv``, ``summary.csv`` and ``convergence.png`` with the efficiency table.
 ``demo`` builds the built-in demo scene, saves it as ``DIR/demo.blend`` and renders it.
 ``--workers N`` runs the observations on a local Dask cluster of N worker processes (127.0.0.1),
@@ -21,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .engine import cluster
+from .engine import cluster, comparison
 
 
 def _arguments(argv):
@@ -34,6 +37,10 @@ def _arguments(argv):
     report.add_argument("--observer", required=True, help="the observer's object name")
     report.add_argument("--out", required=True, type=Path, help="output folder (created if missing)")
     demo = commands.add_parser("demo", help="build the demo scene, save it as DIR/demo.blend and render it")
+    compare = commands.add_parser("compare", help="compare two readings.json: each observer's difference, "
+                                  "combined sigma and z (|z| > 3 flagged)")
+    compare.add_argument("before", type=Path, help="the first readings.json (A)")
+    compare.add_argument("after", type=Path, help="the second readings.json (B)")
     for sub in (render, report, demo):
         where = sub.add_mutually_exclusive_group()
         where.add_argument("--workers", type=int, help="run on a local Dask cluster of N worker processes")
@@ -109,7 +116,8 @@ def _render_frames(bpy, args, scene_name, client):
     from .addon.render import images, render_camera
 
     scene = bpy.context.scene
-    observers, files, failures = [], [], []
+    observers, files, failures, plot_problems = [], [], [], set()
+    previous = comparison.Previous(args.out / "readings.json")  # read before this run replaces it
     frames = _frames(args.frames, scene.frame_current)
     for frame in frames:
         scene.frame_set(frame)
@@ -129,6 +137,11 @@ def _render_frames(bpy, args, scene_name, client):
                 write_exr(args.out / name, {"power": maps[..., 0], "power_error": maps[..., 1]})
                 files.append({"name": m.name, "file": name})
                 record["image"] = name
+            if m.plot is not None:  # drawn by addon.measure.store: DIR/<observer>_spectrum.png or _power.png
+                record["plot"] = f"{m.name}{suffix}_{m.plot.kind}.png"
+                (args.out / record["plot"]).write_bytes(m.plot.png)
+            if m.plot_problem:
+                plot_problems.add(m.plot_problem)
             observers.append(record)
             print(_summary(record))
         if not args.no_camera and scene.camera is not None:
@@ -148,6 +161,10 @@ def _render_frames(bpy, args, scene_name, client):
     document = {"scene": scene_name, "version": __version__, "observers": observers, "images": files}
     (args.out / "readings.json").write_text(json.dumps(document, indent=2))
     print(f"wrote {args.out / 'readings.json'}")
+    for line in previous.report(observers):
+        print(line)
+    for message in plot_problems:
+        print(f"etendue: warning: {message}", file=sys.stderr)
     for message in failures:
         print(f"etendue: error: {message}", file=sys.stderr)
     return 1 if failures else 0
@@ -198,9 +215,20 @@ def _summary(record):
             f"{record['seconds']:.2f} s, {record['status']}")
 
 
+def _compare(args):
+    """Print the comparison of two readings.json files (:mod:`etendue.engine.comparison`)."""
+    labels = (str(args.before), str(args.after))
+    for line in comparison.report(comparison.compare(comparison.load(args.before), comparison.load(args.after),
+                                                     labels)):
+        print(line)
+    return 0
+
+
 def main(argv=None):
     args = _arguments(sys.argv[1:] if argv is None else argv)
     try:
+        if args.command == "compare":
+            return _compare(args)
         for name in ("samples", "pixel_samples", "workers", "batch"):
             value = getattr(args, name, None)
             if value is not None and value < 1:

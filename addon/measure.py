@@ -8,30 +8,51 @@ Three steps, so that the slow one can run off Blender's main thread:
 2. :meth:`Job.run` (any thread, engine only, no bpy): observe, with progress and a cancel token, in
    this process or on a Dask cluster (a ``distributed.Client``, :mod:`etendue.engine.cluster`);
 3. :func:`store` (main thread): keep the reading on the original object (``observer.reading``, JSON,
-   saved in the .blend). A failed run leaves the previous reading untouched; a cancelled run stores
-   what it had, marked ``partial``.
+   saved in the .blend), add it to the object's short history (``observer.history``: the last
+   HISTORY readings' totals with their settings, seed, samples and time, for comparing runs) and draw
+   its plot (:mod:`etendue.engine.plots`) as a packed image. A failed run leaves the previous reading
+   untouched; a cancelled run stores what it had, marked ``partial``.
 
 :func:`measure` chains them in the foreground (the command line, background mode, tests).
 """
 
 import json
+import tempfile
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
 
 import bpy
 import numpy as np
 
 from .. import engine
+from ..engine import plots
 from .observers import band, engine_observer, response
 from .translate import translate
 
 
+HISTORY = 5  # readings kept per object for comparing runs
+_OUTPUTS = ("name", "reading", "convergence", "history")  # observer properties that are not settings
+
+
 @dataclass
 class Measurement:
-    """One observer's outcome: the reading's record, or the error that prevented it."""
+    """One observer's outcome: the reading's record, or the error that prevented it; once stored, its
+    plot (:class:`Plot`), or why there is none."""
 
     name: str
     record: dict = None
     error: str = None
+    plot: "Plot" = None
+    plot_problem: str = None
+
+
+@dataclass(frozen=True)
+class Plot:
+    """A reading's plot: ``kind`` "spectrum" (fibre, pixel) or "power" (CCD map), and the PNG bytes."""
+
+    kind: str
+    png: bytes
 
 
 @dataclass
@@ -45,6 +66,7 @@ class Job:
     time_limit: float
     target_error: float
     warnings: list = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
 
     def run(self, progress=None, cancel=None, client=None):
         """Observe (on ``client``'s cluster if given); returns a Measurement (the error text if the
@@ -82,31 +104,120 @@ def prepare(depsgraph, names=None):
             failed.append(Measurement(name, error=f"{name}: {error}"))
             continue
         jobs.append(Job(name, obj.original.name, session, observer_settings.samples,
-                        observer_settings.time_limit, observer_settings.target_error, list(translation.warnings)))
+                        observer_settings.time_limit, observer_settings.target_error, list(translation.warnings),
+                        run_settings(observer_settings, depsgraph.scene)))
     if wanted is not None:
         found = {j.name for j in jobs} | {m.name for m in failed}
         failed.extend(Measurement(n, error=f"{n}: no such observer in the scene") for n in sorted(wanted - found))
     return jobs, failed
 
 
+def run_settings(observer_settings, scene):
+    """What a run was asked to do: the observer's settings (floats to Blender's single precision, 7
+    digits) and the scene's seed, depth, rays per task and frame."""
+    settings = {}
+    for prop in observer_settings.bl_rna.properties:
+        if prop.identifier in _OUTPUTS or prop.type not in ("BOOLEAN", "INT", "FLOAT", "STRING", "ENUM"):
+            continue
+        value = getattr(observer_settings, prop.identifier)
+        settings[prop.identifier] = float(f"{value:.7g}") if prop.type == "FLOAT" else value
+    scene_settings = scene.etendue
+    settings.update(seed=scene_settings.seed, max_depth=scene_settings.max_depth, batch=scene_settings.batch,
+                    frame=scene.frame_current)
+    return settings
+
+
 def store(job, measurement):
-    """Keep a successful reading on the job's object (a failed one changes nothing).
+    """Keep a successful reading on the job's object (a failed one changes nothing), add it to the
+    object's history and draw its plot.
 
     A CCD array's power map goes to a float image datablock named "<object> power" (R: power in W per
     pixel, G: its standard error; displayed the right way up); the stored JSON, and the Measurement,
-    then hold its total and the image's name.
+    then hold its total, the image's name and the pixel size (``pixel_size_m``, width and height).
     """
     record = measurement.record
     if record is None:
         return
+    maps = None
     if np.ndim(record["power_W"]) == 2:
-        power_map(job.object_name, np.asarray(record["power_W"]), np.asarray(record["power_error_W"]))
-        record = dict(record, image=f"{job.object_name} power", power_W=float(np.sum(record["power_W"])),
-                      power_error_W=float(np.sqrt(np.sum(np.square(record["power_error_W"])))),
+        maps = np.asarray(record["power_W"]), np.asarray(record["power_error_W"])
+        power_map(job.object_name, *maps)
+        observer = job.session.observer
+        record = dict(record, image=f"{job.object_name} power", power_W=float(np.sum(maps[0])),
+                      power_error_W=float(np.sqrt(np.sum(np.square(maps[1])))),
                       radiance_W_m2_sr=None, radiance_error_W_m2_sr=None,
-                      spectral_power_W_nm=None, spectral_power_error_W_nm=None)
-    bpy.data.objects[job.object_name].etendue.observer.reading = json.dumps(record)
+                      spectral_power_W_nm=None, spectral_power_error_W_nm=None,
+                      pixel_size_m=[observer.pixel_width, observer.pixel_height])
+    settings = bpy.data.objects[job.object_name].etendue.observer
+    settings.reading = json.dumps(record)
+    settings.history = json.dumps(remember(history(settings), record, job.settings))
     measurement.record = record
+    try:
+        measurement.plot = reading_plot(job.object_name, record, maps, settings.map_scale.lower())
+    except plots.PlotsUnavailable as error:
+        measurement.plot_problem = str(error)
+
+
+def history(settings):
+    """The object's stored history: a list of entries, oldest first (:func:`remember`)."""
+    return json.loads(settings.history) if settings.history else []
+
+
+def remember(entries, record, run_settings):
+    """``entries`` with ``record`` added and only the last HISTORY kept. An entry holds the record's
+    scalars (totals, errors, status, seed, samples, seconds, units; and its band), the run's settings
+    (:func:`run_settings`) and the time it was stored (UTC, ISO 8601)."""
+    entry = {k: v for k, v in record.items() if k == "band_nm" or not isinstance(v, (list, dict))}
+    entry.update(time=datetime.now(timezone.utc).isoformat(timespec="seconds"), settings=dict(run_settings))
+    return [*entries, entry][-HISTORY:]
+
+
+def reading_plot(object_name, record, maps=None, scale="auto"):
+    """Draw a stored record's plot (the spectrum; for a CCD, ``maps`` = (power, error) on the colour
+    ``scale``) into the packed image "<object> spectrum" or "<object> power map"; returns the
+    :class:`Plot`. PlotsUnavailable without matplotlib."""
+    if maps is None:
+        kind, figure = "spectrum", plots.spectrum_figure(record)
+    else:
+        kind, figure = "power", plots.power_map_figure(record, *maps, record["pixel_size_m"], scale)
+    plot = Plot(kind, plots.png(figure))
+    packed_image(plot_image_name(object_name, kind), plot.png)
+    return plot
+
+
+def plot_image_name(object_name, kind):
+    """The image datablock of an object's plot: kind "spectrum", "power" (the map) or "convergence"."""
+    return f"{object_name} {'power map' if kind == 'power' else kind}"
+
+
+def replot_power_map(obj):
+    """Redraw a CCD's power-map plot from its stored reading and float image (after a change of
+    ``map_scale``); nothing if it has none."""
+    record = json.loads(obj.etendue.observer.reading or "{}")
+    image = bpy.data.images.get(record.get("image") or "")
+    if image is None or "pixel_size_m" not in record:
+        return None
+    nx, ny = image.size
+    rgba = np.empty(nx * ny * 4, dtype=np.float32)
+    image.pixels.foreach_get(rgba)
+    maps = rgba.reshape(ny, nx, 4)[::-1].astype(np.float64)  # back to row 0 at the top
+    return reading_plot(obj.name, record, (maps[..., 0], maps[..., 1]), obj.etendue.observer.map_scale.lower())
+
+
+def packed_image(name, png):
+    """The image datablock ``name`` holding the PNG bytes ``png``, packed into the .blend; it replaces
+    an older one of that name everywhere that showed it (an Image Editor shows the new plot)."""
+    old = bpy.data.images.get(name)
+    with tempfile.TemporaryDirectory(prefix="etendue-plot-") as folder:
+        path = Path(folder) / "plot.png"
+        path.write_bytes(png)
+        image = bpy.data.images.load(str(path))
+        image.pack()  # kept in the .blend, independent of the temporary folder
+    if old is not None:
+        old.user_remap(image)
+        bpy.data.images.remove(old)
+    image.name = name
+    return image
 
 
 def power_map(object_name, power, error):
@@ -163,10 +274,5 @@ def convergence_report(depsgraph, name, out_dir, client=None):
     rows = convergence.table(all_runs)
     paths = convergence.write(all_runs, rows, out_dir)
     bpy.data.objects[job.object_name].etendue.observer.convergence = json.dumps(rows)
-    image_name = f"{job.object_name} convergence"
-    if image_name in bpy.data.images:
-        bpy.data.images.remove(bpy.data.images[image_name])
-    image = bpy.data.images.load(str(paths[2]))
-    image.name = image_name
-    image.pack()  # kept in the .blend, independent of the temporary folder
+    packed_image(plot_image_name(job.object_name, "convergence"), paths[2].read_bytes())
     return rows, paths

@@ -3,7 +3,7 @@
 Lengths are in scene units (Blender units; the engine multiplies them by ``unit_settings.scale_length``
 to get metres), angles are stored in radians and shown in degrees (``subtype='ANGLE'``), wavelengths in
 nm. A reading measured by the Measure operator is kept on its object as JSON (``observer.reading``), so
-it is saved in the .blend.
+it is saved in the .blend, with the last few readings' totals and settings (``observer.history``).
 """
 
 import bpy
@@ -11,6 +11,8 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, P
                        StringProperty)
 
 from ..engine.optical_data import GLASSES, METALS
+from ..engine.plots import PlotsUnavailable
+from .measure import replot_power_map
 
 OBSERVER_KINDS = [
     ("NONE", "None", "Not an observer"),
@@ -26,6 +28,13 @@ SAMPLING = [
     ("UNIFORM", "Uniform hemisphere", "Uniform directions over the hemisphere (pixels, CCD arrays)"),
     ("TARGETED", "Targeted", "Aim at the emitters (projection method) mixed with the observer's own sampling"),
 ]
+
+
+def _replot_power_map(settings, context):
+    try:
+        replot_power_map(settings.id_data)
+    except PlotsUnavailable as error:  # an update callback cannot report to the UI: the console says it
+        print(f"Étendue: {error}")
 
 
 class EtendueObserverSettings(bpy.types.PropertyGroup):
@@ -60,7 +69,14 @@ class EtendueObserverSettings(bpy.types.PropertyGroup):
     response: StringProperty(name="Response", description="Spectral response (filter x quantum efficiency) "
                              "as 'nm:value' pairs separated by commas, 0 outside the table; empty: 1",
                              default="")
+    map_scale: EnumProperty(name="Map scale", description="Colour scale of a CCD's power-map plot",
+                            default="AUTO", update=_replot_power_map, items=[
+                                ("AUTO", "Automatic", "Logarithmic when the lit pixels span more than 100x"),
+                                ("LINEAR", "Linear", "Linear from 0"),
+                                ("LOG", "Logarithmic", "Logarithmic over the pixels with power (others grey)")])
     reading: StringProperty(name="Reading", description="The last reading (JSON)", default="")
+    history: StringProperty(name="History", description="The last few readings' totals with their settings, "
+                            "seed, samples and time (JSON list, oldest first)", default="")
     convergence: StringProperty(name="Convergence", description="The last convergence table (JSON)", default="")
 
 

@@ -4,7 +4,8 @@ Measure runs in the foreground under ``blender --background`` and bpy-as-module 
 on a worker thread with a progress line and Esc in the interactive UI (the engine part only: readings
 are stored on the main thread). With a Dask scheduler in the preferences (and online access allowed) it
 observes on that cluster (:mod:`etendue.addon.preferences`). Export writes the active observer's reading
-as JSON and CSV.
+as JSON and CSV. Show Plot opens one of the object's plots (spectrum, power map, convergence) in an
+Image Editor.
 """
 
 import json
@@ -13,7 +14,7 @@ import threading
 from pathlib import Path
 
 import bpy
-from bpy.props import EnumProperty
+from bpy.props import EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from .. import engine
@@ -127,6 +128,8 @@ class ETENDUE_OT_measure(bpy.types.Operator):
         failed = [m.error for m in results if m.error]
         for message in failed + ([failure] if failure else []):
             self.report({"ERROR"}, message)
+        for problem in sorted({m.plot_problem for m in results if m.plot_problem}):
+            self.report({"WARNING"}, problem)
         if not results and failure:
             return {"CANCELLED"}
         if not results:
@@ -183,7 +186,52 @@ class ETENDUE_OT_convergence(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (ETENDUE_OT_add_observer, ETENDUE_OT_measure, ETENDUE_OT_export_reading, ETENDUE_OT_convergence)
+class ETENDUE_OT_show_plot(bpy.types.Operator):
+    """Show an observer's plot in an Image Editor (an open one, else a new window)"""
+
+    bl_idname = "etendue.show_plot"
+    bl_label = "Show Plot"
+
+    image: StringProperty(name="Image", description="The plot's image datablock")
+
+    def execute(self, context):
+        image = bpy.data.images.get(self.image)
+        if image is None:
+            self.report({"ERROR"}, f"no image {self.image!r}: measure the observer first")
+            return {"CANCELLED"}
+        area = _image_editor(context)
+        if area is None:
+            self.report({"ERROR"}, f"no window to open an Image Editor in; the plot is the image '{image.name}'")
+            return {"CANCELLED"}
+        area.spaces.active.image = image
+        return {"FINISHED"}
+
+
+def _image_editor(context):
+    """An Image Editor area: the first open one in any window, else one in a new window (None if no
+    window can be opened, as without Blender's UI)."""
+    windows = context.window_manager.windows
+    for window in windows:
+        for area in window.screen.areas:
+            if area.type == "IMAGE_EDITOR":
+                return area
+    if context.window is None:
+        return None
+    before = {window.as_pointer() for window in windows}
+    try:
+        bpy.ops.screen.userpref_show("INVOKE_DEFAULT")  # a new window of one area, which becomes the editor
+    except RuntimeError:
+        return None
+    new = [window for window in windows if window.as_pointer() not in before]
+    if not new:
+        return None
+    area = new[0].screen.areas[0]
+    area.type = "IMAGE_EDITOR"
+    return area
+
+
+CLASSES = (ETENDUE_OT_add_observer, ETENDUE_OT_measure, ETENDUE_OT_export_reading, ETENDUE_OT_convergence,
+           ETENDUE_OT_show_plot)
 
 
 def register():

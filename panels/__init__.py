@@ -6,6 +6,9 @@ import json
 
 import bpy
 
+from ..addon.measure import history, plot_image_name
+from ..engine import comparison
+from ..engine.plots import plus_minus
 from . import overlay
 
 
@@ -32,19 +35,23 @@ class ETENDUE_PT_observer(bpy.types.Panel):
         _props(layout, settings, "sampling", "samples", "quasi_random", "target_error", "time_limit")
         _props(layout.row(), settings, "band_min", "band_max")
         _props(layout, settings, "bins", "photons", "response")
+        if settings.kind == "CCD":
+            _props(layout, settings, "map_scale")
         row = layout.row()
         row.operator("etendue.measure")
         row.operator("etendue.export_reading")
+        name = context.object.name
         if settings.reading:
             for line in reading_summary(json.loads(settings.reading)):
                 layout.label(text=line)
+            _plot_button(layout, name, "power" if settings.kind == "CCD" else "spectrum")
+        for line in history_summary(history(settings)):
+            layout.label(text=line)
         layout.operator("etendue.convergence")
         if settings.convergence:
             for line in convergence_summary(json.loads(settings.convergence)):
                 layout.label(text=line)
-            image = bpy.data.images.get(f"{context.object.name} convergence")
-            if image is not None:
-                layout.label(text=f"plot: image '{image.name}' (open it in the Image Editor)")
+            _plot_button(layout, name, "convergence")
 
 
 class ETENDUE_PT_render(bpy.types.Panel):
@@ -102,13 +109,40 @@ def reading_summary(record):
     """Short lines for a stored reading: power +/- error, radiance, étendue, samples, time, sampling."""
     lines = []
     if isinstance(record.get("power_W"), float):
-        lines.append(f"P = {record['power_W']:.5g} ± {record['power_error_W']:.2g} {record.get('units', 'W')}")
+        lines.append(f"P = {plus_minus(record['power_W'], record.get('power_error_W'), record.get('units', 'W'))}")
     if isinstance(record.get("radiance_W_m2_sr"), float):
-        lines.append(f"L = {record['radiance_W_m2_sr']:.5g} ± {record['radiance_error_W_m2_sr']:.2g} W/m²/sr")
+        lines.append(f"L = {plus_minus(record['radiance_W_m2_sr'], record.get('radiance_error_W_m2_sr'), 'W/m²/sr')}")
     lines.append(f"G = {record['etendue_m2_sr']:.4g} m² sr, {record['samples']} samples, {record['seconds']:.2f} s")
     lines.append(f"sampling {record['sampling']}, {record['status']}")
     if record.get("image"):
         lines.append(f"power map: image '{record['image']}'")
+    return lines
+
+
+def _plot_button(layout, object_name, kind):
+    """A button opening the object's plot ``kind`` in an Image Editor, if the plot exists."""
+    image = plot_image_name(object_name, kind)
+    if image in bpy.data.images:
+        text = {"spectrum": "Spectrum Plot", "power": "Power Map Plot", "convergence": "Convergence Plot"}[kind]
+        layout.operator("etendue.show_plot", text=text, icon="IMAGE_DATA").image = image
+
+
+def history_summary(entries):
+    """Lines comparing the last reading with the one before it (:mod:`etendue.engine.comparison`:
+    totals, difference +/- combined sigma, z, flagged beyond 3 sigma; the settings that changed) and
+    the kept readings' totals, newest first."""
+    if len(entries) < 2:
+        return []
+    before, last = entries[-2], entries[-1]
+    lines = [f"Last vs previous reading ({before.get('time', '?')}):"]
+    lines += comparison.difference(before, last, ("the previous", "the last")).parts()
+    changes = comparison.changed_settings(before.get("settings", {}), last.get("settings", {}))
+    lines += [f"changed {change}" for change in changes] or ["no setting changed"]
+    lines.append(f"History (last {len(entries)}):")
+    for entry in reversed(entries):
+        quantity, value, error, units = comparison.band_total(entry)
+        lines.append(f"{entry.get('time', '?')}: seed {entry.get('seed')}, {entry.get('samples')} samples, "
+                     f"{quantity} = {plus_minus(value, error, units)}, {entry.get('status')}")
     return lines
 
 

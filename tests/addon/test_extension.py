@@ -248,6 +248,18 @@ def test_convergence_button_keeps_table_and_plot(blank, emission_material):
     assert any("recommended" in line for line in convergence_summary(rows))
 
 
+class _OperatorProperties:
+    """Records the properties a panel sets on an operator button, which must be the operator's."""
+
+    def __init__(self, rna, log):
+        object.__setattr__(self, "rna", rna)
+        object.__setattr__(self, "log", log)
+
+    def __setattr__(self, name, value):
+        assert name in self.rna.properties, f"{self.rna.identifier} has no property {name!r}"
+        self.log.append((name, value))
+
+
 class _Layout:
     """Records what a panel draws (bpy-as-module has no UI to draw into)."""
 
@@ -261,10 +273,11 @@ class _Layout:
     def row(self):
         return self
 
-    def operator(self, idname, text=None):
+    def operator(self, idname, text=None, icon="NONE"):
         module, name = idname.split(".")
         assert name in dir(getattr(bpy.ops, module)), idname
         self.log.append(idname)
+        return _OperatorProperties(getattr(getattr(bpy.ops, module), name).get_rna_type(), self.log)
 
     def label(self, text=""):
         self.log.append(text)
