@@ -32,7 +32,7 @@ from .translate import translate
 
 
 HISTORY = 5  # readings kept per object for comparing runs
-_OUTPUTS = ("name", "reading", "convergence", "history")  # observer properties that are not settings
+_NOT_SETTINGS = ("name", "reading", "convergence", "history", "map_scale")  # outputs and display options
 
 
 @dataclass
@@ -117,7 +117,7 @@ def run_settings(observer_settings, scene):
     digits) and the scene's seed, depth, rays per task and frame."""
     settings = {}
     for prop in observer_settings.bl_rna.properties:
-        if prop.identifier in _OUTPUTS or prop.type not in ("BOOLEAN", "INT", "FLOAT", "STRING", "ENUM"):
+        if prop.identifier in _NOT_SETTINGS or prop.type not in ("BOOLEAN", "INT", "FLOAT", "STRING", "ENUM"):
             continue
         value = getattr(observer_settings, prop.identifier)
         settings[prop.identifier] = float(f"{value:.7g}") if prop.type == "FLOAT" else value
@@ -163,12 +163,12 @@ def history(settings):
     return json.loads(settings.history) if settings.history else []
 
 
-def remember(entries, record, run_settings):
+def remember(entries, record, settings):
     """``entries`` with ``record`` added and only the last HISTORY kept. An entry holds the record's
-    scalars (totals, errors, status, seed, samples, seconds, units; and its band), the run's settings
-    (:func:`run_settings`) and the time it was stored (UTC, ISO 8601)."""
+    scalars (totals, errors, status, seed, samples, seconds, units; and its band), the run's
+    ``settings`` (:func:`run_settings`) and the time it was stored (UTC, ISO 8601)."""
     entry = {k: v for k, v in record.items() if k == "band_nm" or not isinstance(v, (list, dict))}
-    entry.update(time=datetime.now(timezone.utc).isoformat(timespec="seconds"), settings=dict(run_settings))
+    entry.update(time=datetime.now(timezone.utc).isoformat(timespec="seconds"), settings=dict(settings))
     return [*entries, entry][-HISTORY:]
 
 

@@ -47,7 +47,7 @@ def png(figure, dpi=100):
     return buffer.getvalue()
 
 
-def values(sequence):
+def _floats(sequence):
     """A float64 array of a record's numbers, ``None`` (unknown) as NaN; None for a missing entry."""
     return None if sequence is None else np.array(sequence, dtype=np.float64)
 
@@ -61,7 +61,7 @@ def plus_minus(value, error, units):
     return f"{value:.5g} ± {error:.2g} {units}"
 
 
-def provenance(record):
+def _provenance(record):
     """Corner lines: status (and what stopped the run), samples (of those requested), error trust."""
     status = record.get("status", "unknown")
     stopped = record.get("stopped_by")
@@ -77,7 +77,7 @@ def provenance(record):
 def _corner(axes, record):
     """The provenance lines above the top right corner of ``axes`` (red unless complete and trusted)."""
     complete = record.get("status") == "complete" and record.get("error_trusted") is not False
-    axes.set_title("\n".join(provenance(record)), loc="right", fontsize=8, color="black" if complete else "firebrick")
+    axes.set_title("\n".join(_provenance(record)), loc="right", fontsize=8, color="black" if complete else "firebrick")
 
 
 def _nothing_to_plot(figure, title, record):
@@ -100,10 +100,10 @@ def spectrum_figure(record):
     units = record.get("units", "W")
     title = record.get("name", "?") + (f" ({record['kind']})" if record.get("kind") else "")
     figure = _figure(figsize=(7.0, 4.2))
-    spectrum = values(record.get("spectral_power_W_nm"))
+    spectrum = _floats(record.get("spectral_power_W_nm"))
     if spectrum is None or record.get("status") in ("failed", "not run"):
         return _nothing_to_plot(figure, title, record)
-    error = values(record.get("spectral_power_error_W_nm"))
+    error = _floats(record.get("spectral_power_error_W_nm"))
     if error is None:
         error = np.full_like(spectrum, np.nan)
     low, high = record["band_nm"]

@@ -1,6 +1,8 @@
-"""The extension in Blender (bpy as a module): registration, properties, observers as objects, Measure."""
+"""The extension in Blender (bpy as a module): registration, properties, observers as objects, Measure,
+the readings' plots and history."""
 
 import json
+import math
 
 import bpy
 import numpy as np
@@ -114,6 +116,22 @@ def test_cancelled_measurement_keeps_partial_reading(blank, emission_material):
     assert 100_000 <= record["samples"] < 10**9 and record["power_W"] > 0
 
 
+def _half_plane_ccd(scene, emission_material, samples):
+    """A 4 x 4 CCD (20 mm square, 1 bin) at the origin, 0.1 mm above the edge of a plane of Emission
+    strength 400 covering y > 0."""
+    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(0.0, 5.0, -1e-4))
+    bpy.context.object.scale = (10.0, 10.0, 1.0)
+    bpy.context.object.data.materials.append(emission_material(400.0))
+    scene.cursor.location = (0.0, 0.0, 0.0)
+    bpy.ops.etendue.add_observer(kind="CCD")
+    ccd = bpy.context.object
+    settings = ccd.etendue.observer
+    settings.width = settings.height = 0.02
+    settings.pixels_x = settings.pixels_y = 4
+    settings.samples, settings.bins = samples, 1
+    return ccd
+
+
 def test_ccd_power_map_goes_to_an_image_the_right_way_up(blank, emission_material):
     """A CCD 0.1 mm above the edge of an emitting half-plane (y > 0): its top rows are lit.
 
@@ -121,16 +139,7 @@ def test_ccd_power_map_goes_to_an_image_the_right_way_up(blank, emission_materia
     over y < 0 almost none. The map lands in the image "CCD power" (R = power) with Blender's rows
     bottom to top, so the image's top rows (last in Blender's order) must hold the bright pixels.
     """
-    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(0.0, 5.0, -1e-4))
-    bpy.context.object.scale = (10.0, 10.0, 1.0)
-    bpy.context.object.data.materials.append(emission_material(400.0))
-    blank.cursor.location = (0.0, 0.0, 0.0)
-    bpy.ops.etendue.add_observer(kind="CCD")
-    ccd = bpy.context.object
-    settings = ccd.etendue.observer
-    settings.width = settings.height = 0.02
-    settings.pixels_x = settings.pixels_y = 4
-    settings.samples, settings.bins = 2000, 1
+    settings = _half_plane_ccd(blank, emission_material, samples=2000).etendue.observer
     assert bpy.ops.etendue.measure() == {"FINISHED"}
     record = json.loads(settings.reading)
     image = bpy.data.images[record["image"]]
@@ -329,3 +338,81 @@ def test_rays_per_task_and_quasi_random_reach_the_sessions(blank, emission_mater
     fibre.etendue.observer.target_error = 0.01
     [job], _ = prepare(bpy.context.evaluated_depsgraph_get())
     assert not job.session.quasi_random
+
+
+def test_measure_draws_the_spectrum_and_keeps_a_bounded_history(blank, emission_material):
+    """Measure packs "<object> spectrum" (a PNG of the plot; the Measurement holds the same bytes); the
+    history keeps the last HISTORY readings with their seed, samples, time and settings; the panel's
+    lines compare the last two: d = P_2 - P_1, sigma = sqrt(s_1^2 + s_2^2) and z computed here, and
+    name the settings that changed (seed 0 -> 1, samples 4000 -> 8000)."""
+    from etendue.addon.measure import HISTORY, history, measure
+    from etendue.panels import history_summary
+
+    _emitting_sphere(emission_material(400.0))
+    fibre = _fibre(blank, samples=4000)
+    [first] = measure(bpy.context.evaluated_depsgraph_get())
+    image = bpy.data.images[f"{fibre.name} spectrum"]
+    assert image.packed_file is not None and tuple(image.size) == (700, 420)  # 7 x 4.2 in at 100 dpi
+    assert first.plot.kind == "spectrum" and bytes(image.packed_file.data) == first.plot.png
+    assert history_summary(history(fibre.etendue.observer)) == []  # nothing to compare with yet
+    blank.etendue.seed = 1
+    fibre.etendue.observer.samples = 8000
+    [second] = measure(bpy.context.evaluated_depsgraph_get())
+    entries = history(fibre.etendue.observer)
+    assert [(e["seed"], e["samples"], e["settings"]["samples"]) for e in entries] == [(0, 4000, 4000), (1, 8000, 8000)]
+    assert entries[-1]["power_W"] == second.record["power_W"] and "spectral_power_W_nm" not in entries[-1]
+    a, b = first.record, second.record
+    z = (b["power_W"] - a["power_W"]) / math.hypot(a["power_error_W"], b["power_error_W"])
+    lines = history_summary(entries)
+    assert lines[0] == f"Last vs previous reading ({entries[0]['time']}):"
+    assert lines[3] == f"z = {z:+.2f}" + ("  <-- |z| > 3" if abs(z) > 3 else "")
+    assert "changed samples: 4000 -> 8000" in lines and "changed seed: 0 -> 1" in lines
+    assert lines[-2].startswith(f"{entries[-1]['time']}: seed 1, 8000 samples, P = ")
+    for seed in range(2, 2 + HISTORY):
+        blank.etendue.seed = seed
+        measure(bpy.context.evaluated_depsgraph_get())
+    entries = history(fibre.etendue.observer)
+    assert [e["seed"] for e in entries] == list(range(2, 2 + HISTORY))
+
+
+def test_ccd_power_map_plot_and_its_scale_switch(blank, emission_material):
+    """A 4 x 4 CCD's reading packs "<object> power map" (the plot of its float image "<object> power",
+    pixel size 5 mm in the stored record); switching Map scale to Linear redraws it from the float
+    image, as the plot module draws those maps on a linear scale."""
+    from etendue.addon.measure import replot_power_map
+    from etendue.engine import plots
+
+    ccd = _half_plane_ccd(blank, emission_material, samples=500)
+    settings = ccd.etendue.observer
+    assert bpy.ops.etendue.measure() == {"FINISHED"}
+    record = json.loads(settings.reading)
+    assert record["pixel_size_m"] == pytest.approx([0.005, 0.005])
+    logged = bytes(bpy.data.images[f"{ccd.name} power map"].packed_file.data)
+    settings.map_scale = "LINEAR"  # the update redraws the plot
+    linear = bytes(bpy.data.images[f"{ccd.name} power map"].packed_file.data)
+    rgba = np.asarray(bpy.data.images[record["image"]].pixels[:], dtype=np.float64).reshape(4, 4, 4)[::-1]
+    expected = plots.png(plots.power_map_figure(record, rgba[..., 0], rgba[..., 1], record["pixel_size_m"], "linear"))
+    assert linear == expected != logged
+    assert replot_power_map(bpy.data.objects.new("not a CCD", None)) is None
+
+
+def test_show_plot_opens_the_image_in_an_image_editor(blank, emission_material):
+    """Show Plot puts the plot into an open Image Editor; without an image it names the image it lacks;
+    the panel draws a button for it."""
+    from types import SimpleNamespace
+
+    from etendue.panels import ETENDUE_PT_observer
+
+    _emitting_sphere(emission_material(400.0))
+    fibre = _fibre(blank, samples=4000)
+    bpy.ops.etendue.measure()
+    name = f"{fibre.name} spectrum"
+    area = bpy.context.window.screen.areas[0]
+    area.type = "IMAGE_EDITOR"
+    assert bpy.ops.etendue.show_plot(image=name) == {"FINISHED"}
+    assert area.spaces.active.image.name == name
+    with pytest.raises(RuntimeError, match="no image 'nothing': measure the observer first"):
+        bpy.ops.etendue.show_plot(image="nothing")
+    log = []
+    ETENDUE_PT_observer.draw(SimpleNamespace(layout=_Layout(log)), SimpleNamespace(object=fibre))
+    assert log[log.index("etendue.show_plot") + 1] == ("image", name)

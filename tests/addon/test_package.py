@@ -53,11 +53,16 @@ from bl_ext.user_default.etendue.engine import convergence  # its PNG needs the 
 runs = [convergence.Run("cone", quasi, n, 0.1 * (64 / n) ** 0.5, n * 1e-4) for quasi in (False, True)
         for n in (64, 128, 256)]
 plot = convergence.write(runs, convergence.table(runs), Path(plot_dir))[2]
+from bl_ext.user_default.etendue.engine import plots  # the reading plots: matplotlib's Figure API, no pyplot
+spectrum = Path(plot_dir) / "spectrum.png"
+spectrum.write_bytes(plots.png(plots.spectrum_figure(
+    {"name": "F", "band_nm": [400.0, 500.0], "bins": 2, "spectral_power_W_nm": [1.0, 2.0],
+     "spectral_power_error_W_nm": [0.1, None], "power_W": 150.0, "power_error_W": 5.0, "status": "complete"})))
 import embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numpy
 files = {m.__name__: m.__file__ for m in (embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numpy)}
 print(json.dumps({"install": sorted(result), "module": extension.__name__,
                   "engines": [getattr(e, "bl_idname", "") for e in bpy.types.RenderEngine.__subclasses__()],
-                  "plot": str(plot), "files": files, "numpy": numpy.__version__}))
+                  "plot": str(plot), "spectrum": str(spectrum), "files": files, "numpy": numpy.__version__}))
 extension.unregister()
 '''
 
@@ -172,7 +177,7 @@ def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path):
     only bpy and what Blender ships with it (numpy...; ``-S`` keeps this venv's site-packages out): the
     module is ``bl_ext.user_default.etendue``, the ETENDUE engine is registered, embreex, matplotlib and
     its dependencies are unpacked for this platform and imported from the profile (numpy is Blender's),
-    the convergence report writes its PNG, and a camera inside a sphere of Emission strength 2 renders
+    the convergence report and a spectrum plot write their PNGs, and a camera inside a sphere of Emission strength 2 renders
     radiance 2 everywhere."""
     profile = tmp_path / "profile"
     exr = tmp_path / "inside.exr"
@@ -190,6 +195,7 @@ def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path):
     assert not Path(numpy_file).is_relative_to(profile) and numpy_file.startswith(env["PYTHONPATH"])  # Blender's
     assert all(Path(f).is_relative_to(site_packages) for f in report["files"].values()), report["files"]
     assert Path(report["plot"]).read_bytes().startswith(b"\x89PNG")
+    assert Path(report["spectrum"]).read_bytes().startswith(b"\x89PNG")
     sys.path.insert(0, str(ROOT))
     from etendue.addon.exr import read_exr
 

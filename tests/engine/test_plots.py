@@ -155,9 +155,10 @@ def test_power_map_of_a_real_ccd_is_the_right_way_up():
     full = np.pi * 0.01**2 * 100.0
     figure = plots.power_map_figure({"name": "CCD", "power_W": float(np.sum(reading.power_W)), "power_error_W": 0.0},
                                     reading.power_W, reading.power_error_W, (ccd.pixel_width, ccd.pixel_height))
-    shown = figure.axes[0].images[0].get_array()
-    assert np.all(shown[0] > 0.9 * full) and np.all(shown[1] < 0.1 * full)
-    top, bottom = figure.axes[0].images[0].get_extent()[3], figure.axes[0].images[0].get_extent()[2]
+    image = figure.axes[0].images[0]
+    shown = image.get_array()
+    assert image.origin == "upper" and np.all(shown[0] > 0.9 * full) and np.all(shown[1] < 0.1 * full)
+    bottom, top = image.get_extent()[2:]
     assert top == pytest.approx(10.0) and bottom == pytest.approx(-10.0)
 
 
