@@ -6,8 +6,9 @@ measures its observers and renders its camera, frame by frame, writing ``DIR/rea
 camera's float32 EXR (channels R, G, B, A, radiance, rel_error, samples), each CCD array's power map
 as EXR, and each observer's plot (``DIR/<observer>_spectrum.png``, ``DIR/<ccd>_power.png``); with a
 readings.json from an earlier run already in DIR it prints each observer's change (difference,
-combined sigma, z). ``compare`` prints that comparison for two readings.json files (no Blender). ``convergence`` runs every sampling strategy of one observer (plain and quasi-random) and
-writes ``convergence.csv``, ``summary.csv`` and ``convergence.png`` with the efficiency table.
+combined sigma, z). ``compare`` prints that comparison for two readings.json files (no Blender).
+``convergence`` runs every sampling strategy of one observer (plain and quasi-random) and writes
+``convergence.csv``, ``summary.csv`` and ``convergence.png`` with the efficiency table.
 ``demo`` builds the built-in demo scene, saves it as ``DIR/demo.blend`` and renders it.
 ``--workers N`` runs the observations on a local Dask cluster of N worker processes (127.0.0.1),
 ``--scheduler ADDRESS`` on an existing one (:mod:`etendue.engine.cluster`); readings are the same.
