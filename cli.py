@@ -1,9 +1,13 @@
-"""Command line: ``python -m etendue render|convergence SCENE.blend ...`` and ``python -m etendue demo --out DIR``.
+"""Command line: ``python -m etendue render|convergence SCENE.blend ...``, ``python -m etendue demo --out DIR``
+and ``python -m etendue compare A.json B.json``.
 
 ``render`` opens a .blend with Blender as a Python module (PyPI ``bpy``, or Blender's own Python),
 measures its observers and renders its camera, frame by frame, writing ``DIR/readings.json``, the
-camera's float32 EXR (channels R, G, B, A, radiance, rel_error, samples) and each CCD array's power map
-as EXR. ``convergence`` runs every sampling strategy of one observer (plain and quasi-random), R independent
+camera's float32 EXR (channels R, G, B, A, radiance, rel_error, samples), each CCD array's power map
+as EXR, and each observer's plot (``DIR/<observer>_spectrum.png``, ``DIR/<ccd>_power.png``); with a
+readings.json from an earlier run already in DIR it prints each observer's change (difference,
+combined sigma, z). ``compare`` prints that comparison for two readings.json files (no Blender).
+``convergence`` runs every sampling strategy of one observer (plain and quasi-random), R independent
 replicates per sample count, and writes ``convergence.csv``, ``summary.csv``, ``replicates.csv`` and
 ``convergence.png`` with the measured errors, slopes, forecasts and efficiency table.
 ``demo`` builds the built-in demo scene, saves it as ``DIR/demo.blend`` and renders it.
@@ -22,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .engine import cluster
+from .engine import cluster, comparison
 from .engine.readings import describe
 
 
@@ -43,6 +47,10 @@ def _arguments(argv):
     report.add_argument("--min-samples", type=int, help="smallest samples per run (default: max / 64)")
     report.add_argument("--points", type=int, default=7, help="sample counts, spaced geometrically (default 7)")
     demo = commands.add_parser("demo", help="build the demo scene, save it as DIR/demo.blend and render it")
+    compare = commands.add_parser("compare", help="compare two readings.json: each observer's difference, "
+                                  "combined sigma and z (|z| > 3 flagged)")
+    compare.add_argument("before", type=Path, help="the first readings.json (A)")
+    compare.add_argument("after", type=Path, help="the second readings.json (B)")
     for sub in (render, report, demo):
         where = sub.add_mutually_exclusive_group()
         where.add_argument("--workers", type=int, help="run on a local Dask cluster of N worker processes")
@@ -123,7 +131,8 @@ def _render_frames(bpy, args, scene_name, client):
     from .addon.render import images, render_camera
 
     scene = bpy.context.scene
-    observers, files, failures = [], [], []
+    observers, files, failures, plot_problems = [], [], [], set()
+    previous = comparison.Previous(args.out / "readings.json")  # read before this run replaces it
     frames = _frames(args.frames, scene.frame_current)
     for frame in frames:
         scene.frame_set(frame)
@@ -143,6 +152,11 @@ def _render_frames(bpy, args, scene_name, client):
                 write_exr(args.out / name, {"power": maps[..., 0], "power_error": maps[..., 1]})
                 files.append({"name": m.name, "file": name})
                 record["image"] = name
+            if m.plot is not None:  # drawn by addon.measure.store: DIR/<observer>_spectrum.png or _power.png
+                record["plot"] = f"{m.name}{suffix}_{m.plot.kind}.png"
+                (args.out / record["plot"]).write_bytes(m.plot.png)
+            if m.plot_problem:
+                plot_problems.add(m.plot_problem)
             observers.append(record)
             print(_summary(record))
         if not args.no_camera and scene.camera is not None:
@@ -161,6 +175,10 @@ def _render_frames(bpy, args, scene_name, client):
     document = {"scene": scene_name, "version": __version__, "observers": observers, "images": files}
     (args.out / "readings.json").write_text(json.dumps(document, indent=2))
     print(f"wrote {args.out / 'readings.json'}")
+    for line in previous.report(observers):
+        print(line)
+    for message in plot_problems:
+        print(f"etendue: warning: {message}", file=sys.stderr)
     for message in failures:
         print(f"etendue: error: {message}", file=sys.stderr)
     return 1 if failures else 0
@@ -252,9 +270,20 @@ def _checked_options(args):
         raise ValueError(f"--time-limit must be a finite number of seconds > 0, got {limit}")
 
 
+def _compare(args):
+    """Print the comparison of two readings.json files (:mod:`etendue.engine.comparison`)."""
+    labels = (str(args.before), str(args.after))
+    for line in comparison.report(comparison.compare(comparison.load(args.before), comparison.load(args.after),
+                                                     labels)):
+        print(line)
+    return 0
+
+
 def main(argv=None):
     args = _arguments(sys.argv[1:] if argv is None else argv)
     try:
+        if args.command == "compare":
+            return _compare(args)
         _checked_options(args)
         bpy = _blender()
         args.out.mkdir(parents=True, exist_ok=True)
