@@ -8,13 +8,21 @@ writes ``convergence.csv``, ``summary.csv`` and ``convergence.png`` with the eff
 ``demo`` builds the built-in demo scene, saves it as ``DIR/demo.blend`` and renders it.
 ``--workers N`` runs the observations on a local Dask cluster of N worker processes (127.0.0.1),
 ``--scheduler ADDRESS`` on an existing one (:mod:`etendue.engine.cluster`); readings are the same.
+Every file goes through :class:`~etendue.addon.outputs.OutputFolder` (written under a temporary name,
+renamed into place; readings.json last, naming exactly the files of its run; one run per folder at a
+time). .blend files are opened with their scripts disabled (no registered text blocks, no Python
+drivers), whatever Blender's auto-run setting. Warnings are printed on stderr, each once.
 Errors end with one line on stderr and exit status 1; readings of observers that did run are kept.
+SIGINT (Ctrl-C) or SIGTERM: the running observation stops after its tasks in flight and keeps its
+partial reading, the observers after it are recorded as "not run", what finished is written and the
+exit status is 128 + the signal's number (130, 143); a second signal stops at once.
 """
 
 import argparse
 import atexit
-import json
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -103,54 +111,148 @@ def _apply_overrides(bpy, args):
             settings.time_limit = args.time_limit
 
 
-def _render_frames(bpy, args, scene_name, client):
-    from .addon.exr import write_exr
+def _render_frames(bpy, args, scene_name, client, out, interrupt):
+    """Measure and render frame by frame into ``out`` (an OutputFolder); readings.json last.
+
+    Returns the exit status: 0, 1 if anything failed (an observer, a file), 128 + the signal's number
+    if ``interrupt`` (an :class:`_Interrupt`) caught SIGINT or SIGTERM.
+    """
     from .addon.measure import measure
     from .addon.render import images, render_camera
 
     scene = bpy.context.scene
+    cancel = interrupt.token
     observers, files, failures = [], [], []
+    warnings = _Warner()
     frames = _frames(args.frames, scene.frame_current)
-    for frame in frames:
+    for index, frame in enumerate(frames):
+        if cancel.cancelled:
+            print(f"etendue: frames {frames[index]}-{frames[-1]} not started", file=sys.stderr)
+            break
         scene.frame_set(frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         suffix = f"_{frame:04d}" if len(frames) > 1 else ""
-        for m in measure(depsgraph, names=args.observer, progress=_Ticker(), client=client):
+        for m in measure(depsgraph, names=args.observer, progress=_Ticker(), cancel=cancel, client=client):
             if m.error:
                 failures.append(m.error)
                 observers.append({"name": m.name, "status": "failed", "error": m.error, "frame": frame})
                 continue
+            if m.not_run:
+                observers.append({"name": m.name, "status": "not run", "frame": frame})
+                print(f"{m.name:10s} not run (interrupted)")
+                continue
             record = dict(m.record, frame=frame)
-            if record.get("image"):  # a CCD array: its power map also goes to an EXR
+            if m.power_map is not None:  # a CCD array: its power map also goes to an EXR
                 name = f"{m.name}{suffix}_power.exr"
-                pixels = np.asarray(bpy.data.images[record["image"]].pixels[:], dtype=np.float32)
-                size = bpy.data.images[record["image"]].size
-                maps = pixels.reshape(size[1], size[0], 4)[::-1]
-                write_exr(args.out / name, {"power": maps[..., 0], "power_error": maps[..., 1]})
-                files.append({"name": m.name, "file": name})
-                record["image"] = name
+                record["image"] = _write(out, name, {"power": m.power_map[0], "power_error": m.power_map[1]},
+                                         failures)
+                if record["image"] is not None:
+                    files.append({"name": m.name, "file": name})
             observers.append(record)
             print(_summary(record))
-        if not args.no_camera and scene.camera is not None:
-            reading, band, warnings = render_camera(depsgraph, samples=args.pixel_samples, client=client)
-            planes = images(reading, band)
-            name = f"{scene_name}{suffix}.exr"
-            rgba = planes["Combined"]
-            write_exr(args.out / name, {"R": rgba[..., 0], "G": rgba[..., 1], "B": rgba[..., 2],
-                                        "A": rgba[..., 3], "radiance": planes["Radiance"][..., 0],
-                                        "rel_error": planes["RelError"][..., 0],
-                                        "samples": planes["Samples"][..., 0]})
-            files.append({"name": scene.camera.name, "file": name, "frame": frame})
-            print(f"{scene.camera.name:10s} camera    mean L = {np.mean(reading.radiance_W_m2_sr):.6e} W/m^2/sr, "
-                  f"{reading.samples} samples/pixel, {reading.seconds:.2f} s -> {name}")
-            for message in warnings:
-                print(f"warning: {message}")
-    document = {"scene": scene_name, "version": __version__, "observers": observers, "images": files}
-    (args.out / "readings.json").write_text(json.dumps(document, indent=2))
-    print(f"wrote {args.out / 'readings.json'}")
+            warnings.show(record.get("warnings", ()))
+        if args.no_camera or scene.camera is None:
+            continue
+        if cancel.cancelled:
+            print(f"{scene.camera.name:10s} camera    not rendered (interrupted)")
+            continue
+        reading, band, camera_warnings = render_camera(depsgraph, samples=args.pixel_samples, cancel=cancel,
+                                                       client=client)
+        planes = images(reading, band)
+        name = f"{scene_name}{suffix}.exr"
+        rgba = planes["Combined"]
+        written = _write(out, name, {"R": rgba[..., 0], "G": rgba[..., 1], "B": rgba[..., 2], "A": rgba[..., 3],
+                                     "radiance": planes["Radiance"][..., 0], "rel_error": planes["RelError"][..., 0],
+                                     "samples": planes["Samples"][..., 0]}, failures)
+        if written is not None:
+            files.append({"name": scene.camera.name, "file": name, "frame": frame, "status": reading.status})
+        print(f"{scene.camera.name:10s} camera    mean L = {np.mean(reading.radiance_W_m2_sr):.6e} W/m^2/sr, "
+              f"{reading.samples} samples/pixel, {reading.seconds:.2f} s, {reading.status} -> {written or 'not written'}")
+        warnings.show(camera_warnings)
+    if not observers and not files and not failures and interrupt.signal is None:
+        camera = "--no-camera given" if args.no_camera else "and no camera"
+        raise ValueError(f"nothing to measure: the scene has no Étendue observer {camera} "
+                         "(add one with Add > Étendue Fibre / Pixel / CCD Array)")
+    document = {"scene": scene_name, "version": __version__, "interrupted": interrupt.name,
+                "observers": observers, "images": files}
+    try:
+        print(f"wrote {out.finish(document)}")
+    except OSError as error:
+        failures.append(str(error))
     for message in failures:
         print(f"etendue: error: {message}", file=sys.stderr)
+    if interrupt.signal is not None:
+        print(f"etendue: interrupted by {interrupt.name}: what finished is written, marked partial or not run",
+              file=sys.stderr)
+        return interrupt.status
     return 1 if failures else 0
+
+
+def _write(out, name, channels, failures):
+    """Write an EXR into ``out``; its name, or None (the reason appended to ``failures``) if it failed."""
+    try:
+        out.write_exr(name, channels)
+    except OSError as error:
+        failures.append(str(error))
+        return None
+    return name
+
+
+class _Warner:
+    """Prints each warning once, on stderr (observers of one scene share the translation's warnings)."""
+
+    def __init__(self):
+        self._seen = set()
+
+    def show(self, messages):
+        for message in messages:
+            if message not in self._seen:
+                self._seen.add(message)
+                print(f"etendue: warning: {message}", file=sys.stderr)
+
+
+class _Interrupt:
+    """SIGINT and SIGTERM, while active (a context manager), set ``token`` (an engine CancelToken).
+
+    The first signal lets the running observation finish its tasks in flight and the outputs be
+    written (exit status 128 + the signal's number: 130 for SIGINT, 143 for SIGTERM); a second one
+    stops at once (KeyboardInterrupt), writing nothing more. Handlers can only be set from the main
+    thread; elsewhere none is installed.
+    """
+
+    def __init__(self):
+        from .engine import CancelToken
+
+        self.token = CancelToken()
+        self.signal = None
+        self._previous = {}
+
+    @property
+    def name(self):
+        return None if self.signal is None else signal.Signals(self.signal).name
+
+    @property
+    def status(self):
+        return 128 + self.signal
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for number in (signal.SIGINT, signal.SIGTERM):
+                self._previous[number] = signal.signal(number, self._caught)
+        return self
+
+    def __exit__(self, *exc):
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous.clear()
+
+    def _caught(self, number, frame):
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = number
+        self.token.cancel()
+        print(f"etendue: {self.name}: finishing the tasks in flight, then writing what finished "
+              "(send it again to stop at once)", file=sys.stderr)
 
 
 class _Ticker:
@@ -171,16 +273,18 @@ def _open(bpy, path):
     if not path.is_file():
         raise ValueError(f"cannot read {path}: no such file")
     try:
-        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()))
+        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()), use_scripts=False)  # README: "Untrusted files"
     except RuntimeError as error:
         raise ValueError(f"cannot read {path}: {str(error).strip().splitlines()[-1]}") from None
 
 
-def _convergence(bpy, args, client):
+def _convergence(bpy, args, client, out):
     """Run every strategy of one observer at N/16 .. N samples; write the CSVs, the plot, the table."""
     from .addon.measure import convergence_report
 
-    rows, paths = convergence_report(bpy.context.evaluated_depsgraph_get(), args.observer, args.out, client)
+    with out.staging() as stage:
+        rows, paths = convergence_report(bpy.context.evaluated_depsgraph_get(), args.observer, stage, client)
+        paths = [out.adopt(path) for path in paths]
     print(f"{'strategy':18s} {'efficiency':>12s} {'t(1%)':>10s} {'t(0.1%)':>10s} {'t(0.01%)':>10s}")
     for row in rows:
         mark = "  <- recommended" if row["recommended"] else ""
@@ -200,19 +304,33 @@ def _summary(record):
 
 def main(argv=None):
     args = _arguments(sys.argv[1:] if argv is None else argv)
-    try:
-        for name in ("samples", "pixel_samples", "workers", "batch"):
-            value = getattr(args, name, None)
-            if value is not None and value < 1:
-                raise ValueError(f"--{name.replace('_', '-')} must be an integer >= 1, got {value}")
-        bpy = _blender()
-        args.out.mkdir(parents=True, exist_ok=True)
+    with _Interrupt() as interrupt:
+        try:
+            return _run(args, interrupt)
+        except KeyboardInterrupt:  # a second signal: stop at once
+            print(f"etendue: stopped at once by a second {interrupt.name or 'SIGINT'}: "
+                  "readings.json of this run not written", file=sys.stderr)
+            return interrupt.status if interrupt.signal is not None else 128 + signal.SIGINT
+        except (ValueError, OSError, RuntimeError, ImportError) as error:
+            print(f"etendue: error: {error}", file=sys.stderr)
+            return 1
+
+
+def _run(args, interrupt):
+    from .addon.outputs import OutputFolder
+
+    for name in ("samples", "pixel_samples", "workers", "batch"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be an integer >= 1, got {value}")
+    bpy = _blender()
+    with OutputFolder(args.out) as out:
         if args.command == "demo":
             from .addon.demo import build_demo_scene
 
             build_demo_scene()
             path = args.out / "demo.blend"
-            bpy.ops.wm.save_as_mainfile(filepath=str(path.resolve()))
+            out.write(path.name, lambda p: bpy.ops.wm.save_as_mainfile(filepath=str(p.resolve()), copy=True))
         else:
             path = args.scene
             _open(bpy, path)
@@ -223,8 +341,5 @@ def main(argv=None):
                 print(f"etendue: on the Dask cluster at {client.scheduler.address} "
                       f"({len(client.nthreads())} workers)", file=sys.stderr)
             if args.command == "convergence":
-                return _convergence(bpy, args, client)
-            return _render_frames(bpy, args, path.stem, client)
-    except (ValueError, OSError, RuntimeError, ImportError) as error:
-        print(f"etendue: error: {error}", file=sys.stderr)
-        return 1
+                return _convergence(bpy, args, client, out)
+            return _render_frames(bpy, args, path.stem, client, out, interrupt)

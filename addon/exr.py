@@ -17,7 +17,11 @@ def _oiio():
 
 
 def write_exr(path, channels):
-    """Write ``channels`` ({name: (ny, nx) array}) as one float32 EXR part; raises OSError on failure."""
+    """Write ``channels`` ({name: (ny, nx) array}) as one float32 EXR part at ``path``.
+
+    Raises OSError with OpenImageIO's message, which can be empty (on a full disk it is): callers write
+    through :class:`.outputs.OutputFolder`, which names the file and asks the operating system why.
+    """
     oiio = _oiio()
     names = list(channels)
     data = np.stack([np.asarray(channels[n], dtype=np.float32) for n in names], axis=-1)
@@ -26,11 +30,11 @@ def write_exr(path, channels):
     spec.channelnames = tuple(names)
     out = oiio.ImageOutput.create(str(path))
     if out is None or not out.open(str(path), spec):
-        raise OSError(f"cannot write {path}: {oiio.geterror()}")
-    ok = out.write_image(data)
-    out.close()
-    if not ok:
-        raise OSError(f"cannot write {path}: {oiio.geterror()}")
+        raise OSError(oiio.geterror())
+    written = out.write_image(data)
+    closed = out.close()  # OpenEXR writes its last blocks and the offset table here
+    if not (written and closed):
+        raise OSError(out.geterror() or oiio.geterror())
 
 
 def read_exr(path):

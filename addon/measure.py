@@ -27,11 +27,15 @@ from .translate import translate
 
 @dataclass
 class Measurement:
-    """One observer's outcome: the reading's record, or the error that prevented it."""
+    """One observer's outcome: the reading's record, or the error that prevented it, or neither when it
+    was not run (``not_run``: a cancel came before it started). ``power_map``: a CCD array's (power,
+    power error) maps (ny, nx, W, top row first), set by :func:`store`."""
 
     name: str
     record: dict = None
     error: str = None
+    not_run: bool = False
+    power_map: tuple = None
 
 
 @dataclass
@@ -100,7 +104,8 @@ def store(job, measurement):
     if record is None:
         return
     if np.ndim(record["power_W"]) == 2:
-        power_map(job.object_name, np.asarray(record["power_W"]), np.asarray(record["power_error_W"]))
+        measurement.power_map = (np.asarray(record["power_W"]), np.asarray(record["power_error_W"]))
+        power_map(job.object_name, *measurement.power_map)
         record = dict(record, image=f"{job.object_name} power", power_W=float(np.sum(record["power_W"])),
                       power_error_W=float(np.sqrt(np.sum(np.square(record["power_error_W"])))),
                       radiance_W_m2_sr=None, radiance_error_W_m2_sr=None,
@@ -130,16 +135,19 @@ def power_map(object_name, power, error):
 def measure(depsgraph, names=None, progress=None, cancel=None, client=None):
     """Prepare, run and store every observer in the foreground; returns the list of Measurements.
 
-    ``progress(name, engine.Progress)`` is called as tasks finish; ``cancel`` is an engine CancelToken;
+    ``progress(name, engine.Progress)`` is called as tasks finish; ``cancel`` is an engine CancelToken:
+    once it is set the running observation stops after its tasks in flight (its partial reading is
+    kept) and the observers after it are not started (``Measurement.not_run``).
     ``client`` a ``distributed.Client`` to observe on its cluster (None: in this process).
     """
     jobs, results = prepare(depsgraph, names)
     for job in jobs:
+        if cancel is not None and cancel.cancelled:
+            results.append(Measurement(job.name, not_run=True))
+            continue
         outcome = job.run(None if progress is None else (lambda p, n=job.name: progress(n, p)), cancel, client)
         store(job, outcome)
         results.append(outcome)
-        if cancel is not None and cancel.cancelled:
-            break
     return results
 
 

@@ -1,0 +1,168 @@
+"""The command line under faults: SIGINT/SIGTERM mid-run, a write that fails, an empty scene, a .blend
+carrying scripts. Each runs ``python -m etendue`` in a subprocess and checks what it left on disk."""
+
+import json
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+BUILD = r'''
+import sys, bpy, numpy as np, etendue
+etendue.register()
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.mesh.primitive_uv_sphere_add(radius=0.1)
+sphere = bpy.context.object
+sphere.etendue.shape = "SPHERE"
+material = bpy.data.materials.new("Lamp")
+material.etendue.emission_spectrum = "FLAT"
+material.etendue.radiance = 1.0
+sphere.data.materials.append(material)
+if sys.argv[3] == "floor":  # lit grey floor, out of the fibres' view, in the camera's: a noisy image
+    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(1.0, 0.0, -0.2))
+for name, samples in (("Slow", int(sys.argv[2])), ("Later", 1000)):
+    fibre = bpy.data.objects.new(name, None)
+    bpy.context.collection.objects.link(fibre)
+    fibre.location = (0.0, 0.0, 2.0)
+    fibre.etendue.observer.kind = "FIBRE"
+    fibre.etendue.observer.radius = 1e-3
+    fibre.etendue.observer.acceptance_angle = np.radians(5.0)
+    fibre.etendue.observer.sampling = "TARGETED"
+    fibre.etendue.observer.samples = samples
+    fibre.etendue.observer.bins = 1
+camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+bpy.context.collection.objects.link(camera)
+camera.location = (0.5 if sys.argv[3] == "floor" else 0.0, 0.0, 0.5)
+bpy.context.scene.camera = camera
+bpy.context.scene.render.resolution_x = bpy.context.scene.render.resolution_y = 64
+bpy.context.scene.etendue.samples = 1
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[1])
+etendue.unregister()
+'''
+
+
+def _build(path, slow_samples, floor):
+    built = subprocess.run([sys.executable, "-c", BUILD, str(path), str(slow_samples), floor], capture_output=True,
+                           text=True, timeout=120)
+    assert built.returncode == 0, built.stderr[-2000:]
+    return path
+
+
+@pytest.fixture(scope="module")
+def slow_blend(tmp_path_factory):
+    """Fibre "Slow" of 10^9 samples (minutes) 2 m above an emitting sphere, then fibre "Later" and a
+    64x64 camera."""
+    return _build(tmp_path_factory.mktemp("slow") / "slow.blend", 10**9, "-")
+
+
+@pytest.fixture(scope="module")
+def quick_blend(tmp_path_factory):
+    """The same with 20,000 samples for "Slow", and the camera looking at a lit floor (a noisy image)."""
+    return _build(tmp_path_factory.mktemp("quick") / "quick.blend", 20_000, "floor")
+
+
+def _render(blend, out, *options, **kwargs):
+    return subprocess.Popen([sys.executable, "-m", "etendue", "render", str(blend), "--out", str(out),
+                             "--batch", "20000", *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, **kwargs)
+
+
+def _interrupt_when_observing(process, number):
+    """Send signal ``number`` once the slow observer has reported progress (its first task merged)."""
+    lines = []
+    for line in process.stderr:
+        lines.append(line)
+        if line.strip().startswith("Slow:"):
+            break
+    process.send_signal(number)
+    start = time.monotonic()
+    stdout, stderr = process.communicate(timeout=120)
+    return stdout, "".join(lines) + stderr, time.monotonic() - start
+
+
+@pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, number):
+    """SIGINT or SIGTERM while the first fibre observes: exit status 128 + signal, no traceback; the
+    fibre's partial reading (fewer samples than asked, still a measurement: inside 5 sigma of the
+    closed form of test_cli.py's frame test at h = 2 m), the second fibre recorded as "not run", the
+    camera not rendered, readings.json saying which signal, naming only files that exist."""
+    out = tmp_path / "out"
+    process = _render(slow_blend, out)
+    stdout, stderr, seconds = _interrupt_when_observing(process, number)
+    assert process.returncode == 128 + number == {signal.SIGINT: 130, signal.SIGTERM: 143}[number], stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
+    document = json.loads((out / "readings.json").read_text())
+    slow, later = document["observers"]
+    assert document["interrupted"] == signal.Signals(number).name
+    assert slow["name"] == "Slow" and slow["status"] == "partial" and 0 < slow["samples"] < 10**9
+    h = 2.0
+    expected = np.pi * 0.1**2 * 400.0 * 2 * np.pi * (1 - h / np.sqrt(h * h + 1e-6))
+    assert abs(slow["power_W"] - expected) < 5 * slow["power_error_W"]
+    assert later == {"name": "Later", "status": "not run", "frame": 1}
+    assert document["images"] == [] and document["files"] == []
+    assert sorted(p.name for p in out.iterdir()) == [".etendue.lock", "readings.json"]
+    assert "not rendered" in stdout and f"interrupted by {signal.Signals(number).name}" in stderr
+    assert seconds < 30  # one task in flight per thread, not the hours asked for
+
+
+def _fsize_limit(limit):
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails with EFBIG instead of killing
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return apply
+
+
+def test_a_write_the_disk_refuses_is_named_and_leaves_no_truncated_file(quick_blend, tmp_path):
+    """A file size limit of 4 KiB (RLIMIT_FSIZE: the kernel refuses the write with EFBIG, as a full disk
+    does with ENOSPC): the 64x64 camera EXR (7 channels of noise, > 4 KiB) fails with the operating system's reason
+    named, no file and no temporary file is left under any name, the readings still get written (they
+    fit) and name no image; exit status 1."""
+    out = tmp_path / "out"
+    out.mkdir()
+    process = _render(quick_blend, out, preexec_fn=_fsize_limit(4096))
+    stdout, stderr = process.communicate(timeout=300)
+    assert process.returncode == 1, stderr[-2000:]
+    errors = [line for line in stderr.splitlines() if line.startswith("etendue: error")]
+    assert len(errors) == 1 and "quick.exr" in errors[0] and "File too large" in errors[0]
+    document = json.loads((out / "readings.json").read_text())
+    assert [o["status"] for o in document["observers"]] == ["complete", "complete"]
+    assert document["images"] == [] and document["files"] == []
+    assert sorted(p.name for p in out.iterdir()) == [".etendue.lock", "readings.json"]
+
+
+def test_a_scene_without_observers_or_camera_says_so(tmp_path):
+    """An empty scene (no observer, no camera): exit status 1 with one line saying so, no readings.json."""
+    blend = tmp_path / "empty.blend"
+    script = ("import sys, bpy, etendue; etendue.register(); bpy.ops.wm.read_factory_settings(use_empty=True); "
+              "bpy.ops.wm.save_as_mainfile(filepath=sys.argv[1]); etendue.unregister()")
+    assert subprocess.run([sys.executable, "-c", script, str(blend)], capture_output=True, timeout=120).returncode == 0
+    result = subprocess.run([sys.executable, "-m", "etendue", "render", str(blend), "--out", str(tmp_path / "o")],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1
+    errors = [line for line in result.stderr.splitlines() if line.startswith("etendue: error")]
+    assert len(errors) == 1 and "no Étendue observer and no camera" in errors[0]
+    assert not (tmp_path / "o" / "readings.json").exists()
+
+
+def test_a_second_render_into_a_busy_folder_is_refused(slow_blend, quick_blend, tmp_path):
+    """While one render writes to --out, a second one into the same folder is refused at once, naming
+    the first one's process; the first goes on undisturbed."""
+    out = tmp_path / "out"
+    first = _render(slow_blend, out)
+    try:
+        for line in first.stderr:
+            if line.strip().startswith("Slow:"):
+                break
+        second = subprocess.run([sys.executable, "-m", "etendue", "render", str(quick_blend), "--out", str(out)],
+                                capture_output=True, text=True, timeout=120)
+        assert second.returncode == 1
+        assert f"another Étendue run (process {first.pid})" in second.stderr
+        assert first.poll() is None
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=120)
+    assert json.loads((out / "readings.json").read_text())["observers"][0]["name"] == "Slow"
