@@ -133,9 +133,11 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt):
         depsgraph = bpy.context.evaluated_depsgraph_get()
         suffix = f"_{frame:04d}" if len(frames) > 1 else ""
         for m in measure(depsgraph, names=args.observer, progress=_Ticker(), cancel=cancel, client=client):
+            warnings.show(m.warnings)
             if m.error:
                 failures.append(m.error)
-                observers.append({"name": m.name, "status": "failed", "error": m.error, "frame": frame})
+                observers.append({"name": m.name, "status": "failed", "error": m.error, "frame": frame,
+                                  "warnings": m.warnings})
                 continue
             if m.not_run:
                 observers.append({"name": m.name, "status": "not run", "frame": frame})
@@ -150,7 +152,6 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt):
                     files.append({"name": m.name, "file": name})
             observers.append(record)
             print(_summary(record))
-            warnings.show(record.get("warnings", ()))
         if args.no_camera or scene.camera is None:
             continue
         if cancel.cancelled:

@@ -28,13 +28,16 @@ from .translate import translate
 @dataclass
 class Measurement:
     """One observer's outcome: the reading's record, or the error that prevented it, or neither when it
-    was not run (``not_run``: a cancel came before it started). ``power_map``: a CCD array's (power,
-    power error) maps (ny, nx, W, top row first), set by :func:`store`."""
+    was not run (``not_run``: a cancel came before it started). ``warnings``: the translation's, which
+    may explain an error (a negative emission strength behind "the scene has no emitter").
+    ``power_map``: a CCD array's (power, power error) maps (ny, nx, W, top row first), set by
+    :func:`store`."""
 
     name: str
     record: dict = None
     error: str = None
     not_run: bool = False
+    warnings: list = field(default_factory=list)
     power_map: tuple = None
 
 
@@ -58,10 +61,10 @@ class Job:
                                        target_rel_error=self.target_error or None,
                                        progress=progress, cancel=cancel, client=client)
         except (ValueError, FloatingPointError) as error:
-            return Measurement(self.name, error=f"{self.name}: {error}")
+            return Measurement(self.name, error=f"{self.name}: {error}", warnings=list(self.warnings))
         record = reading.record(self.name)
         record["warnings"] = list(self.warnings)
-        return Measurement(self.name, record=record)
+        return Measurement(self.name, record=record, warnings=list(self.warnings))
 
 
 def prepare(depsgraph, names=None):
@@ -83,7 +86,7 @@ def prepare(depsgraph, names=None):
                                      batch=settings.batch or None, response=response(observer_settings, name),
                                      quasi_random=observer_settings.quasi_random and not observer_settings.target_error)
         except ValueError as error:
-            failed.append(Measurement(name, error=f"{name}: {error}"))
+            failed.append(Measurement(name, error=f"{name}: {error}", warnings=list(translation.warnings)))
             continue
         jobs.append(Job(name, obj.original.name, session, observer_settings.samples,
                         observer_settings.time_limit, observer_settings.target_error, list(translation.warnings)))
@@ -143,7 +146,7 @@ def measure(depsgraph, names=None, progress=None, cancel=None, client=None):
     jobs, results = prepare(depsgraph, names)
     for job in jobs:
         if cancel is not None and cancel.cancelled:
-            results.append(Measurement(job.name, not_run=True))
+            results.append(Measurement(job.name, not_run=True, warnings=list(job.warnings)))
             continue
         outcome = job.run(None if progress is None else (lambda p, n=job.name: progress(n, p)), cancel, client)
         store(job, outcome)

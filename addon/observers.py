@@ -2,7 +2,14 @@
 
 An observer object's local -Z is its view direction (like Blender cameras and lights). Its sizes come
 from ``Object.etendue.observer`` in scene units and are converted with ``scale_length``; the object's own
-scale does not resize the aperture (only its rotation and location are used).
+scale does not resize the aperture (only its orientation and location are used).
+
+Orientation (one convention for the measurement, the viewport outline and the camera,
+:func:`observer_rotation`): the view direction is the object's transformed -Z axis normalised, the
+direction the user sees its arrow point; local X is the transformed X axis made perpendicular to it.
+Under a non-uniformly scaled parent the transformed axes are not perpendicular, and the rotation of a
+polar decomposition (the engine's choice for a general matrix) would look elsewhere (33.7 degrees off
+for a parent scaled (1, 1, 0.2) and a child turned 45 degrees about X).
 """
 
 import numpy as np
@@ -12,11 +19,44 @@ from .. import engine
 _SAMPLING = {"CONE": "cone", "COSINE": "cosine", "UNIFORM": "uniform", "TARGETED": "targeted"}
 
 
+def observer_rotation(matrix_world):
+    """The observer's orientation (3x3 rotation, columns its world X, Y, Z) of a Blender ``matrix_world``.
+
+    Z: the transformed Z axis normalised (the view is its negative); X: the transformed X axis minus
+    its component along Z, normalised; Y = Z x X. ValueError for a matrix that collapses an axis (a zero
+    scale), holds NaN or infinity, or mirrors the frame.
+    """
+    linear = np.array(matrix_world, dtype=np.float64).reshape(4, 4)[:3, :3]
+    if not np.all(np.isfinite(linear)):
+        raise ValueError("transform matrix must be finite")
+    det = np.linalg.det(linear)
+    if not abs(det) > 1e-12 * np.abs(linear).max() ** 3:
+        raise ValueError("transform matrix is singular (a zero scale collapses the object)")
+    if det < 0:
+        raise ValueError("observer transform must not mirror the frame")
+    z = linear[:, 2] / np.linalg.norm(linear[:, 2])
+    x = linear[:, 0] - (linear[:, 0] @ z) * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
 def observer_transform(matrix_world, metres_per_unit):
-    """Rotation and location (m) of a Blender ``matrix_world``, as an engine Transform."""
-    m = np.array(matrix_world, dtype=np.float64)
-    m[:3, 3] *= metres_per_unit
+    """Orientation (:func:`observer_rotation`) and location (m) of a Blender ``matrix_world``, as a
+    rigid engine Transform."""
+    m = np.eye(4)
+    m[:3, :3] = observer_rotation(matrix_world)
+    m[:3, 3] = np.array(matrix_world, dtype=np.float64).reshape(4, 4)[:3, 3] * metres_per_unit
     return engine.Transform(m)
+
+
+def float32_bound(value, bound):
+    """A float property read back: ``bound`` itself where ``value`` is ``bound`` rounded to float32.
+
+    Blender stores properties as float32: the acceptance's own maximum, 90 degrees, reads back as
+    1.5707963705062866, just above pi/2, which the engine (exact) refuses. Only that one float32 value
+    maps to the bound; every other value passes unchanged.
+    """
+    return float(bound) if value == float(np.float32(bound)) else value
 
 
 def engine_observer(settings, matrix_world, metres_per_unit):
@@ -30,7 +70,7 @@ def engine_observer(settings, matrix_world, metres_per_unit):
     if settings.kind == "FIBRE":
         if sampling not in ("AUTO", "CONE", "TARGETED"):
             raise ValueError(f"a fibre samples 'Uniform cone' or 'Targeted', not {sampling.title()}")
-        return engine.Fibre(settings.radius * s, settings.acceptance_angle,
+        return engine.Fibre(settings.radius * s, float32_bound(settings.acceptance_angle, np.pi / 2),
                             sampling=_SAMPLING.get(sampling, "cone"), transform=transform)
     if sampling == "CONE":
         raise ValueError("pixels and CCD arrays sample 'Cosine', 'Uniform hemisphere' or 'Targeted'")

@@ -2,12 +2,16 @@
 
 Line segments in the object's local frame (scene units): the aperture outline in the local XY plane
 (a fibre's circle of radius r, a pixel's or CCD's rectangle) and the acceptance drawn along the view
-direction -Z: a fibre's cone of half-angle theta_max, a pixel's hemisphere as a 90-degree fan. The
-overlay (panels/overlay.py) transforms them by ``matrix_world`` and draws them; this module only
-computes them, so it is testable without a display.
+direction -Z: a fibre's cone of half-angle theta_max, a pixel's hemisphere as a 90-degree fan.
+:func:`world_outline` places them as the measurement places the observer (its orientation from
+:func:`~etendue.addon.observers.observer_rotation`, its location; sizes the observer's own, not the
+object's scale). The overlay (panels/overlay.py) draws them; this module only computes them, so it is
+testable without a display.
 """
 
 import numpy as np
+
+from .observers import observer_rotation
 
 _SEGMENTS = 48
 
@@ -41,3 +45,12 @@ def outline(settings, length=None):
     for k in range(0, _SEGMENTS, _SEGMENTS // 4):
         segments.append(np.array([[[0.0, 0.0, 0.0], rim[k]]]))
     return np.concatenate(segments, axis=0)
+
+
+def world_outline(settings, matrix_world):
+    """:func:`outline` placed in the world (scene units) by the observer's ``matrix_world``.
+
+    ValueError (the message of :func:`observer_rotation`) for a matrix no observer can be placed by.
+    """
+    m = np.array(matrix_world, dtype=np.float64).reshape(4, 4)
+    return outline(settings) @ observer_rotation(m).T + m[:3, 3]

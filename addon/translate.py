@@ -453,12 +453,32 @@ class _Inputs:
                 notes.feeds(output.node, f"input '{socket.name}' of '{node.name}'")
 
     def colour(self, name, default=(0.8, 0.8, 0.8)):
-        socket = self.node.inputs.get(name)
-        return _socket_value(socket) if socket is not None else default
+        """Input ``name``'s (r, g, b); a NaN or infinite channel is noted and read as 0."""
+        return self._finite(name, default)
 
     def value(self, name, default=0.0):
+        """Input ``name``'s value; NaN or infinite is noted and read as 0."""
+        return self._finite(name, default)
+
+    def strength(self, name, default=1.0):
+        """An emission strength: negative is noted and emits nothing (Cycles emits nothing either)."""
+        value = self.value(name, default)
+        if value < 0:
+            self.note(f"{name} {value:.4g} is negative: emits nothing")
+            return 0.0
+        return value
+
+    def _finite(self, name, default):
         socket = self.node.inputs.get(name)
-        return _socket_value(socket) if socket is not None else default
+        if socket is None:
+            return default
+        value = _socket_value(socket)
+        channels = np.atleast_1d(np.asarray(value, dtype=np.float64))
+        if np.all(np.isfinite(channels)):
+            return value
+        self.note(f"input '{name}' is {_text(value)}, not a finite number: read as 0 where not finite")
+        finite = np.where(np.isfinite(channels), channels, 0.0)
+        return tuple(float(v) for v in finite) if isinstance(value, tuple) else float(finite[0])
 
     def field(self, name, default=0.0):
         """(value, (grid name, VoxelGrid) or None) of input ``name``: 1 and the grid that drives it, 0 for
@@ -545,7 +565,7 @@ def _convert_shader(node, notes):
 
 
 def _emission(inputs):
-    return _Surface(np.asarray(inputs.colour("Color", _WHITE)) * inputs.value("Strength", 1.0))
+    return _Surface(np.asarray(inputs.colour("Color", _WHITE)) * inputs.strength("Strength"))
 
 
 def _diffuse(inputs):
@@ -624,7 +644,7 @@ def _principled(inputs):
                           (glass, lambda: _dielectric(inputs)),
                           (a * (1.0 - m) * (1.0 - t), lambda: Lambertian(reflectance(base))),
                           (1.0 - a, lambda: Transparent(1.0)))
-    surface.emission = a * np.asarray(inputs.colour("Emission Color", _WHITE)) * inputs.value("Emission Strength")
+    surface.emission = a * np.asarray(inputs.colour("Emission Color", _WHITE)) * inputs.strength("Emission Strength", 0.0)
     return surface
 
 
@@ -730,6 +750,8 @@ def _rgb_glows(rgb, grid=None):
 
 def _strength_glows(inputs, strength, colour, default):
     value, grid = inputs.field(strength, default)
+    if grid is None:
+        value = inputs.strength(strength, default)
     return _rgb_glows(np.asarray(inputs.colour(colour, _WHITE)) * value, grid)
 
 
@@ -1062,7 +1084,7 @@ def convert_world(world, warn):
         return None
     inputs = _Inputs(node, notes)
     notes.flush()
-    return _emitted(np.asarray(inputs.colour("Color", (0.05, 0.05, 0.05))) * inputs.value("Strength", 1.0))
+    return _emitted(np.asarray(inputs.colour("Color", (0.05, 0.05, 0.05))) * inputs.strength("Strength"))
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -1185,6 +1207,11 @@ def _build_geometry(obj, name, warn):
     vertices, triangles, slots = _read_mesh(obj)
     if len(triangles) == 0:
         return []  # no faces (points, edges, empty geometry): nothing to trace, silently
+    broken = ~np.all(np.isfinite(vertices[np.unique(triangles)]), axis=1)
+    if broken.any():
+        warn(f"object '{name}': {int(broken.sum())} vertex(es) of its faces have NaN or infinite coordinates: "
+             "skipped")
+        return []
     settings = _settings(obj)
     shape = getattr(settings, "shape", "MESH") if settings is not None else "MESH"
     if shape != "MESH":
@@ -1269,6 +1296,16 @@ def _hidden_in_render(inst, enabled):
 # ----------------------------------------------------------------------------------------------------
 
 
+def _placement(matrix_world, name, warn):
+    """``matrix_world`` as an engine Transform (BU), or None with a warning naming the object and why
+    (a zero scale on an axis, a NaN or infinite entry): one such object is skipped, the render goes on."""
+    try:
+        return Transform(np.array(matrix_world, dtype=np.float64).reshape(4, 4))
+    except ValueError as error:
+        warn(f"object '{name}': {error}: skipped")
+        return None
+
+
 def translate(depsgraph, warnings=None):
     """Translate an evaluated depsgraph into a :class:`Translation` (module docstring).
 
@@ -1303,6 +1340,9 @@ def translate(depsgraph, warnings=None):
         name = obj.name if not inst.is_instance or inst.parent is None else f"{inst.parent.name}/{obj.name}"
         if _observer_kind(obj) != "NONE":
             observers.append(ObserverEntry(name, obj, inst.matrix_world.copy()))
+            continue
+        traced = obj.type == "LIGHT" or (obj.type in MESH_TYPES | {"VOLUME"} and inst.show_self)
+        if traced and _placement(inst.matrix_world, name, warn) is None:
             continue
         if obj.type == "LIGHT":
             lights, primitives = convert_light(obj, inst.matrix_world.copy(), metres_per_unit, name, warn)

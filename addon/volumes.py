@@ -13,7 +13,8 @@ object's world matrix and ``scale_length`` take it on to metres. The engine's
 (nearest neighbour; Cycles interpolates trilinearly between index points, which keeps a grid's
 integral but not its edges). A VoxelGrid is axis-aligned: a grid whose index axes are not parallel to
 the world axes (a rotated object or grid transform) is skipped with a warning; mirrored axes are
-flipped. Negative values (level sets, signed fields) and NaNs read as 0.
+flipped. Negative values (level sets, signed fields) read as 0, and so do NaN or infinite ones, with a
+warning naming the grid.
 
 Not read: generated volumes (Mesh to Volume, geometry nodes: no file), the modifiers of a file-backed
 volume (its file's grids are traced, with a warning), vector grids, grids of more than
@@ -148,6 +149,9 @@ class FileGrids:
             return None
         values = np.zeros(hi - lo + 1, dtype=np.float64)
         grid.copyToArray(values, ijk=tuple(int(i) for i in lo))
+        broken = int(np.count_nonzero(~np.isfinite(values)))
+        if broken:
+            self.warn(f"{self.owner}: grid '{name}' has {broken} NaN or infinite voxel(s): read as 0")
         values = np.maximum(np.nan_to_num(values, nan=0.0, posinf=0.0, neginf=0.0), 0.0)
         placed = _placed(values, lo, hi, self.transform.matrix @ _index_matrix(grid.transform))
         if placed is None:

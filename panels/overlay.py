@@ -5,9 +5,8 @@ only when Blender has a display. The geometry comes from :mod:`etendue.addon.out
 """
 
 import bpy
-import numpy as np
 
-from ..addon.outline import outline
+from ..addon.outline import world_outline
 
 _handle = None
 
@@ -22,10 +21,10 @@ def _draw():
         settings = obj.etendue.observer
         if settings.kind == "NONE" or not obj.visible_get():
             continue
-        local = outline(settings).reshape(-1, 3)
-        m = np.array(obj.matrix_world)
-        rotation = m[:3, :3] / np.linalg.norm(m[:3, :3], axis=0)  # sizes are the observer's, not the scale
-        coords.extend((local @ rotation.T + m[:3, 3]).tolist())
+        try:
+            coords.extend(world_outline(settings, obj.matrix_world).reshape(-1, 3).tolist())
+        except ValueError:  # a collapsed or mirrored frame: nothing to draw (Measure says why)
+            continue
     if coords:
         batch = batch_for_shader(shader, "LINES", {"pos": coords})
         shader.uniform_float("color", (1.0, 0.8, 0.2, 0.9))
