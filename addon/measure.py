@@ -144,14 +144,20 @@ def measure(depsgraph, names=None, progress=None, cancel=None, client=None):
     ``client`` a ``distributed.Client`` to observe on its cluster (None: in this process).
     """
     jobs, results = prepare(depsgraph, names)
-    for job in jobs:
-        if cancel is not None and cancel.cancelled:
-            results.append(Measurement(job.name, not_run=True, warnings=list(job.warnings)))
-            continue
-        outcome = job.run(None if progress is None else (lambda p, n=job.name: progress(n, p)), cancel, client)
+    for job, outcome in run_jobs(jobs, progress, cancel, client):
         store(job, outcome)
         results.append(outcome)
     return results
+
+
+def run_jobs(jobs, progress=None, cancel=None, client=None):
+    """Yield (job, Measurement) for each job in turn (any thread, no bpy): observed, or, once ``cancel``
+    is set, not run. ``progress(name, engine.Progress)``, ``client``: as for :func:`measure`."""
+    for job in jobs:
+        if cancel is not None and cancel.cancelled:
+            yield job, Measurement(job.name, not_run=True, warnings=list(job.warnings))
+        else:
+            yield job, job.run(None if progress is None else (lambda p, n=job.name: progress(n, p)), cancel, client)
 
 
 def convergence_report(depsgraph, name, out_dir, client=None):

@@ -170,6 +170,9 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
             self.report({"WARNING"}, message)
         self._fill(result, reading, band)
         state = "partial (cancelled)" if reading.status == "partial" else "complete"
+        if cancel.cancelled:
+            self.report({"WARNING"}, f"Étendue: cancelled: the image keeps the {reading.samples} samples/pixel "
+                        "that finished (partial)")
         self.update_stats("Étendue", f"{state}: {reading.samples} samples/pixel, {reading.seconds:.2f} s, "
                           f"error {reading.rel_error:.2%}; simulated: {', '.join(reading.effects)}; "
                           f"skipped: {', '.join(reading.effects_skipped)}")

@@ -18,7 +18,7 @@ from bpy_extras.io_utils import ExportHelper
 
 from .. import engine
 from ..addon import preferences
-from ..addon.measure import convergence_report, measure, prepare, store
+from ..addon.measure import convergence_report, measure, prepare, run_jobs, store
 from ..engine import cluster
 
 _KINDS = [("FIBRE", "Fibre", "Optical fibre"), ("PIXEL", "Pixel", "Detector pixel"), ("CCD", "CCD array", "Pixel grid")]
@@ -89,10 +89,8 @@ class ETENDUE_OT_measure(bpy.types.Operator):
         def work():
             try:
                 with cluster.connect(address) as client:
-                    for job in self._jobs:
-                        self._done.append((job, job.run(self._progress, self._cancel, client)))
-                        if self._cancel.cancelled:
-                            break
+                    for done in run_jobs(self._jobs, self._progress, self._cancel, client):
+                        self._done.append(done)  # after Esc: the observers left are not run
             except Exception as error:  # the thread's boundary: whatever stopped it is reported
                 self._failure = str(error) or type(error).__name__
 
@@ -102,8 +100,8 @@ class ETENDUE_OT_measure(bpy.types.Operator):
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
-    def _progress(self, p):
-        self._status = (f"Étendue: {p.samples_done:,}/{p.samples_total:,} samples, error {p.rel_error:.2%}, "
+    def _progress(self, name, p):
+        self._status = (f"Étendue: {name}: {p.samples_done:,}/{p.samples_total:,} samples, error {p.rel_error:.2%}, "
                         f"{p.seconds_left:.0f} s left (Esc cancels)")
 
     def modal(self, context, event):
@@ -123,7 +121,10 @@ class ETENDUE_OT_measure(bpy.types.Operator):
         return self._finish(self._results, self._failure)
 
     def _finish(self, results, failure=None):
-        """Report the outcome; ``failure``: why observing stopped short (e.g. no cluster), if it did."""
+        """Report the outcome: each warning once (the panel shows them with the reading), errors, the
+        observers a cancel left unmeasured; ``failure``: why observing stopped short, if it did."""
+        for message in dict.fromkeys(w for m in results for w in m.warnings):
+            self.report({"WARNING"}, message)
         failed = [m.error for m in results if m.error]
         for message in failed + ([failure] if failure else []):
             self.report({"ERROR"}, message)
@@ -132,7 +133,10 @@ class ETENDUE_OT_measure(bpy.types.Operator):
         if not results:
             self.report({"WARNING"}, "no observer in the scene: add one with Add > Étendue Observer")
             return {"CANCELLED"}
-        done = len(results) - len(failed)
+        skipped = [m.name for m in results if m.not_run]
+        if skipped:
+            self.report({"WARNING"}, f"cancelled: not measured: {', '.join(skipped)}")
+        done = len(results) - len(failed) - len(skipped)
         self.report({"INFO"}, f"measured {done} observer(s)")
         return {"FINISHED"} if done else {"CANCELLED"}
 

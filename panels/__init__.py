@@ -36,8 +36,11 @@ class ETENDUE_PT_observer(bpy.types.Panel):
         row.operator("etendue.measure")
         row.operator("etendue.export_reading")
         if settings.reading:
-            for line in reading_summary(json.loads(settings.reading)):
+            record = json.loads(settings.reading)
+            for line in reading_summary(record):
                 layout.label(text=line)
+            for message in record.get("warnings", ()):
+                layout.label(text=message, icon="ERROR")
         layout.operator("etendue.convergence")
         if settings.convergence:
             for line in convergence_summary(json.loads(settings.convergence)):

@@ -166,3 +166,56 @@ def test_a_second_render_into_a_busy_folder_is_refused(slow_blend, quick_blend, 
         first.send_signal(signal.SIGINT)
         first.communicate(timeout=120)
     assert json.loads((out / "readings.json").read_text())["observers"][0]["name"] == "Slow"
+
+
+SCRIPTED = r'''
+import sys, bpy, etendue
+etendue.register()
+bpy.ops.wm.read_factory_settings(use_empty=True)
+marker_text, marker_driver, path = sys.argv[1:4]
+text = bpy.data.texts.new("payload.py")  # run at load when scripts are allowed
+text.write(f"open({marker_text!r}, 'w').write('text block ran')\n")
+text.use_module = True
+lamp = bpy.data.objects.new("Lamp", None)
+bpy.context.collection.objects.link(lamp)
+driver = lamp.driver_add("location", 0).driver  # a Python expression: evaluated only with scripts allowed
+driver.type = "SCRIPTED"
+driver.expression = f"open({marker_driver!r}, 'w').write('driver ran') * 0"
+fibre = bpy.data.objects.new("Fibre", None)
+bpy.context.collection.objects.link(fibre)
+fibre.etendue.observer.kind = "FIBRE"
+bpy.ops.wm.save_as_mainfile(filepath=path)
+etendue.unregister()
+'''
+
+OPEN_WITH_AUTORUN = r'''
+import sys, bpy
+bpy.context.preferences.filepaths.use_scripts_auto_execute = True  # the host trusts every file
+if sys.argv[1] == "cli":
+    from etendue import cli
+    sys.exit(cli.main(["render", sys.argv[2], "--out", sys.argv[3], "--samples", "100"]))
+bpy.ops.wm.open_mainfile(filepath=sys.argv[2])
+bpy.context.scene.frame_set(1)
+'''
+
+
+def test_the_cli_opens_blend_files_with_scripts_disabled(tmp_path):
+    """A .blend holding a text block registered as a module and a driver expression, each writing a
+    file when run. Opened by plain bpy with auto-run on, both run (the payload works); rendered by the
+    command line under the same auto-run setting, neither runs (and the render itself goes on: the
+    fibre, which sees nothing, fails with "no emitter", exit status 1)."""
+    blend = tmp_path / "scripted.blend"
+    markers = [tmp_path / "text_ran", tmp_path / "driver_ran"]
+    built = subprocess.run([sys.executable, "-c", SCRIPTED, *map(str, markers), str(blend)], capture_output=True,
+                           text=True, timeout=120)
+    assert built.returncode == 0, built.stderr[-2000:]
+    for marker in markers:
+        marker.unlink(missing_ok=True)  # saving evaluated the driver once
+    rendered = subprocess.run([sys.executable, "-c", OPEN_WITH_AUTORUN, "cli", str(blend), str(tmp_path / "out")],
+                              capture_output=True, text=True, timeout=120)
+    assert rendered.returncode == 1 and "no emitter" in rendered.stderr, rendered.stderr[-2000:]
+    assert not any(marker.exists() for marker in markers)
+    opened = subprocess.run([sys.executable, "-c", OPEN_WITH_AUTORUN, "open", str(blend)], capture_output=True,
+                            text=True, timeout=120)
+    assert opened.returncode == 0, opened.stderr[-2000:]
+    assert [marker.read_text() for marker in markers] == ["text block ran", "driver ran"]
