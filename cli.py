@@ -72,6 +72,8 @@ def _blender():
     if not hasattr(bpy.types.Scene, "etendue"):
         register()
         atexit.register(unregister)  # bpy 4.5 hangs at exit while Python classes are registered
+        if bpy.app.module:  # bpy 4.5 also hangs at exit after opening a file with Python drivers: close it
+            atexit.register(bpy.ops.wm.read_factory_settings, use_empty=True)
     return bpy
 
 

@@ -185,6 +185,7 @@ fibre = bpy.data.objects.new("Fibre", None)
 bpy.context.collection.objects.link(fibre)
 fibre.etendue.observer.kind = "FIBRE"
 bpy.ops.wm.save_as_mainfile(filepath=path)
+bpy.ops.wm.read_factory_settings(use_empty=True)  # bpy 4.5 hangs at exit while a Python driver is loaded
 etendue.unregister()
 '''
 
@@ -196,6 +197,7 @@ if sys.argv[1] == "cli":
     sys.exit(cli.main(["render", sys.argv[2], "--out", sys.argv[3], "--samples", "100"]))
 bpy.ops.wm.open_mainfile(filepath=sys.argv[2])
 bpy.context.scene.frame_set(1)
+bpy.ops.wm.read_factory_settings(use_empty=True)  # as above
 '''
 
 
