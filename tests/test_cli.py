@@ -89,7 +89,7 @@ def test_engine_never_imports_blender():
         assert not re.search(r"^\s*(import|from)\s+(bpy|mathutils)\b", text, re.M), path
 
 
-BUILD_ANIMATED = r'''
+LAMP = r'''
 import sys, bpy, numpy as np, etendue
 etendue.register()
 bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -100,6 +100,10 @@ material = bpy.data.materials.new("Lamp")
 material.etendue.emission_spectrum = "FLAT"
 material.etendue.radiance = 1.0
 sphere.data.materials.append(material)
+'''
+"""Script start: an empty scene holding an exact sphere of radius 0.1 m at the origin, flat L = 1 /nm."""
+
+BUILD_ANIMATED = LAMP + r'''
 fibre = bpy.data.objects.new("Fibre", None)
 bpy.context.collection.objects.link(fibre)
 fibre.etendue.observer.kind = "FIBRE"

@@ -11,17 +11,9 @@ import time
 import numpy as np
 import pytest
 
-BUILD = r'''
-import sys, bpy, numpy as np, etendue
-etendue.register()
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.mesh.primitive_uv_sphere_add(radius=0.1)
-sphere = bpy.context.object
-sphere.etendue.shape = "SPHERE"
-material = bpy.data.materials.new("Lamp")
-material.etendue.emission_spectrum = "FLAT"
-material.etendue.radiance = 1.0
-sphere.data.materials.append(material)
+from test_cli import LAMP
+
+BUILD = LAMP + r'''
 if sys.argv[3] == "floor":  # lit grey floor, out of the fibres' view, in the camera's: a noisy image
     bpy.ops.mesh.primitive_plane_add(size=1.0, location=(1.0, 0.0, -0.2))
 for name, samples in (("Slow", int(sys.argv[2])), ("Later", 1000)):

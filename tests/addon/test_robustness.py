@@ -20,6 +20,7 @@ from etendue.addon import measure as measuring
 from etendue.addon import translate as tr
 from etendue.addon.observers import engine_observer, observer_rotation
 from etendue.addon.outline import world_outline
+from test_translate import volume_material  # pytest puts a test's folder (no __init__.py) on sys.path
 
 H, SPHERE_RADIUS, FIBRE_RADIUS = 2.0, 0.1, 1e-3
 
@@ -91,36 +92,26 @@ def test_a_nan_vertex_skips_its_mesh_naming_the_cause(blank):
     assert "NaN" in warning and "1 vertex" in warning and "zero area" not in warning
 
 
-def emission_material(name, colour, strength):
-    material = bpy.data.materials.new(name)
-    if material.node_tree is None:
-        material.use_nodes = True
-    nodes = material.node_tree.nodes
-    nodes.clear()
-    emission = nodes.new("ShaderNodeEmission")
-    emission.inputs["Color"].default_value = (*colour, 1.0)
-    emission.inputs["Strength"].default_value = strength
-    output = nodes.new("ShaderNodeOutputMaterial")
-    material.node_tree.links.new(emission.outputs[0], output.inputs["Surface"])
-    return material
-
-
-def test_a_negative_emission_strength_is_named_not_only_no_emitter(blank):
+def test_a_negative_emission_strength_is_named_not_only_no_emitter(blank, emission_material):
     """The only emitter has Strength -1: the observer fails with "no emitter", and the warnings that
     come with it name the material and the negative strength."""
     bpy.ops.mesh.primitive_plane_add(size=1.0)
-    bpy.context.object.data.materials.append(emission_material("Backwards", (1.0, 1.0, 1.0), -1.0))
+    material = emission_material(-1.0)
+    material.name = "Backwards"
+    bpy.context.object.data.materials.append(material)
     fibre()
     [result] = measuring.measure(depsgraph())
     assert "no emitter" in result.error
     assert any("material 'Backwards'" in w and "Strength -1 is negative" in w for w in result.warnings)
 
 
-def test_a_nan_colour_channel_is_named_and_the_others_kept(blank):
+def test_a_nan_colour_channel_is_named_and_the_others_kept(blank, emission_material):
     """Emission colour (NaN, 1, 1) x 5: a warning names the material and the input; the emitted radiance
     is that of colour (0, 1, 1) x 5 (the finite channels kept)."""
     bpy.ops.mesh.primitive_plane_add(size=1.0)
-    bpy.context.object.data.materials.append(emission_material("Odd", (float("nan"), 1.0, 1.0), 5.0))
+    material = emission_material(5.0, (float("nan"), 1.0, 1.0))
+    material.name = "Odd"
+    bpy.context.object.data.materials.append(material)
     translation = tr.translate(depsgraph())
     assert any("material 'Odd'" in w and "input 'Color'" in w and "nan" in w for w in translation.warnings)
     emitted = translation.scene.primitives[0].material.emission
@@ -140,14 +131,7 @@ def test_a_nan_voxel_is_named(blank, tmp_path):
     grid.copyFromArray(np.ones((2, 2, 2), dtype=np.float32), ijk=(0, 0, 0))
     grid.getAccessor().setValueOn((1, 0, 1), float("nan"))  # copyFromArray would leave a NaN inactive
     vdb.write(str(tmp_path / "fog.vdb"), grids=[grid])
-    material = bpy.data.materials.new("Fog")
-    if material.node_tree is None:
-        material.use_nodes = True
-    nodes = material.node_tree.nodes
-    nodes.clear()
-    node = nodes.new("ShaderNodeVolumePrincipled")
-    output = nodes.new("ShaderNodeOutputMaterial")
-    material.node_tree.links.new(node.outputs[0], output.inputs["Volume"])
+    material, _ = volume_material("Fog", "ShaderNodeVolumePrincipled")
     data = bpy.data.volumes.new("Fog")
     data.filepath = str(tmp_path / "fog.vdb")
     data.materials.append(material)
