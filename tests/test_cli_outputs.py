@@ -213,3 +213,34 @@ def test_the_cli_opens_blend_files_with_scripts_disabled(tmp_path):
                             text=True, timeout=120)
     assert opened.returncode == 0, opened.stderr[-2000:]
     assert [marker.read_text() for marker in markers] == ["text block ran", "driver ran"]
+
+
+BROKEN = LAMP + r'''
+bpy.ops.mesh.primitive_cube_add(size=0.1, location=(0.0, 0.0, -3.0))
+bpy.context.object.name = "Flattened"
+bpy.context.object.scale = (1.0, 0.0, 1.0)
+for name in ("Left", "Right"):
+    fibre = bpy.data.objects.new(name, None)
+    bpy.context.collection.objects.link(fibre)
+    fibre.location = (0.0, 0.0, 2.0)
+    fibre.etendue.observer.kind = "FIBRE"
+    fibre.etendue.observer.samples = 1000
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[1])
+etendue.unregister()
+'''
+
+
+def test_warnings_are_printed_once_and_the_render_goes_on(tmp_path):
+    """An object scaled by 0 on one axis beside a lamp and two fibres: the warning naming it and why is
+    printed on stderr once (both fibres carry it in readings.json), and both fibres are measured."""
+    blend = tmp_path / "broken.blend"
+    built = subprocess.run([sys.executable, "-c", BROKEN, str(blend)], capture_output=True, text=True, timeout=120)
+    assert built.returncode == 0, built.stderr[-2000:]
+    result = subprocess.run([sys.executable, "-m", "etendue", "render", str(blend), "--out", str(tmp_path / "o")],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    warning = "etendue: warning: object 'Flattened': transform matrix is singular"
+    assert result.stderr.count(warning) == 1
+    observers = json.loads((tmp_path / "o" / "readings.json").read_text())["observers"]
+    assert [o["status"] for o in observers] == ["complete", "complete"]
+    assert all(any("'Flattened'" in w for w in o["warnings"]) for o in observers)
