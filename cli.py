@@ -170,11 +170,12 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt):
         if written is not None:
             files.append({"name": scene.camera.name, "file": name, "frame": frame, "status": reading.status})
         print(f"{scene.camera.name:10s} camera    mean L = {np.mean(reading.radiance_W_m2_sr):.6e} W/m^2/sr, "
-              f"{reading.samples} samples/pixel, {reading.seconds:.2f} s, {reading.status} -> {written or 'not written'}")
+              f"{reading.samples} samples/pixel, {reading.seconds:.2f} s, {reading.status} "
+              f"-> {written or 'not written'}")
         warnings.show(camera_warnings)
     if not observers and not files and not failures and interrupt.signal is None:
-        camera = "--no-camera given" if args.no_camera else "and no camera"
-        raise ValueError(f"nothing to measure: the scene has no Étendue observer {camera} "
+        camera = " (and --no-camera was given)" if args.no_camera else " and no camera"
+        raise ValueError(f"nothing to measure: the scene has no Étendue observer{camera} "
                          "(add one with Add > Étendue Fibre / Pixel / CCD Array)")
     document = {"scene": scene_name, "version": __version__, "interrupted": interrupt.name,
                 "observers": observers, "images": files}

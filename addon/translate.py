@@ -163,6 +163,12 @@ Objects
     never geometry. Volume objects become a box holding their medium (Volumes, above), per instance. A
     VIEWPORT depsgraph still holds objects disabled for rendering; they are skipped here (``hide_render``
     of the object, of its instancer, or of every collection holding it).
+
+Bad values (one object or value never sinks the render; each is warned, naming the object or material)
+    An object (mesh, light or volume) whose world matrix is singular (a zero scale on an axis) or holds
+    NaN or infinity is skipped, and so is a mesh with a NaN or infinite vertex on a face. A NaN or
+    infinite node input (a colour channel, a strength) reads as 0; a negative emission strength emits
+    nothing (as in Cycles). NaN voxels of a grid read as 0 (:mod:`.volumes`).
 """
 
 import math
@@ -644,7 +650,8 @@ def _principled(inputs):
                           (glass, lambda: _dielectric(inputs)),
                           (a * (1.0 - m) * (1.0 - t), lambda: Lambertian(reflectance(base))),
                           (1.0 - a, lambda: Transparent(1.0)))
-    surface.emission = a * np.asarray(inputs.colour("Emission Color", _WHITE)) * inputs.strength("Emission Strength", 0.0)
+    emission = inputs.colour("Emission Color", _WHITE)
+    surface.emission = a * np.asarray(emission) * inputs.strength("Emission Strength", 0.0)
     return surface
 
 
@@ -1296,14 +1303,16 @@ def _hidden_in_render(inst, enabled):
 # ----------------------------------------------------------------------------------------------------
 
 
-def _placement(matrix_world, name, warn):
-    """``matrix_world`` as an engine Transform (BU), or None with a warning naming the object and why
-    (a zero scale on an axis, a NaN or infinite entry): one such object is skipped, the render goes on."""
+def _placeable(matrix_world, name, warn):
+    """Whether ``matrix_world`` places an object (an engine Transform accepts it); if not, a warning names
+    the object and why (a zero scale on an axis, a NaN or infinite entry): it is skipped, the render
+    goes on."""
     try:
-        return Transform(np.array(matrix_world, dtype=np.float64).reshape(4, 4))
+        Transform(np.array(matrix_world, dtype=np.float64).reshape(4, 4))
     except ValueError as error:
         warn(f"object '{name}': {error}: skipped")
-        return None
+        return False
+    return True
 
 
 def translate(depsgraph, warnings=None):
@@ -1342,7 +1351,7 @@ def translate(depsgraph, warnings=None):
             observers.append(ObserverEntry(name, obj, inst.matrix_world.copy()))
             continue
         traced = obj.type == "LIGHT" or (obj.type in MESH_TYPES | {"VOLUME"} and inst.show_self)
-        if traced and _placement(inst.matrix_world, name, warn) is None:
+        if traced and not _placeable(inst.matrix_world, name, warn):
             continue
         if obj.type == "LIGHT":
             lights, primitives = convert_light(obj, inst.matrix_world.copy(), metres_per_unit, name, warn)
