@@ -159,8 +159,9 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt):
         if cancel.cancelled:
             print(f"{scene.camera.name:10s} camera    not rendered (interrupted)")
             continue
-        reading, band, camera_warnings = render_camera(depsgraph, samples=args.pixel_samples, cancel=cancel,
-                                                       client=client)
+        ticker = _Ticker()
+        reading, band, camera_warnings = render_camera(depsgraph, lambda p: ticker(scene.camera.name, p),
+                                                       cancel, samples=args.pixel_samples, client=client)
         planes = images(reading, band)
         name = f"{scene_name}{suffix}.exr"
         rgba = planes["Combined"]
