@@ -37,8 +37,11 @@ _NOT_SETTINGS = ("name", "reading", "convergence", "history", "map_scale")  # ou
 
 @dataclass
 class Measurement:
-    """One observer's outcome: the reading's record, or the error that prevented it; once stored, its
-    plot (:class:`Plot`), or why there is none."""
+    """One observer's outcome: the reading's record, or the error that prevented it, or neither when it
+    was not run (``not_run``: a cancel came before it started). ``warnings``: the translation's, which
+    may explain an error (a negative emission strength behind "the scene has no emitter").
+    ``power_map``: a CCD array's (power, power error) maps (ny, nx, W, top row first), set by
+    :func:`store`; once stored, its plot (:class:`Plot`), or why there is none."""
 
     name: str
     record: dict = None
@@ -46,6 +49,9 @@ class Measurement:
     reading: engine.Reading = None
     plot: "Plot" = None
     plot_problem: str = None
+    not_run: bool = False
+    warnings: list = field(default_factory=list)
+    power_map: tuple = None
 
 
 @dataclass(frozen=True)
@@ -77,10 +83,10 @@ class Job:
                                        target_rel_error=self.target_error or None,
                                        progress=progress, cancel=cancel, client=client)
         except (ValueError, FloatingPointError) as error:
-            return Measurement(self.name, error=f"{self.name}: {error}")
+            return Measurement(self.name, error=f"{self.name}: {error}", warnings=list(self.warnings))
         record = reading.record(self.name)
         record["warnings"] = list(self.warnings)
-        return Measurement(self.name, record=record, reading=reading)
+        return Measurement(self.name, record=record, reading=reading, warnings=list(self.warnings))
 
 
 def prepare(depsgraph, names=None):
@@ -102,7 +108,7 @@ def prepare(depsgraph, names=None):
                                      batch=settings.batch or None, response=response(observer_settings, name),
                                      quasi_random=observer_settings.quasi_random and not observer_settings.target_error)
         except ValueError as error:
-            failed.append(Measurement(name, error=f"{name}: {error}"))
+            failed.append(Measurement(name, error=f"{name}: {error}", warnings=list(translation.warnings)))
             continue
         jobs.append(Job(name, obj.original.name, session, observer_settings.samples,
                         observer_settings.time_limit, observer_settings.target_error, list(translation.warnings),
@@ -144,6 +150,7 @@ def store(job, measurement):
     maps = None
     if reading.pixel_samples is not None:
         maps = np.asarray(reading.power_W), np.asarray(reading.power_error_W)
+        measurement.power_map = maps
         power_map(job.object_name, *maps, reading.pixel_samples)
         observer = job.session.observer
         record = dict(record, image=f"{job.object_name} power", power_W=reading.total_power_W,
@@ -159,6 +166,8 @@ def store(job, measurement):
         measurement.plot = reading_plot(job.object_name, record, maps, settings.map_scale.lower())
     except plots.PlotsUnavailable as error:
         measurement.plot_problem = str(error)
+    except OSError as error:  # a plot that cannot be written loses nothing else
+        measurement.plot_problem = f"{job.name}: plot not drawn: {error}"
 
 
 def history(settings):
@@ -246,17 +255,26 @@ def power_map(object_name, power, error, samples):
 def measure(depsgraph, names=None, progress=None, cancel=None, client=None):
     """Prepare, run and store every observer in the foreground; returns the list of Measurements.
 
-    ``progress(name, engine.Progress)`` is called as tasks finish; ``cancel`` is an engine CancelToken;
+    ``progress(name, engine.Progress)`` is called as tasks finish; ``cancel`` is an engine CancelToken:
+    once it is set the running observation stops after its tasks in flight (its partial reading is
+    kept) and the observers after it are not started (``Measurement.not_run``).
     ``client`` a ``distributed.Client`` to observe on its cluster (None: in this process).
     """
     jobs, results = prepare(depsgraph, names)
-    for job in jobs:
-        outcome = job.run(None if progress is None else (lambda p, n=job.name: progress(n, p)), cancel, client)
+    for job, outcome in run_jobs(jobs, progress, cancel, client):
         store(job, outcome)
         results.append(outcome)
-        if cancel is not None and cancel.cancelled:
-            break
     return results
+
+
+def run_jobs(jobs, progress=None, cancel=None, client=None):
+    """Yield (job, Measurement) for each job in turn (any thread, no bpy): observed, or, once ``cancel``
+    is set, not run. ``progress(name, engine.Progress)``, ``client``: as for :func:`measure`."""
+    for job in jobs:
+        if cancel is not None and cancel.cancelled:
+            yield job, Measurement(job.name, not_run=True, warnings=list(job.warnings))
+        else:
+            yield job, job.run(None if progress is None else (lambda p, n=job.name: progress(n, p)), cancel, client)
 
 
 def convergence_report(depsgraph, name, out_dir, client=None, replicates=None, max_samples=None,

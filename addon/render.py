@@ -173,6 +173,9 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
         for message in warnings:
             self.report({"WARNING"}, message)
         self._fill(result, reading, band)
+        if cancel.cancelled:
+            self.report({"WARNING"}, f"Étendue: cancelled: the image keeps the {reading.samples} samples/pixel "
+                        "that finished (partial)")
         self.update_stats("Étendue", f"{describe(reading.outcome())}, {reading.seconds:.2f} s; "
                           f"simulated: {', '.join(reading.effects)}; skipped: {', '.join(reading.effects_skipped)}")
         self.end_result(result)

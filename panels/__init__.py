@@ -44,8 +44,11 @@ class ETENDUE_PT_observer(bpy.types.Panel):
         row.operator("etendue.export_reading")
         name = context.object.name
         if settings.reading:
-            for line in reading_summary(json.loads(settings.reading)):
+            record = json.loads(settings.reading)
+            for line in reading_summary(record):
                 layout.label(text=line)
+            for message in record.get("warnings", ()):
+                layout.label(text=message, icon="ERROR")
             _plot_button(layout, name, "power" if settings.kind == "CCD" else "spectrum")
         for line in history_summary(history(settings)):
             layout.label(text=line)
