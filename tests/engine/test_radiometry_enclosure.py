@@ -178,8 +178,11 @@ def test_white_furnace(cavity, make):
     """Radiance = L dl / (1 - rho), P = G L dl / (1 - rho), for Lambertian walls (rho = 0.5) that emit L.
 
     Derivation: in the module docstring (L_tot = L + rho L_tot). It holds for any closed cavity and any
-    interior observer, and exercises next-event estimation, BSDF sampling, their MIS weights and
-    Russian roulette at every bounce (each of them biased would break it).
+    interior observer. What it exercises is BSDF (cosine) sampling and Russian roulette at every bounce:
+    the observer and every wall point lie inside (or on) the one emitter's bounding sphere, so the
+    projection method rarely offers a cone (measured: light rays at ~10 % of the sphere's vertices, from
+    wall points that round to just outside it, and none in the cube). Next-event estimation and its MIS
+    weights are tested by test_validation_transport's furnace of tiles.
     Validity: sphere (two-sided emission) or closed inward-facing cube mesh (one-sided emission inwards;
     Lambertian reflection on the side light comes from). max_depth = 64: the truncated fraction
     rho^64 = 5e-20 is far below 0.1 sigma (sigma ~ 1e-3 relative). Single run, |z| < 4.

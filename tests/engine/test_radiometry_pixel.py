@@ -122,7 +122,9 @@ def test_pixel_under_coaxial_disk(sampling, samples):
     point-irradiance shortcut would be many sigma off.
     Validity: the disk faces the pixel (one-sided emission towards -Z), nothing else is in the scene,
     and the formula is exact for every rho (it covers points outside the disk's shadow too).
-    max_depth = 1 (pure emitter). Error bars: z^2 over 30 seeds.
+    max_depth = 1 (pure emitter). Error bars: z^2 over 30 seeds. The pixel lies inside the disk's
+    bounding sphere (d < R), so "targeted" has no cone to aim at and runs the cosine samples (bit-identical readings); targeting
+    of flat emitters is test_validation_transport.test_targeted_pixel_aims_at_flat_emitters.
     """
     a, R, d, L = DISK["half"], DISK["radius"], DISK["distance"], DISK["L"]
     assert an.coaxial_disk_irradiance(L, R, d, 0.0) == pytest.approx(np.pi * L * R**2 / (R**2 + d**2), rel=1e-14)
@@ -177,7 +179,9 @@ def test_uniformly_scaled_shapes(shape):
     Closed forms: the sphere of test 2 (P = pi R^2 L dl Omega_pixel) and the disk of test 3, with the
     world radius k r (here r = 0.1, k = 3). A scale must change hit distances, normals, the light
     sampler's bounding sphere and spawn offsets consistently. max_depth = 1. Targeted sampling (it uses
-    the bounding sphere). Single run, |z| < 4.
+    the bounding sphere); the scaled disk's bounding sphere (radius 0.3 m at 0.25 m) contains the
+    pixel, so for the disk it falls back to cosine sampling and checks the scale only through the
+    geometry. Single run, |z| < 4.
     """
     k, L = 3.0, 1.0
     scene = et.Scene()
@@ -204,7 +208,9 @@ def test_pixel_under_parallel_rectangle(shape, sampling):
     symmetric, either an analytic Rectangle or a two-triangle TriangleMesh (Embree, refined in
     float64) whose right-hand-rule normal points down, towards the pixel.
     Validity: exact for the finite pixel; the rectangle is parallel to the pixel and nothing else is
-    in the scene. max_depth = 1 (pure emitter). Single run, |z| < 4.
+    in the scene. max_depth = 1 (pure emitter). Single run, |z| < 4. The pixel is inside the
+    rectangle's bounding sphere (0.26 m from its centre, radius 0.36 m), so "targeted" falls back to
+    cosine sampling here; see test_validation_transport.test_targeted_pixel_aims_at_flat_emitters.
     """
     A, B, c, L, a = 0.3, 0.2, 0.25, 1.3, 0.1
     off = np.array([0.05, -0.03])

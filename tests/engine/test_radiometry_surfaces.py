@@ -113,7 +113,10 @@ def test_thin_diffuser_transmits_T_L():
     the planes' extent is 2000 times their gap); the sheet sends T E / pi = T L out of its far side,
     plus nothing reflected back from the emitter (a pure emitter absorbs). A cosine pixel 0.5 m above
     sees that radiance over its whole hemisphere but ~1e-6. Both BSDF lobes are sampled with
-    probabilities R/(R+T), T/(R+T), so readings scatter: mean z^2 over 30 seeds.
+    probabilities R/(R+T), T/(R+T), so readings scatter: mean z^2 over 20 seeds. The emitter's bounding
+    sphere contains the sheet, so no light sampling runs here: this checks BSDF sampling of the two
+    lobes; light sampling through a transmitting lobe is test_validation_transport's thin diffuser lit
+    from behind.
     """
     R, T = 0.3, 0.5
     scene = et.Scene()

@@ -398,3 +398,33 @@ def test_absorbing_scattering_slab_against_adding_doubling(coefficients):
         for b, (s, a) in enumerate(coefficients):
             expected = L * doubling_slab((s + a) * thickness, s / (s + a), g, 1.0)[side]
             an.assert_single_z(values[b], np.hypot(errors[b], 1e-5), expected)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Light sampling through a transmitting lobe.
+
+
+def test_thin_diffuser_lit_from_behind_by_light_sampling():
+    """A sight line onto a thin diffusing sheet (R, T) lit from behind by a sphere light reads
+    T Ls sin^2(sigma) cos(theta): the sheet's transmitted radiance T E / pi, E = pi Ls sin^2 sigma cos theta
+    (the sphere wholly on the far side of the sheet's plane, angular radius sigma, at theta from the
+    normal).
+
+    The sheet (disk of radius 10 m, facing +Z) is the only scattering surface; the light (radius 0.1 m,
+    0.6 m below, offset sideways) is outside the bounding sphere of the sheet's vertex, and the
+    ThinLambertian lobe transmits, so next-event estimation samples lights over the whole sphere: the
+    test asserts that light rays are traced at > 0.5 of the sheet's vertices (sampling over the
+    hemisphere of the arriving ray would find no light there, and leave the reading to BSDF sampling,
+    still unbiased but without light rays). |z| < 4 over 20000 samples.
+    """
+    R, T, Ls, r_s = 0.3, 0.5, 3.0, 0.1
+    x0, c_s = np.array([0.1, -0.2, 0.0]), np.array([0.4, 0.1, -0.6])
+    scene = et.Scene()
+    scene.add(et.Disk(10.0), et.Material(bsdf=et.ThinLambertian(R, T)))
+    scene.add(et.Sphere(r_s), et.emitter(Ls), et.translate(*c_s))
+    r = c_s - x0
+    sin2, cos = r_s**2 / (r @ r), -r[2] / np.linalg.norm(r)
+    assert np.arcsin(np.sqrt(sin2)) < np.arcsin(cos)  # wholly below the sheet's plane
+    reading = _observe(scene, et.SightLine(et.translate(*(x0 + [0.0, 0.0, 1.0]))), 20000, seed=20, max_depth=4)
+    assert reading.counters["light_rays"] > 0.5 * reading.counters["scatter"]
+    an.assert_single_z(reading.radiance_W_m2_sr, reading.radiance_error_W_m2_sr, T * Ls * sin2 * cos * DL)
