@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 from scipy import optimize, stats
 
+from etendue import engine as et
 from etendue.engine import bsdfs
 from etendue.engine.media import HenyeyGreenstein, PhaseModel
+from etendue.engine.spectrum import Binning
 
 # ----------------------------------------------------------------------------------------------------
 # Rough dielectric: Walter et al. 2007, written out independently.
@@ -103,7 +105,7 @@ def _direction(theta, side):
     return np.array([np.sin(theta), 0.0, side * np.cos(theta)])
 
 
-ROUGH_CASES = [(0.3, 1.5, 30.0, 1), (0.3, 1.5, 70.0, 1), (0.3, 1.5, 20.0, -1), (0.3, 1.5, 50.0, -1),
+ROUGH_CASES = [(0.3, 1.5, 0.0, 1), (0.3, 1.5, 0.0, -1), (0.3, 1.5, 30.0, 1), (0.3, 1.5, 70.0, 1), (0.3, 1.5, 20.0, -1), (0.3, 1.5, 50.0, -1),
                (0.6, 1.33, 45.0, 1), (0.1, 1.7, 10.0, -1)]
 
 
@@ -156,6 +158,48 @@ def test_rough_dielectric_sampling_splits_by_walters_reflectance(alpha, n, degre
     for estimate, reference in ((s.weight[0] * same, R_ref), (s.weight[0] * ~same, T_ref)):
         sigma = np.hypot(estimate.std() / np.sqrt(k), 2e-4)
         assert abs(estimate.mean() - reference) < 4.0 * sigma, (estimate.mean(), reference, sigma)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Contracts of the bound models that the radiometry cannot see (found by mutation testing).
+
+SMOOTH_PDF_MODELS = {
+    "lambertian": lambda: bsdfs.Lambertian(0.7),
+    "thin": lambda: bsdfs.ThinLambertian(0.3, 0.5),
+    "mix": lambda: bsdfs.Mix([bsdfs.Lambertian(0.7), bsdfs.ThinLambertian(0.2, 0.6)], [0.3, 0.9]),
+}
+
+
+@pytest.mark.parametrize("name", SMOOTH_PDF_MODELS)
+@pytest.mark.parametrize("degrees, side", [(0.0, 1), (0.0, -1), (35.0, 1), (80.0, -1)])
+def test_diffuse_pdfs_integrate_to_one_at_every_incidence(name, degrees, side):
+    """int pdf(wo, wi) dwi = 1 over the sphere (Gauss-Legendre x midpoint, error < 1e-6) for diffuse
+    models, including exact normal incidence (wo = (0, 0, +-1)), where the pdf must not vanish; and
+    sample() returns a bool ``delta`` array, a pdf > 0 wherever the weight is > 0, and weight =
+    eval / pdf. A pdf that drops to 0 at normal incidence would break MIS weights at a sight line
+    looking straight at a sheet."""
+    model = SMOOTH_PDF_MODELS[name]().bind(Binning(et.Band(400.0, 500.0, 1)))
+    wo = _direction(np.radians(degrees), side)
+    dirs, weights = _sphere_grid(200, 64)
+    wos = np.repeat(wo[:, None], dirs.shape[1], axis=1)
+    assert model.pdf(wos, dirs) @ weights == pytest.approx(1.0, abs=1e-6)
+    k = 2000
+    s = model.sample(np.repeat(wo[:, None], k, axis=1), np.random.default_rng(5).random((3, k)))
+    assert s.delta.dtype == bool and not s.delta.any()
+    assert np.all(s.pdf[s.weight.max(axis=0) > 0] > 0)
+    np.testing.assert_allclose(s.weight * s.pdf, model.eval(np.repeat(wo[:, None], k, axis=1), s.wi), rtol=1e-12)
+
+
+def test_mix_and_dispersive_dielectric_validation():
+    """A Mix with mismatched weights is refused with a message naming what is wrong, and a dispersive
+    index below 1 (valid: e.g. an air bubble in glass as outside_ior > ior) is accepted and used."""
+    with pytest.raises(ValueError, match="^Mix needs one weight per component, and at least one component$"):
+        bsdfs.Mix([bsdfs.Lambertian(0.5)], [0.5, 0.5])
+    index = et.TabulatedSpectrum([400.0, 700.0], [0.8, 0.9])
+    band = et.Band(400.0, 700.0, 3)
+    model = bsdfs.Dielectric(index).bind(Binning(band))
+    assert model.dispersive
+    assert model.at(np.array([550.0])).eta == pytest.approx([0.85], rel=1e-12)
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -37,23 +37,27 @@ def _sphere_furnace(bsdf, L):
 # Mix of two Lambertians in a white furnace.
 
 
-def test_mix_of_two_lambertians_in_a_furnace():
-    """Radiance = L dl / (1 - rho_eff), rho_eff = sum w_j rho_j = 0.25 * 0.2 + 0.5 * 0.8 = 0.45.
+@pytest.mark.parametrize("second", ["lambertian", "mirror"])
+def test_mix_in_a_furnace(second):
+    """Radiance = L dl / (1 - a), a = sum w_j a_j: a Lambertian (0.2, weight 0.25) mixed with a second
+    Lambertian (0.8) or a mirror (0.8), weight 0.5; a = 0.45.
 
-    A Mix is f = sum w_j f_j (weights not normalised: Blender's Add shader has weights 1, 1), so two
-    Lambertians mix into a Lambertian of reflectance sum w_j rho_j, and the furnace equation of
-    test_radiometry_enclosure gives L / (1 - rho_eff). The Mix goes through the generic bound-model
-    path (light sampling, eval, pdf, mixture sampling), so eval's weights matter both in next-event
-    estimation and in the sampled weight f / pdf. Dropping the weights from eval makes rho_eff = 1
-    (no closed form; the reading runs to max_depth). max_depth 80: truncation drops 0.45^80 ~ 1e-28.
-    |z| < 4.
+    A Mix is f = sum w_j f_j (weights not normalised: Blender's Add shader has weights 1, 1), so its
+    directional albedo is sum w_j a_j, the same for every direction when each component's is (a
+    Lambertian's rho, a mirror's rho), and the furnace equation of test_radiometry_enclosure gives
+    L / (1 - a) for a closed cavity whose walls emit L. The Mix goes through the generic bound-model
+    path (light sampling, eval, pdf, mixture sampling with delta and smooth components), so eval's
+    weights matter both in next-event estimation and in the sampled weight f / pdf. Dropping the
+    weights from eval makes a = 1 (no closed form; the reading runs to max_depth).
+    max_depth 80: truncation drops 0.45^80 ~ 1e-28. |z| < 4.
     """
-    L, weights, rhos = 1.3, (0.25, 0.5), (0.2, 0.8)
-    rho = sum(w * r for w, r in zip(weights, rhos))
-    mix = et.Mix([et.Lambertian(r) for r in rhos], weights)
+    L, weights = 1.3, (0.25, 0.5)
+    other = et.Lambertian(0.8) if second == "lambertian" else et.Mirror(0.8)
+    mix = et.Mix([et.Lambertian(0.2), other], weights)
+    albedo = 0.25 * 0.2 + 0.5 * 0.8
     pixel = et.Pixel(0.1, 0.07, sampling="cosine", transform=POSE)
     reading = _observe(_sphere_furnace(mix, L), pixel, 40000, seed=11, max_depth=80)
-    an.assert_single_z(reading.radiance_W_m2_sr, reading.radiance_error_W_m2_sr, L * DL / (1.0 - rho))
+    an.assert_single_z(reading.radiance_W_m2_sr, reading.radiance_error_W_m2_sr, L * DL / (1.0 - albedo))
     assert reading.truncated_paths == 0
 
 
