@@ -18,7 +18,7 @@ from scipy import optimize, stats
 
 from etendue import engine as et
 from etendue.engine import bsdfs
-from etendue.engine.media import HenyeyGreenstein, PhaseModel
+from etendue.engine.media import HenyeyGreenstein, Medium, PhaseModel
 from etendue.engine.spectrum import Binning
 
 # ----------------------------------------------------------------------------------------------------
@@ -207,15 +207,19 @@ def test_mix_and_dispersive_dielectric_validation():
 
 
 def _hg_cdf(mu, g):
-    """P(cos theta <= mu) for HG: int_-1^mu 2 pi p dmu = (1 - g^2)/(2g) [1/sqrt(1+g^2-2g mu) - 1/(1+g)]."""
+    """P(cos theta <= mu) for HG: int_-1^mu 2 pi p dmu = (1 - g^2)/(2g) [1/sqrt(1+g^2-2g mu) - 1/(1+g)],
+    (1 + mu) / 2 at g = 0 (isotropic)."""
+    if g == 0:
+        return 0.5 * (1.0 + mu)
     return (1.0 - g * g) / (2.0 * g) * (1.0 / np.sqrt(1.0 + g * g - 2.0 * g * mu) - 1.0 / (1.0 + g))
 
 
-@pytest.mark.parametrize("g", [0.85, 0.5, 0.1, -0.3, -0.9])
+@pytest.mark.parametrize("g", [0.85, 0.5, 0.1, 5e-5, 0.0, -0.3, -0.9])
 def test_hg_samples_have_mean_cosine_g_and_follow_the_density(g):
     """<cos theta> = g, and a chi-square over 40 equal-probability bins of the HG cdf passes (p > 1e-3).
 
-    The mean cosine of HG is g by construction (its Legendre moment of order 1). 2e5 samples: sigma of
+    The mean cosine of HG is g by construction (its Legendre moment of order 1); g ~ 0 takes the
+    sampler's isotropic branch. 2e5 samples: sigma of
     the mean < 1 / sqrt(N) = 2.3e-3; tolerance 4 sigma from the sample std.
     An inverted sampler (mean cosine -g) or a wrong inverse fails by tens of sigma.
     The phase model used at medium collisions must give the same distribution about the travel
@@ -224,6 +228,7 @@ def test_hg_samples_have_mean_cosine_g_and_follow_the_density(g):
     k = 200_000
     rng = np.random.default_rng(3)
     mu = HenyeyGreenstein(g).sample_cos(rng.random(k))
+    assert mu.min() >= -1.0 and mu.max() <= 1.0
     assert abs(mu.mean() - g) < 4.0 * mu.std() / np.sqrt(k)
     edges = np.array([_brentq_inverse(g, q) for q in np.linspace(0.0, 1.0, 41)[1:-1]])
     counts = np.bincount(np.searchsorted(edges, mu), minlength=40)
@@ -234,8 +239,25 @@ def test_hg_samples_have_mean_cosine_g_and_follow_the_density(g):
     cos = d @ s.wi
     assert abs(cos.mean() - g) < 4.0 * cos.std() / np.sqrt(k)
     np.testing.assert_allclose(s.pdf, (1 - g * g) / (4 * np.pi * (1 + g * g - 2 * g * cos) ** 1.5), rtol=1e-9)
+    # eval = pdf = p(cos theta) with cos theta = -wo . wi, for arbitrary (not axis-aligned) pairs.
+    wo, wi = rng.normal(size=(2, 3, 1000))
+    wo, wi = wo / np.linalg.norm(wo, axis=0), wi / np.linalg.norm(wi, axis=0)
+    cos = -np.sum(wo * wi, axis=0)
+    p = (1 - g * g) / (4 * np.pi * (1 + g * g - 2 * g * cos) ** 1.5)
+    np.testing.assert_allclose(PhaseModel(g).pdf(wo, wi), p, rtol=1e-12)
+    np.testing.assert_allclose(PhaseModel(g).eval(wo, wi)[0], p, rtol=1e-12)
 
 
 def _brentq_inverse(g, q):
     """The mu where the HG cdf reaches q (root of the written-out cdf)."""
     return optimize.brentq(lambda m: _hg_cdf(m, g) - q, -1.0, 1.0, xtol=1e-14)
+
+
+def test_medium_validation_names_the_setting():
+    """Bad media are refused with the setting named: g outside (-1, 1) on either side, a negative
+    emission."""
+    for g in (-1.0, 1.0, -1.5):
+        with pytest.raises(ValueError, match="g must lie in"):
+            Medium(scattering=1.0, g=g)
+    with pytest.raises(ValueError, match="^emission must be finite"):
+        Medium(emission=-1.0)

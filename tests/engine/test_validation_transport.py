@@ -353,10 +353,12 @@ def test_doubling_reference_conserves_and_converges():
 
 
 def _stepped(values, band):
-    """A spectrum constant at values[i] over bin i (steps 1e-9 nm wide at inner edges)."""
+    """A spectrum constant at values[i] over bin i (steps 1e-9 nm wide at inner edges); trailing bins of
+    value 0 lie outside the table, where it is exactly 0 (a clear bin, not 1e-11 of the step)."""
+    used = max(i for i, v in enumerate(values) if v > 0) + 1
     edges, wl, val = band.edges_nm, [], []
-    for i, level in enumerate(values):
-        wl += [edges[i] + (1e-9 if i else 0.0), edges[i + 1] - (1e-9 if i < len(values) - 1 else 0.0)]
+    for i, level in enumerate(values[:used]):
+        wl += [edges[i] + (1e-9 if i else 0.0), edges[i + 1] - (1e-9 if i < used - 1 else 0.0)]
         val += [level, level]
     return et.TabulatedSpectrum(wl, val)
 
@@ -364,10 +366,11 @@ def _stepped(values, band):
 SLAB_BINS = [  # (sigma_s, sigma_a) per bin, 1/m; the slab is 0.5 m thick
     [(1.6, 0.4)],
     [(1.6, 0.4), (0.5, 1.0), (3.0, 0.1)],
+    [(1.6, 0.4), (0.0, 0.0)],
 ]
 
 
-@pytest.mark.parametrize("coefficients", SLAB_BINS, ids=["one-bin", "three-bins"])
+@pytest.mark.parametrize("coefficients", SLAB_BINS, ids=["one-bin", "three-bins", "one-bin-clear"])
 def test_absorbing_scattering_slab_against_adding_doubling(coefficients):
     """Sight lines above and below an absorbing, multiply scattering HG slab (g = 0.6) lit from above by
     a uniform background read, per bin, the adding-doubling reflection and transmission at mu = 1.
@@ -379,7 +382,8 @@ def test_absorbing_scattering_slab_against_adding_doubling(coefficients):
     Forward scattering (g > 0) sends less light back than isotropic or backward scattering, so R
     depends on the phase function's orientation (R is 0.073 for g = 0.6, 0.32 for g = -0.6 in bin 0).
     With several bins the collision distances are sampled by spectral MIS (one bin's sigma_t, the pdf
-    averaged over bins); bins differ in tau (0.75-1.55) and albedo (0.33-0.97). No closed form for
+    averaged over bins); bins differ in tau (0.75-1.55) and albedo (0.33-0.97), and a clear bin
+    (sigma = 0: R = 0, T = 1) must neither collide nor change the other bin's collision density. No closed form for
     multiple scattering with absorption: doubling_slab is the independent solution. |z| < 4 per bin
     and sight line, with 1e-5 added for the reference's accuracy.
     """
@@ -400,7 +404,7 @@ def test_absorbing_scattering_slab_against_adding_doubling(coefficients):
         values = np.asarray(reading.spectral_radiance_W_m2_sr_nm)
         errors = np.asarray(reading.spectral_radiance_error_W_m2_sr_nm)
         for b, (s, a) in enumerate(coefficients):
-            expected = L * doubling_slab((s + a) * thickness, s / (s + a), g, 1.0)[side]
+            expected = L * doubling_slab((s + a) * thickness, s / (s + a) if s + a > 0 else 0.0, g, 1.0)[side]
             an.assert_single_z(values[b], np.hypot(errors[b], 1e-5), expected)
 
 
@@ -432,3 +436,19 @@ def test_thin_diffuser_lit_from_behind_by_light_sampling():
     reading = _observe(scene, et.SightLine(et.translate(*(x0 + [0.0, 0.0, 1.0]))), 20000, seed=20, max_depth=4)
     assert reading.counters["light_rays"] > 0.5 * reading.counters["scatter"]
     an.assert_single_z(reading.radiance_W_m2_sr, reading.radiance_error_W_m2_sr, T * Ls * sin2 * cos * DL)
+
+
+def test_spectrally_varying_slab_emission_is_seen_per_bin():
+    """A non-absorbing slab whose emission steps between two bins (1 and 3 W/m^3/sr/nm) read along its
+    normal gives L_b = epsilon_b l in each bin (the emission integral of a clear medium; exact).
+
+    Everything else in the scene is spectrally flat, so the medium's emission spectrum alone must
+    keep the observation spectral (a scene judged flat would average the two bins)."""
+    band = et.Band(400.0, 600.0, 2)
+    thickness = 0.2
+    scene = et.Scene()
+    scene.add(et.TriangleMesh.box((40.0, 40.0, thickness)),
+              et.Material(interior=Medium(emission=_stepped([1.0, 3.0], band))),
+              et.translate(0.0, 0.0, -0.5 * thickness))
+    reading = _observe(scene, et.SightLine(et.translate(0.0, 0.0, 1.0)), 100, band=band)
+    np.testing.assert_allclose(np.asarray(reading.spectral_radiance_W_m2_sr_nm), [0.2, 0.6], rtol=1e-9)
