@@ -197,16 +197,13 @@ class LightSampler:
         prob = np.divide(prob, total, out=np.zeros_like(prob), where=total > 0)
         return Selection(prob, cone_axes, sin2, deltas)
 
-    def pdf(self, points, axis, acceptance, directions, with_deltas=True):
-        """Light-sampling solid-angle pdf (1/sr) of ``directions`` (3, m) from ``points`` (3, m).
+    def pdf_given(self, selection, directions):
+        """Light-sampling solid-angle pdf (1/sr) of ``directions`` (3, m) from the points a
+        :class:`Selection` (from :meth:`sample`) was built at.
 
         Sum over cone candidates of s_k 1[w in C_k] / Omega_k, with the selection probabilities that
-        :meth:`sample` uses at the same points (``with_deltas`` must match the sampling call).
+        :meth:`sample` used at those points.
         """
-        return self.pdf_given(self._selection(points, axis, acceptance, with_deltas), directions)
-
-    def pdf_given(self, selection, directions):
-        """:meth:`pdf` for the points a :class:`Selection` (from :meth:`sample`) was built at."""
         total = np.zeros(directions.shape[1])
         for k in range(self.n_cones):
             s2, prob = selection.sin2[k], selection.prob[k]

@@ -452,3 +452,22 @@ def test_spectrally_varying_slab_emission_is_seen_per_bin():
               et.translate(0.0, 0.0, -0.5 * thickness))
     reading = _observe(scene, et.SightLine(et.translate(0.0, 0.0, 1.0)), 100, band=band)
     np.testing.assert_allclose(np.asarray(reading.spectral_radiance_W_m2_sr_nm), [0.2, 0.6], rtol=1e-9)
+
+
+def test_one_point_light_at_the_origin_and_one_delta_sun():
+    """A sight line onto a Lambertian floor (z = -1, rho = 0.5) lit by one point light left at the
+    default transform (the origin) and one delta sun reads rho / pi (I cos / r^2 + E cos).
+
+    The smallest mix of delta lights: one of each kind, so the light sampler's count of delta
+    candidates must add them (a difference would be 0), and a point light without a transform sits
+    at the origin. Both are reached only by next-event estimation; rays leaving the floor meet nothing.
+    Exact expectation, |z| < 4 (the error comes from choosing between the two lights)."""
+    rho, I, E, d_sun = 0.5, 0.7, 0.4, np.array([0.2, -0.3, -1.0])
+    x0 = np.array([0.3, 0.2, -1.0])
+    scene = et.Scene(lights=[et.PointLight(I), et.DistantLight(E, d_sun)])
+    scene.add(et.Disk(20.0), et.lambertian(rho), et.translate(0.0, 0.0, -1.0))
+    r = -x0
+    expected = rho / np.pi * (I * r[2] / np.linalg.norm(r) / (r @ r) + E * -d_sun[2] / np.linalg.norm(d_sun))
+    reading = _observe(scene, et.SightLine(et.translate(*(x0 + [0.0, 0.0, 0.5]))), 20000, seed=21, max_depth=2)
+    assert reading.counters["shadow_rays"] > 0
+    an.assert_single_z(reading.radiance_W_m2_sr, reading.radiance_error_W_m2_sr, expected * DL)
