@@ -471,3 +471,25 @@ def test_one_point_light_at_the_origin_and_one_delta_sun():
     reading = _observe(scene, et.SightLine(et.translate(*(x0 + [0.0, 0.0, 0.5]))), 20000, seed=21, max_depth=2)
     assert reading.counters["shadow_rays"] > 0
     an.assert_single_z(reading.radiance_W_m2_sr, reading.radiance_error_W_m2_sr, expected * DL)
+
+
+def test_point_light_through_an_absorbing_slab_on_a_pixel():
+    """A 1 mm pixel 2 m under a point light, with an absorbing slab (sigma = 2 /m, 0.5 m thick,
+    index-matched) between them, receives P = A I exp(-sigma l) / r^2 (to 1e-6: the pixel's half-width
+    subtends 2.5e-4 rad, so cos and path-length corrections are ~1e-7).
+
+    Delta lights reach an aperture only through the irradiance added to each sample, whose shadow ray
+    must carry the transmittance of the media it crosses; nothing else is in view (the slab does not
+    emit or scatter), so every sample is the same: exact. Also: a furnace cut at max_depth counts
+    each truncated path once in the counters."""
+    I, sigma, l, r = 0.9, 2.0, 0.5, 2.0
+    scene = et.Scene(lights=[et.PointLight(I, et.translate(0.0, 0.0, r))])
+    scene.add(et.TriangleMesh.box((40.0, 40.0, l)), et.Material(interior=Medium(absorption=sigma)),
+              et.translate(0.0, 0.0, 1.0))
+    pixel = et.Pixel(1e-3, 1e-3, transform=et.rotate_x(np.pi))
+    reading = _observe(scene, pixel, 200)
+    assert reading.power_W == pytest.approx(pixel.area * I * np.exp(-sigma * l) / r**2 * DL, rel=1e-6)
+
+    furnace = _sphere_furnace(et.Lambertian(0.9), 1.0)
+    cut = _observe(furnace, et.Pixel(0.1, 0.1, transform=POSE), 2000, max_depth=3)
+    assert cut.truncated_paths > 0 and cut.counters["truncated"] == cut.truncated_paths
