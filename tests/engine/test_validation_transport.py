@@ -452,6 +452,7 @@ def test_spectrally_varying_slab_emission_is_seen_per_bin():
               et.translate(0.0, 0.0, -0.5 * thickness))
     reading = _observe(scene, et.SightLine(et.translate(0.0, 0.0, 1.0)), 100, band=band)
     np.testing.assert_allclose(np.asarray(reading.spectral_radiance_W_m2_sr_nm), [0.2, 0.6], rtol=1e-9)
+    assert reading.counters["boundary_crossings"] == 2 * 100  # in through the top, out through the bottom
 
 
 def test_one_point_light_at_the_origin_and_one_delta_sun():
@@ -479,13 +480,15 @@ def test_point_light_through_an_absorbing_slab_on_a_pixel():
     subtends 2.5e-4 rad, so cos and path-length corrections are ~1e-7).
 
     Delta lights reach an aperture only through the irradiance added to each sample, whose shadow ray
-    must carry the transmittance of the media it crosses; nothing else is in view (the slab does not
-    emit or scatter), so every sample is the same: exact. Also: a furnace cut at max_depth counts
+    must carry the transmittance of the media it crosses and stop at the light (a black disk 0.5 m
+    behind the light must not shadow it); nothing else is in view (the slab does not emit or
+    scatter), so every sample is the same: exact. Also: a furnace cut at max_depth counts
     each truncated path once in the counters."""
     I, sigma, l, r = 0.9, 2.0, 0.5, 2.0
     scene = et.Scene(lights=[et.PointLight(I, et.translate(0.0, 0.0, r))])
     scene.add(et.TriangleMesh.box((40.0, 40.0, l)), et.Material(interior=Medium(absorption=sigma)),
               et.translate(0.0, 0.0, 1.0))
+    scene.add(et.Disk(50.0), et.absorber(), et.translate(0.0, 0.0, r + 0.5))  # behind the light: no shadow
     pixel = et.Pixel(1e-3, 1e-3, transform=et.rotate_x(np.pi))
     reading = _observe(scene, pixel, 200)
     assert reading.power_W == pytest.approx(pixel.area * I * np.exp(-sigma * l) / r**2 * DL, rel=1e-6)
