@@ -23,7 +23,7 @@ from scipy import integrate, special
 
 import analytic as an
 from etendue import engine as et
-from etendue.engine.fluorescence import Fluorescence
+from etendue.engine.fluorescence import Fluorescence, _Reciprocal
 from etendue.engine.media import Medium
 
 BAND = et.Band(600.0, 700.0, 4)
@@ -32,20 +32,23 @@ PHI, SIGMA, THICKNESS = 0.8, 5.0, 0.2
 S_TABLE = ([600.0, 650.0, 700.0], [0.0, 1.0, 0.0])  # normalised by the engine (its integral is 50 nm)
 
 
-def _scene():
+def _scene(red_absorption=0.0):
+    """The slab scene; ``red_absorption`` (1/m) makes the slab's host absorb over 600-700 nm only."""
     scene = et.Scene()
     glow = Fluorescence(EXCITATION, SIGMA, et.TabulatedSpectrum(*S_TABLE), quantum_yield=PHI)
-    scene.add(et.TriangleMesh.box((40.0, 40.0, THICKNESS)), et.Material(interior=Medium(fluorescence=glow)),
+    red = et.TabulatedSpectrum([600.0, 700.0], [red_absorption, red_absorption], outside="zero")
+    scene.add(et.TriangleMesh.box((40.0, 40.0, THICKNESS)),
+              et.Material(interior=Medium(absorption=red, fluorescence=glow)),
               et.translate(0.0, 0.0, -0.5 * THICKNESS))
     blue = et.TabulatedSpectrum([400.0, 450.0], [1.0, 1.0], outside="zero")
     scene.add(et.Rectangle(80.0, 80.0), et.emitter(blue), et.translate(0.0, 0.0, -THICKNESS - 0.5))
     return scene
 
 
-def _expected_bins():
+def _expected_bins(geometry=0.5 * (0.5 - special.expn(3, SIGMA * THICKNESS))):
+    """Per-bin radiance (W/m^2/sr/nm) for the slab's geometry factor (the closed form's by default)."""
     s = et.TabulatedSpectrum(*S_TABLE)
     norm = 50.0
-    geometry = 0.5 * (0.5 - special.expn(3, SIGMA * THICKNESS))
     first_moment = 0.5 * (450.0**2 - 400.0**2)  # int l' L dl' with L = 1
     edges = BAND.edges_nm
     ratio = [integrate.quad(lambda x: s(np.array([x]))[0] / norm / x, a, b, points=[650.0])[0] / (b - a)
@@ -113,3 +116,48 @@ def test_one_medium_in_two_bodies_glows_from_both():
     a, b = (et.observe(scene(shared), fibre, 20000, band=band, seed=1) for shared in (False, True))
     assert abs(a.radiance_W_m2_sr - b.radiance_W_m2_sr) < 4 * np.hypot(a.radiance_error_W_m2_sr,
                                                                         b.radiance_error_W_m2_sr)
+
+
+def test_fluorescent_slab_absorbing_its_own_glow():
+    """The slab's host also absorbs sigma_r = 3 /m over 600-700 nm (not in the excitation band), and the
+    fibre reads through a response R = 0.5: per bin R times the closed form with the geometry factor
+    (1/2)(1/2 - E_3(sigma_f l)) replaced by (1/2) int_0^l sigma_f E_2(sigma_f h) exp(-sigma_r (l - h)) dh
+    (the glow from height h above the bottom crosses l - h of red absorption to the top; scipy quad).
+
+    The re-emission point along each segment is then sampled from the truncated exponential of the
+    red attenuation (the clear case samples it uniformly), so its pdf and the attenuation weight are
+    what this checks; the response enters through the fluorescence's observed-band factor. Pooled
+    over 4 seeds, |z| < 4 per bin and on the band total."""
+    sigma_r, response = 3.0, 0.5
+    geometry, _ = integrate.quad(lambda h: 0.5 * SIGMA * special.expn(2, SIGMA * h) * np.exp(-sigma_r * (THICKNESS - h)),
+                                 0.0, THICKNESS, epsabs=0.0, epsrel=1e-12)
+    expected = response * _expected_bins(geometry)
+    assert expected.sum() < 0.8 * response * _expected_bins().sum()  # the absorption matters
+    fibre = et.Fibre(1e-5, 1e-4, transform=et.translate(0.0, 0.0, 1.0))
+    readings = [et.observe(_scene(sigma_r), fibre, 6000, band=BAND, seed=seed, response=et.ConstantSpectrum(response))
+                for seed in range(4)]
+    mean = np.mean([r.spectral_radiance_W_m2_sr_nm for r in readings], axis=0)
+    error = np.sqrt(np.sum([np.square(r.spectral_radiance_error_W_m2_sr_nm) for r in readings], axis=0)) / 4
+    assert np.all(np.abs(mean - expected) < 4 * error), (mean, expected, error)
+    total = np.mean([r.radiance_W_m2_sr for r in readings])
+    total_error = np.sqrt(np.sum([r.radiance_error_W_m2_sr**2 for r in readings])) / 4
+    an.assert_single_z(total, total_error, expected.sum() * BAND.bin_width_nm)
+
+
+def test_fluorescence_settings_at_their_bounds():
+    """Messages name the setting; a quantum yield of 0 and an emission spectrum of small area are
+    valid (the spectrum is normalised to unit area); the helper 1/lambda and lambda spectra integrate
+    exactly and scale."""
+    with pytest.raises(ValueError, match="^excitation_band must be a Band$"):
+        Fluorescence((400.0, 450.0), 1.0, 1.0)
+    with pytest.raises(ValueError, match="^absorption must be finite"):
+        Fluorescence(EXCITATION, -1.0, 1.0)
+    with pytest.raises(ValueError, match="^emission must be finite"):
+        Fluorescence(EXCITATION, 1.0, -1.0)
+    dim = Fluorescence(EXCITATION, 1.0, et.TabulatedSpectrum([600.0, 700.0], [0.002, 0.002]), quantum_yield=0.0)
+    assert dim.quantum_yield == 0.0 and dim.emission.integral(600.0, 700.0) == pytest.approx(1.0, rel=1e-12)
+    assert _Reciprocal(-1).integral(400.0, 500.0) == pytest.approx(np.log(1.25), rel=1e-14)
+    assert _Reciprocal(1).integral(400.0, 500.0) == pytest.approx(0.5 * (500.0**2 - 400.0**2), rel=1e-14)
+    assert _Reciprocal(-1).scaled(3.0).integral(400.0, 500.0) == pytest.approx(3.0 * np.log(1.25), rel=1e-9)
+    with pytest.raises(ValueError, match="^factor must be finite"):
+        _Reciprocal(-1).scaled(-1.0)
