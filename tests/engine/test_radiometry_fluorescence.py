@@ -32,8 +32,9 @@ PHI, SIGMA, THICKNESS = 0.8, 5.0, 0.2
 S_TABLE = ([600.0, 650.0, 700.0], [0.0, 1.0, 0.0])  # normalised by the engine (its integral is 50 nm)
 
 
-def _scene(red_absorption=0.0):
-    """The slab scene; ``red_absorption`` (1/m) makes the slab's host absorb over 600-700 nm only."""
+def _scene(red_absorption=0.0, floor_blue_reflectance=0.0):
+    """The slab scene; ``red_absorption`` (1/m) makes the slab's host absorb over 600-700 nm only,
+    ``floor_blue_reflectance`` makes the emitter plane a Lambertian reflector over 400-450 nm only."""
     scene = et.Scene()
     glow = Fluorescence(EXCITATION, SIGMA, et.TabulatedSpectrum(*S_TABLE), quantum_yield=PHI)
     red = et.TabulatedSpectrum([600.0, 700.0], [red_absorption, red_absorption], outside="zero")
@@ -41,7 +42,8 @@ def _scene(red_absorption=0.0):
               et.Material(interior=Medium(absorption=red, fluorescence=glow)),
               et.translate(0.0, 0.0, -0.5 * THICKNESS))
     blue = et.TabulatedSpectrum([400.0, 450.0], [1.0, 1.0], outside="zero")
-    scene.add(et.Rectangle(80.0, 80.0), et.emitter(blue), et.translate(0.0, 0.0, -THICKNESS - 0.5))
+    bsdf = et.Lambertian(blue.scaled(floor_blue_reflectance)) if floor_blue_reflectance else None
+    scene.add(et.Rectangle(80.0, 80.0), et.emitter(blue, bsdf=bsdf), et.translate(0.0, 0.0, -THICKNESS - 0.5))
     return scene
 
 
@@ -161,3 +163,20 @@ def test_fluorescence_settings_at_their_bounds():
     assert _Reciprocal(-1).scaled(3.0).integral(400.0, 500.0) == pytest.approx(3.0 * np.log(1.25), rel=1e-9)
     with pytest.raises(ValueError, match="^factor must be finite"):
         _Reciprocal(-1).scaled(-1.0)
+
+
+def test_excitation_paths_that_bounce_off_a_blue_reflecting_floor():
+    """The emitter plane also reflects (rho = 0.6) over 400-450 nm and nothing in the red: the reading is
+    still the closed form of test_fluorescent_slab_band_radiance.
+
+    No blue light travels down onto the plane (the slab absorbs blue and nothing above emits it), so
+    its reflection adds no excitation, and it reflects no red: the closed form is unchanged. What
+    changes is the excitation trace: its paths from the slab now meet a reflecting surface and bounce
+    (next-event estimation, BSDF sampling, roulette at depth), which must run with the session's
+    path-length limit and add nothing. Pooled over 4 seeds, |z| < 4."""
+    fibre = et.Fibre(1e-5, 1e-4, transform=et.translate(0.0, 0.0, 1.0))
+    readings = [et.observe(_scene(floor_blue_reflectance=0.6), fibre, 4000, band=BAND, seed=seed)
+                for seed in range(200, 204)]
+    total = np.mean([r.radiance_W_m2_sr for r in readings])
+    error = np.sqrt(np.sum([r.radiance_error_W_m2_sr**2 for r in readings])) / 4
+    an.assert_single_z(total, error, _expected_bins().sum() * BAND.bin_width_nm)
