@@ -25,6 +25,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from mutmut.stats import status_by_exit_code
+
 ROOT = Path(__file__).resolve().parent.parent
 STAGE = ROOT / "mutants"
 MODULES = ("bsdfs", "media", "lights", "observers", "sampling", "integrator", "segments", "fluorescence")
@@ -110,8 +112,6 @@ def main(argv=None):
 
 def summarise(module, names):
     """Print the count per status of ``names`` and the names not killed."""
-    from mutmut.stats import status_by_exit_code
-
     results = json.loads(_meta(module).read_text())["exit_code_by_key"]
     status = {name: status_by_exit_code[results.get(name)] for name in names}
     counts = {s: sum(1 for v in status.values() if v == s) for s in sorted(set(status.values()))}
