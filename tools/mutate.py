@@ -31,19 +31,23 @@ ROOT = Path(__file__).resolve().parent.parent
 STAGE = ROOT / "mutants"
 MODULES = ("bsdfs", "media", "lights", "observers", "sampling", "integrator", "segments", "fluorescence")
 _TRANSPORT = "etendue/tests/engine/test_validation_transport.py"
+_INPUTS = "etendue/tests/engine/test_validation_inputs.py"
+_MODELS = "etendue/tests/engine/test_validation_models.py"
+_MEDIA = "etendue/tests/engine/test_radiometry_media.py"
+_FLUORESCENCE = "etendue/tests/engine/test_radiometry_fluorescence.py"
+_VOXELS = "etendue/tests/engine/test_voxels.py"
 TESTS = {
-    "bsdfs": ["etendue/tests/engine/test_validation_models.py", "etendue/tests/engine/test_radiometry_surfaces.py",
-              _TRANSPORT],
-    "media": ["etendue/tests/engine/test_validation_models.py", "etendue/tests/engine/test_radiometry_media.py",
-              _TRANSPORT],
-    "lights": ["etendue/tests/engine/test_radiometry_lights.py", _TRANSPORT],
-    "observers": ["etendue/tests/engine/test_radiometry_fibre.py", "etendue/tests/engine/test_radiometry_enclosure.py",
-                  "etendue/tests/engine/test_radiometry_lights.py", _TRANSPORT],
-    "sampling": ["etendue/tests/engine/test_sampling.py", _TRANSPORT],
+    "bsdfs": [_MODELS, "etendue/tests/engine/test_radiometry_surfaces.py", _TRANSPORT],
+    "media": [_MODELS, _MEDIA, _VOXELS, _TRANSPORT],
+    "lights": [_INPUTS, "etendue/tests/engine/test_radiometry_lights.py", _TRANSPORT],
+    "observers": [_INPUTS, "etendue/tests/engine/test_radiometry_fibre.py",
+                  "etendue/tests/engine/test_radiometry_enclosure.py", "etendue/tests/engine/test_radiometry_lights.py",
+                  _TRANSPORT],
+    "sampling": [_INPUTS, "etendue/tests/engine/test_sampling.py", _TRANSPORT],
     "integrator": ["etendue/tests/engine/test_radiometry_enclosure.py", "etendue/tests/engine/test_radiometry_surfaces.py",
-                   "etendue/tests/engine/test_radiometry_media.py", _TRANSPORT],
-    "segments": ["etendue/tests/engine/test_radiometry_media.py", _TRANSPORT],
-    "fluorescence": ["etendue/tests/engine/test_radiometry_fluorescence.py"],
+                   _MEDIA, _FLUORESCENCE, _TRANSPORT],
+    "segments": [_MEDIA, _VOXELS, _FLUORESCENCE, _TRANSPORT],
+    "fluorescence": [_FLUORESCENCE],
 }
 
 
