@@ -12,7 +12,8 @@ tests, copied to ``mutants/work-MODULE/etendue/tests/``, import the mutated pack
 Each module is tested against a fast subset of the suite (TESTS below); mutmut runs, per mutant, only
 the tests of that subset that call the mutated function. ``--sample N --seed S`` runs a random sample
 of N of the module's mutants (random.Random(S).sample over the sorted names); results accumulate in
-mutants/work-MODULE, and the script ends with the count per status of the mutants it ran and the
+mutants/work-MODULE (delete it when the module's subset gains test files: mutmut keeps its map of
+tests to functions there and does not recollect it), and the script ends with the count per status of the mutants it ran and the
 names of those not killed (``python -m mutmut show NAME`` from mutants/ shows one). Use under nice:
 the machine is shared.
 """
