@@ -20,6 +20,23 @@ import numpy as np
 _FLOAT32_RELATIVE_ERROR = 16 * 2.0**-24
 
 
+_DEVICE = None
+_DEVICE_LOCK = threading.Lock()
+
+
+def _device():
+    """The process's one Embree device, shared by every mesh's scene. An ``EmbreeScene`` made without
+    one makes a device of its own, and a process with a few thousand devices crashes (a segfault
+    between 3,000 and 3,500 meshes, measured with embreex 4.4)."""
+    global _DEVICE
+    with _DEVICE_LOCK:
+        if _DEVICE is None:
+            from embreex import rtcore
+
+            _DEVICE = rtcore.EmbreeDevice()
+        return _DEVICE
+
+
 class DegenerateMeshError(ValueError):
     """The mesh has no triangle of non-zero area, or malformed vertex / index arrays."""
 
@@ -112,7 +129,7 @@ class TriangleMesh:
             if self._embree is None:
                 from embreex import mesh_construction, rtcore_scene
 
-                scene = rtcore_scene.EmbreeScene()
+                scene = rtcore_scene.EmbreeScene(_device())
                 mesh_construction.TriangleMesh(scene, self.vertices.astype(np.float32), self.triangles)
                 self._embree = scene
             return self._embree

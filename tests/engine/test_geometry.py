@@ -137,3 +137,20 @@ def test_transform_validation_and_inverse():
         et.scale(1.0, 0.0, 1.0)
     with pytest.raises(ValueError, match="affine"):
         et.Transform(np.ones((4, 4)))
+
+
+def test_thousands_of_meshes_share_one_embree_device():
+    """4,000 separate meshes (a Blender scene of that many objects): each mesh's Embree scene used to
+    make an Embree device of its own, and the process crashed beyond ~3,000. A sight line through the
+    field of small triangles, far from all of them, sees the emitting sphere behind: L exactly (no
+    triangle is in its way)."""
+    scene = et.Scene()
+    rng = np.random.default_rng(4)
+    for corner in rng.uniform(-20.0, 20.0, (4000, 3)) + np.array([0.0, 0.0, 30.0]):
+        if np.hypot(corner[0], corner[1]) < 1.0:
+            continue  # keep the line of sight clear
+        scene.add(et.TriangleMesh(corner + np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]]), [[0, 1, 2]]),
+                  et.absorber())
+    scene.add(et.Sphere(1.0), et.emitter(2.0), et.translate(0, 0, 100))
+    reading = et.observe(scene, et.SightLine(et.rotate_x(np.pi)), 4, band=et.Band(500, 510, 1))
+    assert reading.radiance_W_m2_sr == pytest.approx(2.0 * 10.0, rel=1e-12)
