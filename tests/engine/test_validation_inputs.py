@@ -37,7 +37,7 @@ def test_observer_settings_and_their_copies():
     with pytest.raises(ValueError, match="^targets apply only to sampling='targeted'$"):
         et.Pixel(0.1, 0.1, sampling="cosine", targets=["lamp"])
     for bad in (0.0, np.pi, 4.0, float("nan")):
-        with pytest.raises(ValueError, match="^fov must be in"):
+        with pytest.raises(ValueError, match="^fov must be (in|finite)"):
             et.PinholeCamera((2, 2), bad)
     pose = et.translate(0.1, 0.2, 0.3) @ et.rotate_x(0.4)
     pixel = et.Pixel(0.1, 0.07, sampling="targeted", transform=pose, targets=["lamp"])
