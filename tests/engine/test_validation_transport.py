@@ -249,6 +249,10 @@ def test_pinhole_camera_shift_and_sensor_fit(fit, pixels, shift):
     fy = np.clip((y_top - row * h - ey) / h, 0.0, 1.0)
     expected = L * DL * fx * fy
     image, error = np.asarray(reading.radiance_W_m2_sr), np.asarray(reading.radiance_error_W_m2_sr)
+    # A pixel none of whose samples saw the emitter has an unknown error (NaN) and reads exactly 0: it
+    # must then be a pixel the emitter does not cover at all.
+    assert np.all(image[np.isnan(error)] == 0.0)
+    error = np.where(np.isnan(error), 0.0, error)
     assert image.shape == (ny, nx)
     assert np.all(np.abs(image - expected) <= 4.0 * error + 1e-12 * L * DL), np.round(image - expected, 3)
     assert 0.3 < fx[0, 2] < 0.8 and 0.3 < fy[3, 0] < 0.8
