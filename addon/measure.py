@@ -32,7 +32,9 @@ from .translate import translate
 
 
 HISTORY = 5  # readings kept per object for comparing runs
-_NOT_SETTINGS = ("name", "reading", "convergence", "history", "map_scale")  # outputs and display options
+# Outputs, display options and the convergence report's own settings: not a measurement's settings.
+_NOT_SETTINGS = ("name", "reading", "convergence", "history", "map_scale", "report_replicates", "report_max_samples",
+                 "report_points")
 
 
 @dataclass

@@ -80,6 +80,12 @@ class EtendueObserverSettings(bpy.types.PropertyGroup):
     history: StringProperty(name="History", description="The last few readings' totals with their settings, "
                             "seed, samples and time (JSON list, oldest first)", default="")
     convergence: StringProperty(name="Convergence", description="The last convergence table (JSON)", default="")
+    report_replicates: IntProperty(name="Replicates", description="Convergence Report: independent runs per "
+                                   "sample count (their spread is the measured error)", default=8, min=8, max=256)
+    report_max_samples: IntProperty(name="Largest run", description="Convergence Report: samples of the largest "
+                                    "run (0: the observer's samples / 8)", default=0, min=0)
+    report_points: IntProperty(name="Sample counts", description="Convergence Report: sample counts, spaced "
+                               "geometrically from the largest run / 64", default=7, min=4, max=16)
 
 
 class EtendueObjectSettings(bpy.types.PropertyGroup):

@@ -170,7 +170,8 @@ class ETENDUE_OT_export_reading(bpy.types.Operator, ExportHelper):
 
 
 class ETENDUE_OT_convergence(bpy.types.Operator):
-    """Compare the sampling strategies of the active observer: error against samples and time"""
+    """Compare the sampling strategies of the active observer: error against samples and time, from the
+    observer's Replicates, Largest run and Sample counts"""
 
     bl_idname = "etendue.convergence"
     bl_label = "Convergence Report"
@@ -182,7 +183,11 @@ class ETENDUE_OT_convergence(bpy.types.Operator):
     def execute(self, context):
         out = Path(tempfile.mkdtemp(prefix="etendue-convergence-"))
         try:
-            rows, _ = convergence_report(context.evaluated_depsgraph_get(), context.object.name, out)
+            settings = context.object.etendue.observer
+            rows, _ = convergence_report(context.evaluated_depsgraph_get(), context.object.name, out,
+                                         replicates=settings.report_replicates,
+                                         max_samples=settings.report_max_samples or None,
+                                         points=settings.report_points)
         except ValueError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}

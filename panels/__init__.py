@@ -52,6 +52,7 @@ class ETENDUE_PT_observer(bpy.types.Panel):
             _plot_button(layout, name, "power" if settings.kind == "CCD" else "spectrum")
         for line in history_summary(history(settings)):
             layout.label(text=line)
+        _props(layout.row(), settings, "report_replicates", "report_max_samples", "report_points")
         layout.operator("etendue.convergence")
         if settings.convergence:
             for line in convergence_summary(json.loads(settings.convergence)):

@@ -244,15 +244,19 @@ def test_convergence_button_keeps_table_and_plot(blank, emission_material):
     """The Convergence Report operator stores the table on the observer (one row per strategy x
     plain/RQMC, each with its status, at most one recommended) and the plot as a packed image
     datablock; the panel's summary ends with the verdict. The sphere lies inside the acceptance from
-    every point of the face, so targeted sampling sees a smooth integrand: asymptotic, with forecasts."""
+    every point of the face, so targeted sampling sees a smooth integrand: asymptotic, with forecasts.
+    The observer's report settings are used: 9 replicates per point, the largest run 4,096 samples."""
     from etendue.engine.convergence import recommendation
     from etendue.panels import convergence_summary
 
     _emitting_sphere(emission_material(400.0))
     fibre = _fibre(blank, samples=16_384)
+    settings = fibre.etendue.observer
+    settings.report_replicates, settings.report_max_samples, settings.report_points = 9, 4096, 7
     bpy.context.view_layer.objects.active = fibre
     assert bpy.ops.etendue.convergence() == {"FINISHED"}
     rows = json.loads(fibre.etendue.observer.convergence)
+    assert all((r["replicates"], r["samples"]) == (9, 4096) for r in rows)
     assert [r["strategy"] for r in rows] == ["cone", "cone + RQMC", "targeted", "targeted + RQMC"]
     assert all(r["status"] in ("asymptotic", "pre-asymptotic") for r in rows)
     assert sum(r["recommended"] for r in rows) <= 1
