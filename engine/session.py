@@ -19,6 +19,7 @@ import time
 from collections import Counter, deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -53,17 +54,33 @@ class Progress:
     a displayed image pass by pass; ``pass_complete`` is True when every pixel has the same number of
     samples (the end of a refinement pass); ``error_trusted`` whether ``rel_error``'s error bar can be
     trusted yet (:func:`.estimators.trusted`); ``seconds_left`` the least of the time to all samples,
-    the forecast time to the target and the time limit's remainder.
+    the forecast time to the target and the time limit's remainder. ``rel_error`` and
+    ``error_trusted`` are computed when first read, like ``snapshot()`` from what has been merged by
+    then (read them in the callback): a pass over every pixel (70 ms for a megapixel CCD) is too much to
+    spend after every task for a callback that looks once a second. With a target error they are the
+    values the stopping rule used after this task.
     """
 
     samples_done: int
     samples_total: int
     seconds: float
-    rel_error: float
     seconds_left: float
     pass_complete: bool = True
     snapshot: object = None
-    error_trusted: bool = False
+    headline: object = None  # () -> (rel_error, error_trusted), evaluated once, on first use
+
+    @cached_property
+    def _headline(self):
+        return self.headline() if self.headline is not None else (np.nan, False)
+
+    @property
+    def rel_error(self):
+        """The relative standard error of everything merged so far (RMS over lit pixels for images)."""
+        return self._headline[0]
+
+    @property
+    def error_trusted(self):
+        return self._headline[1]
 
 
 @dataclass(frozen=True)
@@ -353,7 +370,8 @@ class Session:
                     stopped_by = reason
                     for task, result in runner.stop(list(pending)):
                         self._merge(acc, task, result)
-                    rel, trusted_now = _headline(acc)
+                    if target_rel_error is not None:
+                        rel, trusted_now = _headline(acc)
                     break
                 task, future = pending[0]
                 result = runner.result(future, watch)
@@ -361,7 +379,8 @@ class Session:
                     continue
                 pending.popleft()
                 self._merge(acc, task, result)
-                rel, trusted_now = _headline(acc)
+                if target_rel_error is not None:  # only a target needs the error after every task
+                    rel, trusted_now = _headline(acc)
                 if progress is not None:
                     elapsed = time.perf_counter() - start
                     done_samples = int(acc.count.sum())
@@ -371,8 +390,10 @@ class Session:
                     if time_limit is not None:
                         left = min(left, time_limit - elapsed)
                     uniform = bool(acc.count.min() == acc.count.max())
-                    progress(Progress(done_samples, total_samples, elapsed, rel, max(left, 0.0), uniform,
-                                      lambda a=acc, t=elapsed: snapshot(a, t), trusted_now))
+                    known = (rel, trusted_now) if target_rel_error is not None else None
+                    progress(Progress(done_samples, total_samples, elapsed, max(left, 0.0), uniform,
+                                      lambda a=acc, t=elapsed: snapshot(a, t),
+                                      (lambda k=known: k) if known is not None else (lambda a=acc: _headline(a))))
         finally:
             runner.close()
         seconds = time.perf_counter() - start

@@ -86,7 +86,7 @@ class ETENDUE_OT_measure(bpy.types.Operator):
         self._jobs, self._results = prepare(context.evaluated_depsgraph_get(), names=self._targets(context))
         if not self._jobs:
             return self._finish(self._results)
-        self._cancel, self._done, self._status, self._failure = engine.CancelToken(), [], "", None
+        self._cancel, self._done, self._status, self._failure = engine.CancelToken(), [], None, None
 
         def work():
             try:
@@ -103,15 +103,22 @@ class ETENDUE_OT_measure(bpy.types.Operator):
         return {"RUNNING_MODAL"}
 
     def _progress(self, name, p):
-        self._status = (f"Étendue: {name}: {p.samples_done:,}/{p.samples_total:,} samples, error {p.rel_error:.2%}, "
-                        f"{p.seconds_left:.0f} s left (Esc cancels)")
+        self._status = (name, p)  # worded by the timer (4 times a second), not after every task
+
+    def _status_text(self):
+        if not self._status:
+            return None
+        name, p = self._status
+        trust = "" if p.error_trusted else " (not trusted yet)"
+        return (f"Étendue: {name}: {p.samples_done:,}/{p.samples_total:,} samples, error {p.rel_error:.2%}{trust}, "
+                f"{p.seconds_left:.0f} s left (Esc cancels)")
 
     def modal(self, context, event):
         if event.type == "ESC":
             self._cancel.cancel()
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
-        context.workspace.status_text_set(self._status or None)
+        context.workspace.status_text_set(self._status_text())
         while self._done:  # readings are stored on the main thread only
             job, outcome = self._done.pop(0)
             store(job, outcome)
