@@ -178,7 +178,8 @@ class Reading:
         def plain(value):
             return None if value is None else _finite_or_none(value)
 
-        per_bin = (lambda value: None) if self.pixel_samples is not None else plain  # images: in the Reading
+        # Images keep their per-pixel spectra and reliability in the Reading (and the EXR), not the record.
+        per_bin = (lambda value: None) if self.pixel_samples is not None else plain
         return {
             "name": name, "kind": self.kind, "sampling": self.sampling, "quasi_random": self.quasi_random,
             "band_nm": list(self.band_nm),
@@ -192,8 +193,8 @@ class Reading:
             "wavelengths_nm": plain(self.wavelengths_nm),
             "spectral_power_W_nm": per_bin(self.spectral_power_W_nm),
             "spectral_power_error_W_nm": per_bin(self.spectral_power_error_W_nm),
-            "variance_rel_error": _finite_or_none(self.variance_rel_error),
-            "peak_share": _finite_or_none(self.peak_share),
+            "variance_rel_error": per_bin(self.variance_rel_error),
+            "peak_share": per_bin(self.peak_share),
             **self.outcome(),
         }
 
@@ -234,7 +235,9 @@ def _finite_or_none(value):
     array = np.asarray(value, dtype=np.float64)
     if array.ndim == 0:
         return float(array) if np.isfinite(array) else None
-    return [_finite_or_none(v) for v in array]
+    out = array.astype(object)  # whole-array: a megapixel image is one pass, not a million calls
+    out[~np.isfinite(array)] = None
+    return out.tolist()
 
 
 def _effects(session, counters):
