@@ -12,7 +12,7 @@ replicates per sample count, and writes ``convergence.csv``, ``summary.csv``, ``
 ``convergence.png`` with the measured errors, slopes, forecasts and efficiency table.
 ``demo`` builds the built-in demo scene, saves it as ``DIR/demo.blend`` and renders it.
 ``--workers N`` runs the observations on a local Dask cluster of N worker processes (127.0.0.1),
-``--scheduler ADDRESS`` on an existing one (:mod:`etendue.engine.cluster`); readings are the same.
+``--scheduler ADDRESS`` on an existing one (:mod:`etendue.engine.run.cluster`); readings are the same.
 Every file goes through :class:`~etendue.addon.outputs.OutputFolder` (written under a temporary name,
 renamed into place; readings.json last, naming exactly the files of its run; one run per folder at a
 time). .blend files are opened with their scripts disabled (no registered text blocks, no Python
@@ -34,8 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .engine import cluster, comparison
-from .engine.readings import describe
+from .engine.run import cluster
+from .engine.report import comparison
+from .engine.run.readings import describe
 
 
 TARGET_CAP = 10**8  # samples per observer (over all pixels of a CCD) when --target-error is given alone
@@ -323,7 +324,7 @@ def _convergence(bpy, args, client, out):
     """Run every strategy of one observer, R replicates per sample count; write the CSVs and the plot
     (through ``out``); print the table, why each pre-asymptotic strategy is so, and the verdict."""
     from .addon.measure import convergence_report
-    from .engine.convergence import TARGETS, interval, recommendation
+    from .engine.report.convergence import TARGETS, interval, recommendation
 
     def ticker(label, samples):
         print(f"  {label}: {samples:,} samples x {args.replicates or 8} replicates done", file=sys.stderr)
@@ -351,7 +352,7 @@ def _convergence(bpy, args, client, out):
 
 def _summary(record):
     """An observer's line: power +/- error (or why there is none), seconds, and how the run went
-    (:func:`etendue.engine.readings.describe`: status, samples, the target and forecast, an untrusted
+    (:func:`etendue.engine.run.readings.describe`: status, samples, the target and forecast, an untrusted
     error bar)."""
     power, error = record["power_W"], record["power_error_W"]
     if power is not None:
@@ -384,7 +385,7 @@ def _checked_options(args):
 
 
 def _compare(args):
-    """Print the comparison of two readings.json files (:mod:`etendue.engine.comparison`)."""
+    """Print the comparison of two readings.json files (:mod:`etendue.engine.report.comparison`)."""
     labels = (str(args.before), str(args.after))
     for line in comparison.report(comparison.compare(comparison.load(args.before), comparison.load(args.after),
                                                      labels)):

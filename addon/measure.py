@@ -6,11 +6,11 @@ Three steps, so that the slow one can run off Blender's main thread:
    :class:`~etendue.engine.Session` per observer with its samples, target error, time limit, band and
    bins (an invalid observer becomes a failed :class:`Measurement` right away);
 2. :meth:`Job.run` (any thread, engine only, no bpy): observe, with progress and a cancel token, in
-   this process or on a Dask cluster (a ``distributed.Client``, :mod:`etendue.engine.cluster`);
+   this process or on a Dask cluster (a ``distributed.Client``, :mod:`etendue.engine.run.cluster`);
 3. :func:`store` (main thread): keep the reading on the original object (``observer.reading``, JSON,
    saved in the .blend), add it to the object's short history (``observer.history``: the last
    HISTORY readings' totals with their settings, seed, samples and time, for comparing runs) and draw
-   its plot (:mod:`etendue.engine.plots`) as a packed image. A failed run leaves the previous reading
+   its plot (:mod:`etendue.engine.report.plots`) as a packed image. A failed run leaves the previous reading
    untouched; a cancelled run stores what it had, marked ``partial``.
 
 :func:`measure` chains them in the foreground (the command line, background mode, tests).
@@ -26,7 +26,7 @@ import bpy
 import numpy as np
 
 from .. import engine
-from ..engine import plots
+from ..engine.report import plots
 from .observers import band, engine_observer, response
 from .translate import translate
 
@@ -281,7 +281,7 @@ def run_jobs(jobs, progress=None, cancel=None, client=None):
 
 def convergence_report(depsgraph, name, out_dir, client=None, replicates=None, max_samples=None,
                        min_samples=None, points=7, progress=None):
-    """Compare the sampling strategies of observer ``name`` (:mod:`etendue.engine.convergence`).
+    """Compare the sampling strategies of observer ``name`` (:mod:`etendue.engine.report.convergence`).
 
     Runs ``replicates`` (default 8) independent observations of each strategy at ``points`` sample
     counts from ``min_samples`` (default max / 64) to ``max_samples`` (default the observer's samples
@@ -291,7 +291,7 @@ def convergence_report(depsgraph, name, out_dir, client=None, replicates=None, m
     observer cannot run or a setting is out of range (before anything runs).
     ``client``: as for :func:`measure`; ``progress(label, samples)`` after each sample count.
     """
-    from ..engine import convergence
+    from ..engine.report import convergence
 
     jobs, failed = prepare(depsgraph, names=[name])
     if failed:

@@ -10,8 +10,8 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
                        StringProperty)
 
-from ..engine.optical_data import GLASSES, METALS
-from ..engine.plots import PlotsUnavailable
+from ..engine.spectral.optical_data import GLASSES, METALS
+from ..engine.report.plots import PlotsUnavailable
 from .measure import replot_power_map
 
 OBSERVER_KINDS = [

@@ -14,8 +14,8 @@ import bpy
 import numpy as np
 
 from .. import engine
-from ..engine.colour import spectrum_to_linear_rec709
-from ..engine.readings import describe
+from ..engine.spectral.colour import spectrum_to_linear_rec709
+from ..engine.run.readings import describe
 from .observers import engine_camera
 from .translate import REFERENCE_WIDTH_NM, translate
 

@@ -179,16 +179,17 @@ from functools import lru_cache, partial
 import bpy
 import numpy as np
 
-from ..engine import (Band, BlackbodySpectrum, Conductor, ConstantSpectrum, DegenerateMeshError, Dielectric, Disk,
-                      DistantLight, Lambertian, Material, Mirror, Mix, PointLight, Primitive, Rectangle, Scene,
-                      SpectralFunction, Sphere, SpotProfile, TabulatedSpectrum, ThinLambertian, Transform,
-                      Transparent, TriangleMesh, optical_data)
+from ..engine import (Band, BlackbodySpectrum, Conductor, ConstantSpectrum, DegenerateMeshError, Dielectric,
+                      Disk, DistantLight, Lambertian, Material, Mirror, Mix, PointLight, Primitive, Rectangle,
+                      Scene, SpectralFunction, Sphere, SpotProfile, TabulatedSpectrum, ThinLambertian,
+                      Transform, Transparent, TriangleMesh)
+from ..engine.spectral import optical_data
 from ..engine import translate as translate_to  # translate() here is the depsgraph one
-from ..engine.colour import rgb_to_spectrum, spectrum_to_linear_rec709
-from ..engine.media import Medium
-from ..engine.optical_data import BoundedTable, fitted_conductor
-from ..engine.spectrum import ProductSpectrum, SumSpectrum
-from ..engine.voxels import VoxelGrid
+from ..engine.spectral.colour import rgb_to_spectrum, spectrum_to_linear_rec709
+from ..engine.media.medium import Medium
+from ..engine.spectral.optical_data import BoundedTable, fitted_conductor
+from ..engine.spectral.spectrum import ProductSpectrum, SumSpectrum
+from ..engine.media.voxels import VoxelGrid
 from . import volumes
 
 REFERENCE_BAND_NM = (380.0, 780.0)
@@ -349,7 +350,7 @@ def roughness_alpha(roughness):
 
 def conductor_index(rgb):
     """(n, k) spectral functions of a conductor whose normal-incidence reflectance is ``reflectance(rgb)``
-    (:func:`~etendue.engine.optical_data.fitted_conductor`)."""
+    (:func:`~etendue.engine.spectral.optical_data.fitted_conductor`)."""
     return fitted_conductor(reflectance(rgb))
 
 

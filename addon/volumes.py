@@ -9,7 +9,7 @@ active-voxel bounding box.
 Placement: OpenVDB holds voxel ijk's value at the index point ijk, which the grid's index-to-world
 transform (Blender's ``VolumeGrid.matrix_object``: index -> object BU) maps into the object; the
 object's world matrix and ``scale_length`` take it on to metres. The engine's
-:class:`~etendue.engine.voxels.VoxelGrid` gives the value to the whole cell [ijk - 1/2, ijk + 1/2]
+:class:`~etendue.engine.media.voxels.VoxelGrid` gives the value to the whole cell [ijk - 1/2, ijk + 1/2]
 (nearest neighbour; Cycles interpolates trilinearly between index points, which keeps a grid's
 integral but not its edges). A VoxelGrid is axis-aligned: a grid whose index axes are not parallel to
 the world axes (a rotated object or grid transform) is skipped with a warning; mirrored axes are
@@ -24,7 +24,7 @@ volume (its file's grids are traced, with a warning), vector grids, grids of mor
 import bpy
 import numpy as np
 
-from ..engine.voxels import VoxelGrid
+from ..engine.media.voxels import VoxelGrid
 
 MAX_VOXELS = 1 << 25
 """Largest dense grid read (cells of the active-voxel box): 32 Mi cells, 256 MiB as float64."""

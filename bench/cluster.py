@@ -15,7 +15,7 @@ import os
 import time
 
 from etendue import engine as et
-from etendue.engine import cluster
+from etendue.engine.run import cluster
 
 from . import command
 from . import etendue_side as E

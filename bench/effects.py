@@ -25,9 +25,9 @@ import time
 import numpy as np
 
 from etendue import engine as et
-from etendue.engine import optical_data
-from etendue.engine.media import Medium
-from etendue.engine.session import Session
+from etendue.engine.spectral import optical_data
+from etendue.engine.media.medium import Medium
+from etendue.engine.run.session import Session
 
 from . import command
 

@@ -10,21 +10,57 @@ Units are SI throughout (m, W, sr, nm, rad). The usual entry point is :func:`obs
     print(reading.power_W, "+/-", reading.power_error_W)
 """
 
-from .bsdfs import BSDF, Conductor, Dielectric, Mix, ThinLambertian, Transparent
-from .lights import DistantLight, PointLight, SpotProfile
-from .materials import Lambertian, Material, Mirror, absorber, emitter, lambertian, mirror
-from .mesh import DegenerateMeshError, TriangleMesh
-from .observers import CCDArray, Fibre, PinholeCamera, Pixel, SightLine
-from .readings import Reading
-from .scene import Primitive, Scene, sphere_light
-from .session import DEFAULT_BAND, CancelToken, Progress, Session, observe
-from .shapes import Disk, Rectangle, Sphere
-from .spectrum import Band, BlackbodySpectrum, ConstantSpectrum, SpectralFunction, TabulatedSpectrum
-from .transform import Transform, look_at, rotate_x, rotate_y, rotate_z, scale, translate
+from .geometry.mesh import DegenerateMeshError, TriangleMesh
+from .geometry.shapes import Disk, Rectangle, Sphere
+from .geometry.transform import (
+    Transform,
+    look_at,
+    rotate_x,
+    rotate_y,
+    rotate_z,
+    scale,
+    translate,
+)
+from .lights.distant import DistantLight
+from .lights.point import PointLight, SpotProfile
+from .media.fluorescence import Fluorescence
+from .media.medium import Medium
+from .media.phase import HenyeyGreenstein
+from .media.voxels import VoxelGrid
+from .observers.apertures import CCDArray, Fibre, Pixel
+from .observers.cameras import PinholeCamera, SightLine
+from .run.readings import Reading
+from .run.session import DEFAULT_BAND, CancelToken, Progress, Session, observe
+from .scene.materials import (
+    Lambertian,
+    Material,
+    Mirror,
+    absorber,
+    emitter,
+    lambertian,
+    mirror,
+)
+from .scene.scene import Primitive, Scene, sphere_light
+from .spectral.spectrum import (
+    Band,
+    BlackbodySpectrum,
+    ConstantSpectrum,
+    ProductSpectrum,
+    SpectralFunction,
+    SumSpectrum,
+    TabulatedSpectrum,
+)
+from .surfaces.base import BSDF
+from .surfaces.conductor import Conductor
+from .surfaces.dielectric import Dielectric
+from .surfaces.diffuse import ThinLambertian
+from .surfaces.mix import Mix
+from .surfaces.transparent import Transparent
 
 __all__ = [
     "BSDF", "Band", "BlackbodySpectrum", "CCDArray", "CancelToken", "Conductor", "ConstantSpectrum",
-    "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Lambertian",
+    "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Fluorescence",
+    "HenyeyGreenstein", "Lambertian", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
     "Material", "Mirror", "Mix",
     "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "Reading", "Rectangle", "Scene",
     "Session", "SightLine", "SpectralFunction", "Sphere", "SpotProfile", "TabulatedSpectrum", "ThinLambertian",

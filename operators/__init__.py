@@ -20,8 +20,8 @@ from bpy_extras.io_utils import ExportHelper
 from .. import engine
 from ..addon import preferences
 from ..addon.measure import convergence_report, measure, prepare, run_jobs, store
-from ..engine import cluster
-from ..engine.convergence import recommendation
+from ..engine.run import cluster
+from ..engine.report.convergence import recommendation
 
 _KINDS = [("FIBRE", "Fibre", "Optical fibre"), ("PIXEL", "Pixel", "Detector pixel"), ("CCD", "CCD array", "Pixel grid")]
 

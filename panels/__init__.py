@@ -7,10 +7,10 @@ import json
 import bpy
 
 from ..addon.measure import history, plot_image_name
-from ..engine import comparison
-from ..engine.convergence import TARGETS, interval, recommendation
-from ..engine.plots import plus_minus
-from ..engine.readings import describe
+from ..engine.report import comparison
+from ..engine.report.convergence import TARGETS, interval, recommendation
+from ..engine.report.plots import plus_minus
+from ..engine.run.readings import describe
 from . import overlay
 
 
@@ -140,7 +140,7 @@ def _plot_button(layout, object_name, kind):
 
 
 def history_summary(entries):
-    """Lines comparing the last reading with the one before it (:mod:`etendue.engine.comparison`:
+    """Lines comparing the last reading with the one before it (:mod:`etendue.engine.report.comparison`:
     totals, difference +/- combined sigma, z, flagged beyond 3 sigma; the settings that changed) and
     the kept readings' totals, newest first."""
     if len(entries) < 2:
@@ -161,7 +161,7 @@ def history_summary(entries):
 def convergence_summary(rows):
     """Lines of the convergence table: per strategy its status and slope, efficiency and predicted
     times to 1 % / 0.1 % / 0.01 % with their 95 % ranges (asymptotic strategies), or why it is
-    pre-asymptotic; then the verdict (:func:`etendue.engine.convergence.recommendation`)."""
+    pre-asymptotic; then the verdict (:func:`etendue.engine.report.convergence.recommendation`)."""
     lines = ["strategy: slope, efficiency 1/(σ²t), time to 1 % / 0.1 % / 0.01 % (95 % ranges)"]
     for row in rows:
         mark = " ← recommended" if row["recommended"] else ""

@@ -1,9 +1,9 @@
 """Mutation testing of one engine module with mutmut 3 (``./dev mutate MODULE [--sample N] [--seed S]``).
 
 mutmut 3 names a mutant after its file's path relative to where it runs (engine/bsdfs.py ->
-``engine.bsdfs.x_f__mutmut_1``) and activates it only in functions whose ``__module__`` equals
+``engine.surfaces.bsdfs.x_f__mutmut_1``) and activates it only in functions whose ``__module__`` equals
 that prefix. The repository root is the package ``etendue`` (pyproject package-dir {"etendue" = "."}),
-so the tests import ``etendue.engine.bsdfs`` and, run from the root, no mutant would ever be active
+so the tests import ``etendue.engine.surfaces.bsdfs`` and, run from the root, no mutant would ever be active
 (every mutant "survives"). This script therefore runs mutmut from a staging directory ``mutants/``
 (git-ignored) holding a symlink ``etendue -> ..`` and its own pyproject.toml: the mutated copy lands
 in ``mutants/work-MODULE/etendue/engine/``, mutant names start with ``etendue.engine.``, and the

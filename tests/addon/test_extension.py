@@ -246,7 +246,7 @@ def test_convergence_button_keeps_table_and_plot(blank, emission_material):
     datablock; the panel's summary ends with the verdict. The sphere lies inside the acceptance from
     every point of the face, so targeted sampling sees a smooth integrand: asymptotic, with forecasts.
     The observer's report settings are used: 9 replicates per point, the largest run 4,096 samples."""
-    from etendue.engine.convergence import recommendation
+    from etendue.engine.report.convergence import recommendation
     from etendue.panels import convergence_summary
 
     _emitting_sphere(emission_material(400.0))
@@ -439,7 +439,7 @@ def test_ccd_power_map_plot_and_its_scale_switch(blank, emission_material):
     pixel size 5 mm in the stored record); switching Map scale to Linear redraws it from the float
     image, as the plot module draws those maps on a linear scale."""
     from etendue.addon.measure import replot_power_map
-    from etendue.engine import plots
+    from etendue.engine.report import plots
 
     ccd = _half_plane_ccd(blank, emission_material, samples=500)
     settings = ccd.etendue.observer

@@ -49,13 +49,13 @@ scene.etendue.samples = 2
 reading, band, warnings = render.render_camera(bpy.context.evaluated_depsgraph_get())
 exr.write_exr(exr_path, {"radiance": reading.radiance_W_m2_sr})
 from pathlib import Path
-from bl_ext.user_default.etendue.engine import convergence  # its PNG needs the bundled matplotlib
+from bl_ext.user_default.etendue.engine.report import convergence  # its PNG needs the bundled matplotlib
 import numpy
 rng = numpy.random.default_rng(1)
 runs = [convergence.Run("cone", quasi, n, k, 1.0 + rng.standard_normal() / n**0.5, 1.0 / n**0.5, n * 1e-4)
         for quasi in (False, True) for n in (64, 128, 256, 512) for k in range(8)]
 plot = convergence.write(runs, convergence.table(runs), Path(plot_dir))[2]
-from bl_ext.user_default.etendue.engine import plots  # the reading plots: matplotlib's Figure API, no pyplot
+from bl_ext.user_default.etendue.engine.report import plots  # the reading plots: matplotlib's Figure API, no pyplot
 spectrum = Path(plot_dir) / "spectrum.png"
 spectrum.write_bytes(plots.png(plots.spectrum_figure(
     {"name": "F", "band_nm": [400.0, 500.0], "bins": 2, "spectral_power_W_nm": [1.0, 2.0],
@@ -103,7 +103,7 @@ def test_zip_holds_the_extension_and_its_wheels(package):
     """The zip has the manifest at its root, the engine, and exactly the wheels the manifest lists: each
     binary one (embreex, matplotlib, ...) once per platform and Python, each pure-Python one once, no numpy."""
     names = zipfile.ZipFile(package).namelist()
-    assert "blender_manifest.toml" in names and "engine/integrator.py" in names
+    assert "blender_manifest.toml" in names and "engine/integrator/path.py" in names
     assert not any(n.startswith(("tests/", "bench/", ".venv")) or "numpy" in n for n in names)
     wheels = sorted(n for n in names if n.startswith("wheels/"))
     manifest = tomllib.loads((ROOT / "blender_manifest.toml").read_text())

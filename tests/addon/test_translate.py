@@ -17,10 +17,10 @@ from scipy import integrate
 from etendue import engine as et
 from etendue.addon import translate as tr
 from etendue.addon import volumes
-from etendue.engine import fresnel
-from etendue.engine.media import Medium
-from etendue.engine.spectrum import Binning
-from etendue.engine.colour import spectrum_to_linear_rec709
+from etendue.engine.surfaces import fresnel
+from etendue.engine.media.medium import Medium
+from etendue.engine.spectral.spectrum import Binning
+from etendue.engine.spectral.colour import spectrum_to_linear_rec709
 
 BAND = et.Band(380.0, 780.0, 1)
 RGB_BAND = et.Band(380.0, 780.0, 400)
@@ -832,7 +832,7 @@ def test_library_and_tabulated_surfaces(scene):
     is the library's Sellmeier function (1.517 at 587.6 nm, higher at 450 nm), with no warning; TABULATED
     '400:0.2:3, 700:0.3:4' -> a Conductor interpolating n and k (0.25 and 3.5 at 550 nm) that refuses a
     band beyond its table. The enums list the library's names."""
-    from etendue.engine import optical_data
+    from etendue.engine.spectral import optical_data
 
     props = bpy.types.Material.bl_rna.properties["etendue"].fixed_type.properties
     assert [item.identifier for item in props["library_metal"].enum_items] == list(optical_data.METALS)

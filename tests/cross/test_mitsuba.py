@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine.media import Medium
+from etendue.engine.media.medium import Medium
 
 mi.set_variant("scalar_spectral")
 

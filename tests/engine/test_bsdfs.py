@@ -1,6 +1,6 @@
-"""Validation of the scattering models of etendue.engine.bsdfs and the Fresnel and GGX functions they use.
+"""Validation of the scattering models of etendue.engine.surfaces and the Fresnel and GGX functions they use.
 
-Conventions (those of engine/bsdfs.py): directions are local (3, k) unit vectors about the surface's
+Conventions (those of engine/surfaces): directions are local (3, k) unit vectors about the surface's
 geometric normal +z, pointing away from the surface; ``wo`` towards the observer, ``wi`` towards the
 light. ``eval(wo, wi)`` is f |cos theta_i| (bins, k), ``pdf(wo, wi)`` (k,) the solid-angle density of
 the smooth lobes, ``sample(wo, u)`` a ScatterSample(wi, weight, pdf, delta).
@@ -29,9 +29,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from etendue.engine import bsdfs, fresnel
-from etendue.engine.microfacet import GGX
-from etendue.engine.spectrum import Band, Binning, ConstantSpectrum, TabulatedSpectrum
+from etendue import engine as et
+from etendue.engine.surfaces import fresnel
+from etendue.engine.surfaces.microfacet import GGX
+from etendue.engine.spectral.spectrum import Band, Binning, ConstantSpectrum, TabulatedSpectrum
 
 M = 200_000
 P_MIN = 1e-3
@@ -244,24 +245,24 @@ class _Spec:
 
 
 def _conductor(alpha, bins_of):
-    return _Spec(lambda: bsdfs.Conductor(METAL_N, METAL_K, alpha=alpha), bins_of, alpha)
+    return _Spec(lambda: et.Conductor(METAL_N, METAL_K, alpha=alpha), bins_of, alpha)
 
 
 def _dielectric(alpha, ior, outside):
-    return _Spec(lambda: bsdfs.Dielectric(ior, outside_ior=outside, alpha=alpha), _one_bin, alpha, outside, ior, True)
+    return _Spec(lambda: et.Dielectric(ior, outside_ior=outside, alpha=alpha), _one_bin, alpha, outside, ior, True)
 
 
 SMOOTH = {
-    "lambertian": _Spec(lambda: bsdfs.Lambertian(0.7), _one_bin),
-    "thin-lambertian": _Spec(lambda: bsdfs.ThinLambertian(0.3, 0.5), _one_bin),
+    "lambertian": _Spec(lambda: et.Lambertian(0.7), _one_bin),
+    "thin-lambertian": _Spec(lambda: et.ThinLambertian(0.3, 0.5), _one_bin),
     **{f"conductor-a{a}": _conductor(a, _three_bins if a == 0.3 else _one_bin) for a in ALPHAS},
     **{f"dielectric-1.5-a{a}": _dielectric(a, 1.5, 1.0) for a in ALPHAS},
     **{f"dielectric-1/1.5-a{a}": _dielectric(a, 1.0, 1.5) for a in ALPHAS},
     "mix-lambertian-conductor": _Spec(
-        lambda: bsdfs.Mix([bsdfs.Lambertian(0.5), bsdfs.Conductor(METAL_N, METAL_K, alpha=0.3)], [0.4, 0.6]),
+        lambda: et.Mix([et.Lambertian(0.5), et.Conductor(METAL_N, METAL_K, alpha=0.3)], [0.4, 0.6]),
         _three_bins, 0.3),
     "mix-lambertian-transparent": _Spec(
-        lambda: bsdfs.Mix([bsdfs.Lambertian(0.6), bsdfs.Transparent(0.9)], [0.3, 0.7]), _one_bin),
+        lambda: et.Mix([et.Lambertian(0.6), et.Transparent(0.9)], [0.3, 0.7]), _one_bin),
 }
 ANGLES = (0, 45, 80, 89)
 
@@ -614,7 +615,7 @@ def test_smooth_dielectric_furnace(ior, outside):
     (1e-12), and the measured reflection fraction matches the mean of R within 4 binomial standard
     errors.
     """
-    model = bsdfs.Dielectric(ior, outside_ior=outside).bind(_three_bins)
+    model = et.Dielectric(ior, outside_ior=outside).bind(_three_bins)
     assert not model.has_smooth and model.refracts and model.bins == 1
     rng = _rng(4000 + int(ior * 10))
     k = 100_000
@@ -654,7 +655,7 @@ def test_mirror_furnace():
 
     Zero variance: fails on any rounding in the weight or a reflection that is not (-x, -y, z).
     """
-    model = bsdfs.Mirror(1.0).bind(_three_bins)
+    model = et.Mirror(1.0).bind(_three_bins)
     assert not model.has_smooth and not model.smooth_transmits
     rng = _rng(4100)
     wo = _incidences(rng, 10_000)
@@ -678,7 +679,7 @@ def test_smooth_conductor_weight_is_fresnel():
     1.33, from both sides and at all incidences: 2e-7 relative (the cos table's linear interpolation;
     averaging n and k first would be off by 1e-2 here). wi is the mirror direction, delta, pdf 1.
     """
-    bsdf = bsdfs.Conductor(METAL_N, METAL_K, outside_ior=1.33)
+    bsdf = et.Conductor(METAL_N, METAL_K, outside_ior=1.33)
     model = bsdf.bind(_three_bins)
     assert bsdf.specular and not model.has_smooth
     rng = _rng(4200)
@@ -714,7 +715,7 @@ def test_conductor_normal_incidence(n, k):
     assert value[0, 0] == pytest.approx(exact, rel=1e-14)
     wo = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, -1.0]])
     for outside in (1.0, 1.2):
-        model = bsdfs.Conductor(n * outside, k * outside, outside_ior=outside).bind(_one_bin)
+        model = et.Conductor(n * outside, k * outside, outside_ior=outside).bind(_one_bin)
         np.testing.assert_allclose(model.sample(wo, np.full((3, 2), 0.5)).weight, exact, rtol=1e-14)
 
 
@@ -943,19 +944,19 @@ def test_ggx_sample_visible_follows_pdf(alpha, degrees, side):
 @pytest.mark.parametrize(
     "make, message",
     [
-        (lambda: bsdfs.Conductor(0.2, 3.0, alpha=-0.1), "alpha"),
-        (lambda: bsdfs.Conductor(0.2, 3.0, alpha=float("nan")), "alpha"),
-        (lambda: bsdfs.Conductor(0.2, 3.0, alpha=float("inf")), "alpha"),
-        (lambda: bsdfs.Conductor(0.2, 3.0, outside_ior=0.0), "outside_ior"),
-        (lambda: bsdfs.Dielectric(1.5, alpha=-1e-3), "alpha"),
-        (lambda: bsdfs.Dielectric(1.5, alpha=float("nan")), "alpha"),
-        (lambda: bsdfs.Dielectric(0.0), "ior"),
-        (lambda: bsdfs.Dielectric(-1.5), "ior"),
-        (lambda: bsdfs.Dielectric(float("nan")), "ior"),
-        (lambda: bsdfs.Dielectric(1.5, outside_ior=0.0), "outside_ior"),
-        (lambda: bsdfs.Mix([bsdfs.Lambertian(0.5)], [-1.0]), "weights"),
-        (lambda: bsdfs.Mix([bsdfs.Lambertian(0.5)], [1.0, 2.0]), "one weight per component"),
-        (lambda: bsdfs.Mix([bsdfs.Lambertian(0.5), bsdfs.Mirror()], [0.0, 0.0]), "weights"),
+        (lambda: et.Conductor(0.2, 3.0, alpha=-0.1), "alpha"),
+        (lambda: et.Conductor(0.2, 3.0, alpha=float("nan")), "alpha"),
+        (lambda: et.Conductor(0.2, 3.0, alpha=float("inf")), "alpha"),
+        (lambda: et.Conductor(0.2, 3.0, outside_ior=0.0), "outside_ior"),
+        (lambda: et.Dielectric(1.5, alpha=-1e-3), "alpha"),
+        (lambda: et.Dielectric(1.5, alpha=float("nan")), "alpha"),
+        (lambda: et.Dielectric(0.0), "ior"),
+        (lambda: et.Dielectric(-1.5), "ior"),
+        (lambda: et.Dielectric(float("nan")), "ior"),
+        (lambda: et.Dielectric(1.5, outside_ior=0.0), "outside_ior"),
+        (lambda: et.Mix([et.Lambertian(0.5)], [-1.0]), "weights"),
+        (lambda: et.Mix([et.Lambertian(0.5)], [1.0, 2.0]), "one weight per component"),
+        (lambda: et.Mix([et.Lambertian(0.5), et.Mirror()], [0.0, 0.0]), "weights"),
     ],
 )
 def test_invalid_parameters_raise(make, message):
@@ -968,16 +969,16 @@ def test_invalid_parameters_raise(make, message):
 @pytest.mark.parametrize(
     "bsdf, bins_of, message",
     [
-        (bsdfs.Lambertian(1.2), _one_bin, "reflectance"),
-        (bsdfs.Lambertian(TabulatedSpectrum([400.0, 700.0], [0.5, 1.5])), _three_bins, "reflectance"),
-        (bsdfs.Mirror(1.01), _one_bin, "reflectance"),
-        (bsdfs.Transparent(1.5), _one_bin, "transmittance"),
-        (bsdfs.ThinLambertian(1.1, 0.0), _one_bin, "reflectance"),
-        (bsdfs.ThinLambertian(0.6, 0.6), _one_bin, r"reflectance \+ transmittance"),
-        (bsdfs.ThinLambertian(TabulatedSpectrum([400.0, 700.0], [0.2, 0.7]), 0.45), _three_bins,
+        (et.Lambertian(1.2), _one_bin, "reflectance"),
+        (et.Lambertian(TabulatedSpectrum([400.0, 700.0], [0.5, 1.5])), _three_bins, "reflectance"),
+        (et.Mirror(1.01), _one_bin, "reflectance"),
+        (et.Transparent(1.5), _one_bin, "transmittance"),
+        (et.ThinLambertian(1.1, 0.0), _one_bin, "reflectance"),
+        (et.ThinLambertian(0.6, 0.6), _one_bin, r"reflectance \+ transmittance"),
+        (et.ThinLambertian(TabulatedSpectrum([400.0, 700.0], [0.2, 0.7]), 0.45), _three_bins,
          r"reflectance \+ transmittance"),
-        (bsdfs.Conductor(0.0, 3.0), _one_bin, "n must be > 0"),
-        (bsdfs.Mix([bsdfs.Lambertian(0.5), bsdfs.Lambertian(1.3)], [0.5, 0.5]), _one_bin, "reflectance"),
+        (et.Conductor(0.0, 3.0), _one_bin, "n must be > 0"),
+        (et.Mix([et.Lambertian(0.5), et.Lambertian(1.3)], [0.5, 0.5]), _one_bin, "reflectance"),
     ],
 )
 def test_unphysical_spectra_raise_at_bind(bsdf, bins_of, message):
@@ -991,8 +992,8 @@ def test_dispersive_index_must_be_positive():
     """A wavelength-dependent index that is 0 over a bin raises ValueError at bind; one that reaches 0 at a
     wavelength raises when the model is taken at that wavelength."""
     with pytest.raises(ValueError, match="refractive indices"):
-        bsdfs.Dielectric(TabulatedSpectrum([400.0, 600.0], [1.5, 1.5])).bind(_three_bins)  # 0 beyond 600 nm
-    model = bsdfs.Dielectric(TabulatedSpectrum([400.0, 700.0], [1.5, 0.0])).bind(_three_bins)
+        et.Dielectric(TabulatedSpectrum([400.0, 600.0], [1.5, 1.5])).bind(_three_bins)  # 0 beyond 600 nm
+    model = et.Dielectric(TabulatedSpectrum([400.0, 700.0], [1.5, 0.0])).bind(_three_bins)
     assert model.dispersive
     model.at(np.array([450.0, 600.0]))
     with pytest.raises(ValueError, match="refractive indices"):
@@ -1010,7 +1011,7 @@ def test_dispersive_dielectric_is_the_constant_one_at_each_wavelength(alpha):
     """
     glass = TabulatedSpectrum([400.0, 700.0], [1.53, 1.50])
     water = TabulatedSpectrum([400.0, 700.0], [1.34, 1.33])
-    model = bsdfs.Dielectric(glass, outside_ior=water, alpha=alpha).bind(_three_bins)
+    model = et.Dielectric(glass, outside_ior=water, alpha=alpha).bind(_three_bins)
     assert model.dispersive and model.bins == 1
     rng = _rng(7500 + int(alpha * 10))
     wavelengths = np.array([400.0, 480.0, 550.0, 610.0, 700.0])
@@ -1021,7 +1022,7 @@ def test_dispersive_dielectric_is_the_constant_one_at_each_wavelength(alpha):
     s = view.sample(wo, u)
     for j, wl in enumerate(wavelengths):
         cols = slice(j * (k // 5), (j + 1) * (k // 5))
-        constant = bsdfs.Dielectric(float(glass(np.array([wl]))[0]), outside_ior=float(water(np.array([wl]))[0]),
+        constant = et.Dielectric(float(glass(np.array([wl]))[0]), outside_ior=float(water(np.array([wl]))[0]),
                                     alpha=alpha).bind(_one_bin)
         c = constant.sample(wo[:, cols], u[:, cols])
         np.testing.assert_allclose(s.wi[:, cols], c.wi, rtol=0, atol=1e-14)
@@ -1036,26 +1037,26 @@ def test_dispersive_dielectric_is_the_constant_one_at_each_wavelength(alpha):
 def test_limits_are_accepted():
     """The edges of the valid ranges bind: reflectance 1, R + T = 1, alpha = 0 (smooth), k = 0, a constant
     index given as a spectrum."""
-    for bsdf in (bsdfs.Lambertian(1.0), bsdfs.ThinLambertian(0.5, 0.5), bsdfs.Conductor(1.5, 0.0, alpha=0.0),
-                 bsdfs.Dielectric(ConstantSpectrum(1.5)), bsdfs.Mirror(1.0), bsdfs.Transparent(1.0)):
+    for bsdf in (et.Lambertian(1.0), et.ThinLambertian(0.5, 0.5), et.Conductor(1.5, 0.0, alpha=0.0),
+                 et.Dielectric(ConstantSpectrum(1.5)), et.Mirror(1.0), et.Transparent(1.0)):
         assert bsdf.bind(_three_bins).bins >= 1
 
 
 @pytest.mark.parametrize(
     "bsdf, specular, has_smooth, smooth_transmits",
     [
-        (bsdfs.Lambertian(0.5), False, True, False),
-        (bsdfs.ThinLambertian(0.3, 0.5), False, True, True),
-        (bsdfs.Mirror(), True, False, False),
-        (bsdfs.Transparent(), True, False, False),
-        (bsdfs.Conductor(0.2, 3.0), True, False, False),
-        (bsdfs.Conductor(0.2, 3.0, alpha=0.3), False, True, False),
-        (bsdfs.Dielectric(1.5), True, False, False),
-        (bsdfs.Dielectric(1.5, alpha=0.3), False, True, True),
-        (bsdfs.Mix([bsdfs.Lambertian(0.5), bsdfs.Transparent()], [0.3, 0.7]), False, True, False),
-        (bsdfs.Mix([bsdfs.Lambertian(0.5), bsdfs.ThinLambertian(0.2, 0.4)], [0.3, 0.7]), False, True, True),
-        (bsdfs.Mix([bsdfs.Mirror(), bsdfs.Transparent()], [0.5, 0.5]), True, False, False),
-        (bsdfs.Mix([bsdfs.Lambertian(0.5), bsdfs.Mirror()], [0.0, 1.0]), True, False, False),
+        (et.Lambertian(0.5), False, True, False),
+        (et.ThinLambertian(0.3, 0.5), False, True, True),
+        (et.Mirror(), True, False, False),
+        (et.Transparent(), True, False, False),
+        (et.Conductor(0.2, 3.0), True, False, False),
+        (et.Conductor(0.2, 3.0, alpha=0.3), False, True, False),
+        (et.Dielectric(1.5), True, False, False),
+        (et.Dielectric(1.5, alpha=0.3), False, True, True),
+        (et.Mix([et.Lambertian(0.5), et.Transparent()], [0.3, 0.7]), False, True, False),
+        (et.Mix([et.Lambertian(0.5), et.ThinLambertian(0.2, 0.4)], [0.3, 0.7]), False, True, True),
+        (et.Mix([et.Mirror(), et.Transparent()], [0.5, 0.5]), True, False, False),
+        (et.Mix([et.Lambertian(0.5), et.Mirror()], [0.0, 1.0]), True, False, False),
     ],
 )
 def test_flags(bsdf, specular, has_smooth, smooth_transmits):
@@ -1068,11 +1069,11 @@ def test_flags(bsdf, specular, has_smooth, smooth_transmits):
 
 ALL_MODELS = {
     **{name: (spec.make, spec.bins_of) for name, spec in SMOOTH.items()},
-    "mirror": (lambda: bsdfs.Mirror(0.9), _one_bin),
-    "transparent": (lambda: bsdfs.Transparent(0.9), _one_bin),
-    "smooth-conductor": (lambda: bsdfs.Conductor(METAL_N, METAL_K), _three_bins),
-    "smooth-dielectric-1.5": (lambda: bsdfs.Dielectric(1.5), _one_bin),
-    "smooth-dielectric-1/1.5": (lambda: bsdfs.Dielectric(1.0, outside_ior=1.5), _one_bin),
+    "mirror": (lambda: et.Mirror(0.9), _one_bin),
+    "transparent": (lambda: et.Transparent(0.9), _one_bin),
+    "smooth-conductor": (lambda: et.Conductor(METAL_N, METAL_K), _three_bins),
+    "smooth-dielectric-1.5": (lambda: et.Dielectric(1.5), _one_bin),
+    "smooth-dielectric-1/1.5": (lambda: et.Dielectric(1.0, outside_ior=1.5), _one_bin),
 }
 
 
@@ -1112,7 +1113,7 @@ def test_mix_of_dispersive_glass_and_transparency_samples_per_path_wavelengths()
     """A Mix of a dispersive rough Dielectric and a delta Transparent, at one wavelength per path: its
     smooth samples' weights equal eval / pdf of the same view (the rows of each wavelength line up)."""
     glass = TabulatedSpectrum([400.0, 700.0], [1.53, 1.50])
-    mix = bsdfs.Mix([bsdfs.Dielectric(glass, alpha=0.3), bsdfs.Transparent(1.0)], [0.5, 0.5]).bind(
+    mix = et.Mix([et.Dielectric(glass, alpha=0.3), et.Transparent(1.0)], [0.5, 0.5]).bind(
         Binning(Band(400.0, 700.0, 3)))
     k = 4000
     rng = np.random.default_rng(11)

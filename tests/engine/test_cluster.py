@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine import cluster
+from etendue.engine.run import cluster
 
 BAND = et.Band(400.0, 500.0, 1)
 BATCH = 4096
@@ -108,7 +108,7 @@ def test_each_worker_builds_the_session_once(two_workers):
     (compiled scene, Embree scenes) however many of the run's tasks it runs (and however often Dask
     moves the scattered copy around), and drops it when the run ends."""
     def count_sessions():
-        from etendue.engine import cluster as worker_cluster
+        from etendue.engine.run import cluster as worker_cluster
 
         class Counting(worker_cluster.Session):
             built = 0
@@ -120,7 +120,7 @@ def test_each_worker_builds_the_session_once(two_workers):
         worker_cluster.Session = Counting
 
     def read_and_restore():
-        from etendue.engine import cluster as worker_cluster
+        from etendue.engine.run import cluster as worker_cluster
 
         built = worker_cluster.Session.built
         worker_cluster.Session = worker_cluster.Session.__mro__[1]

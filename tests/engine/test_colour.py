@@ -1,4 +1,4 @@
-"""Tests of etendue.engine.colour: CIE 1931 CMFs, Rec.709 conversion, RGB -> spectrum round trips."""
+"""Tests of etendue.engine.spectral.colour: CIE 1931 CMFs, Rec.709 conversion, RGB -> spectrum round trips."""
 
 import math
 import warnings
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from etendue.engine.colour import (
+from etendue.engine.spectral.colour import (
     XYZ_TO_LINEAR_REC709,
     SigmoidSpectrum,
     cie_xyz,
@@ -18,7 +18,7 @@ from etendue.engine.colour import (
     xyz_bin_weights,
     xyz_to_linear_rec709,
 )
-from etendue.engine.spectrum import Band, ConstantSpectrum
+from etendue.engine.spectral.spectrum import Band, ConstantSpectrum
 
 REFERENCE_BAND = Band(380, 780, 40)
 LOBE_MEANS_NM = (599.8, 442.0, 501.1, 568.8, 530.9, 437.0, 459.0)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine import comparison
+from etendue.engine.report import comparison
 
 
 def _record(name, power, error, **changes):

@@ -9,7 +9,7 @@ import pytest
 from scipy import special, stats
 
 from etendue import engine as et
-from etendue.engine import convergence
+from etendue.engine.report import convergence
 
 BAND = et.Band(400.0, 500.0, 1)  # one flat bin of 100 nm: power = 100 nm x L x (projected étendue)
 

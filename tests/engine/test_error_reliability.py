@@ -7,7 +7,7 @@ the sampling distribution of s^2 over many independent replicates, never from th
 import numpy as np
 import pytest
 
-from etendue.engine.estimators import Accumulator, RandomisedEstimate, variance_rel_error
+from etendue.engine.run.estimators import Accumulator, RandomisedEstimate, variance_rel_error
 
 
 def _batch(values, pixel, n_pixels):

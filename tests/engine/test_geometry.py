@@ -5,7 +5,7 @@ import pytest
 
 import analytic as an
 from etendue import engine as et
-from etendue.engine.mesh import DegenerateMeshError
+from etendue.engine.geometry.mesh import DegenerateMeshError
 
 
 def _unit(v):

@@ -21,8 +21,8 @@ import pytest
 
 import analytic as an
 from etendue import engine as et
-from etendue.engine.media import Medium
-from etendue.engine.mesh import DegenerateMeshError
+from etendue.engine.media.medium import Medium
+from etendue.engine.geometry.mesh import DegenerateMeshError
 
 BAND = et.Band(400.0, 500.0, 1)
 DL = BAND.max_nm - BAND.min_nm

@@ -1,4 +1,4 @@
-"""Tests of etendue.engine.optical_data: metal n, k tables, Sellmeier indices, N-BK7 absorption, air.
+"""Tests of etendue.engine.spectral.optical_data: metal n, k tables, Sellmeier indices, N-BK7 absorption, air.
 
 Reference values come from the sources cited in the module (and in each test's docstring); values
 quoted from refractiveindex.info are that database's transcription of the same papers.
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from etendue.engine import optical_data as od
-from etendue.engine.spectrum import Band
+from etendue.engine.spectral import optical_data as od
+from etendue.engine.spectral.spectrum import Band
 
 # Standard spectral lines, wavelengths in air (nm), as used by glass data sheets (SCHOTT TIE-29).
 LINE_NM = {"t": 1013.98, "s": 852.11, "r": 706.5188, "C": 656.2725, "C'": 643.8469, "HeNe": 632.8,

@@ -10,8 +10,8 @@ import pytest
 from scipy import integrate
 
 from etendue import engine as et
-from etendue.engine.lights import PlanarTarget
-from etendue.engine.sampling import UniformSphere
+from etendue.engine.lights.planar import PlanarTarget
+from etendue.engine.sampling.warps import UniformSphere
 
 
 def _irradiance_under(shape, height, radiance, offset=(0.0, 0.0)):

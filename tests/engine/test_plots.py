@@ -10,7 +10,7 @@ import pytest
 from matplotlib.colors import LogNorm
 
 from etendue import engine as et
-from etendue.engine import plots
+from etendue.engine.report import plots
 
 
 def _spectrum_record(**changes):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
-from etendue.engine.qmc import MAX_DIMENSIONS, Sobol
+from etendue.engine.sampling.qmc import MAX_DIMENSIONS, Sobol
 
 
 def test_plain_sequence_equals_scipy():

@@ -4,7 +4,7 @@ The sun (angular radius 2 mrad) shines on the left face of an equilateral prism 
 y) at 50 deg incidence; a pinhole camera (the observer model of a CCD behind a pinhole) looks back
 through the right face. For each wavelength the sun appears in the direction -e(lambda), where e is
 the sun's direction after refraction at both faces by Snell's law with the Sellmeier index n(lambda)
-of N-BK7 (engine.optical_data, checked against Schott's data sheet in test_optical_data). The spot of
+of N-BK7 (engine.spectral.optical_data, checked against Schott's data sheet in test_optical_data). The spot of
 each bin is the sun's disk smeared over the bin's wavelengths: its centroid along the image x axis is
 the mean over the bin of tan-plane coordinate u(lambda) of -e(lambda) (first order in the sun's 2 mrad
 radius; the second-order shape term is below 0.02 px here).
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine import optical_data
+from etendue.engine.spectral import optical_data
 
 BAND = et.Band(400.0, 700.0, 6)
 SIDE, DEPTH = 0.1, 0.1

@@ -23,8 +23,8 @@ from scipy import integrate, special
 
 import analytic as an
 from etendue import engine as et
-from etendue.engine.fluorescence import Fluorescence, _Reciprocal
-from etendue.engine.media import Medium
+from etendue.engine.media.fluorescence import Fluorescence, _Reciprocal
+from etendue.engine.media.medium import Medium
 
 BAND = et.Band(600.0, 700.0, 4)
 EXCITATION = et.Band(400.0, 450.0, 5)

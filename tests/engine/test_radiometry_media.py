@@ -12,7 +12,7 @@ import pytest
 
 import analytic as an
 from etendue import engine as et
-from etendue.engine.media import Medium
+from etendue.engine.media.medium import Medium
 
 BAND = et.Band(500.0, 600.0, 1)
 DL = BAND.max_nm - BAND.min_nm

@@ -1,4 +1,4 @@
-"""Radiometry through the scattering models of engine/bsdfs.py, traced by the integrator, against closed forms.
+"""Radiometry through the scattering models of engine/surfaces, traced by the integrator, against closed forms.
 
 The BSDFs' own sampling, pdfs and reciprocity are tested in test_bsdfs.py; these tests check that the
 integrator transports radiance through them correctly: the n^2 rule at refraction, total internal

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine.readings import describe
+from etendue.engine.run.readings import describe
 
 BAND = et.Band(400.0, 500.0, 1)
 DL = 100.0

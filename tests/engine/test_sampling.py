@@ -1,4 +1,4 @@
-"""Tests of etendue.engine.sampling: every sampler's density is normalised, matches its samples, and covers its support.
+"""Tests of etendue.engine.sampling.warps: every sampler's density is normalised, matches its samples, and covers its support.
 
 Normalisation is checked by deterministic Gauss-Legendre quadrature; agreement
 of samples with densities by chi-square tests of 2e5 samples from fixed Philox
@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from etendue.engine import sampling
+from etendue.engine.sampling import warps as sampling
 
 M = 200_000
 P_MIN = 1e-3

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine.estimators import Accumulator
+from etendue.engine.run.estimators import Accumulator
 
 BAND = et.Band(400.0, 500.0, 1)
 

@@ -1,4 +1,4 @@
-"""Tests of etendue.engine.spectrum: bands, exact bin averages, Planck radiance."""
+"""Tests of etendue.engine.spectral.spectrum: bands, exact bin averages, Planck radiance."""
 
 import dataclasses
 import math
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from etendue.engine.spectrum import (
+from etendue.engine.spectral.spectrum import (
     BOLTZMANN_K,
     PLANCK_H,
     SPEED_OF_LIGHT,

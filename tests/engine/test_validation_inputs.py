@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine import sampling
+from etendue.engine.sampling import warps as sampling
 
 
 def test_light_settings_are_checked_at_their_documented_bounds():

@@ -17,9 +17,9 @@ import pytest
 from scipy import optimize, stats
 
 from etendue import engine as et
-from etendue.engine import bsdfs
-from etendue.engine.media import HenyeyGreenstein, Medium, PhaseModel
-from etendue.engine.spectrum import Binning
+from etendue.engine.media.phase import HenyeyGreenstein, PhaseModel
+from etendue.engine.media.medium import Medium
+from etendue.engine.spectral.spectrum import Binning
 
 # ----------------------------------------------------------------------------------------------------
 # Rough dielectric: Walter et al. 2007, written out independently.
@@ -127,7 +127,7 @@ def test_rough_dielectric_eval_is_walters_bsdf(alpha, n, degrees, side):
     Catches any change to the Fresnel factor, D, G or the transmission Jacobian in eval (a pdf-only
     fault is caught by the sampling test below)."""
     rng = np.random.default_rng(11)
-    model = bsdfs.Dielectric(n, alpha=alpha).bind(None)
+    model = et.Dielectric(n, alpha=alpha).bind(None)
     wo = _direction(np.radians(degrees), side)
     wi = rng.normal(size=(3, 4000))
     wi /= np.linalg.norm(wi, axis=0)
@@ -149,7 +149,7 @@ def test_rough_dielectric_sampling_splits_by_walters_reflectance(alpha, n, degre
     min(1, 2F) instead of F) moves R by ~F, tens of sigma.
     """
     k = 400_000
-    model = bsdfs.Dielectric(n, alpha=alpha).bind(None)
+    model = et.Dielectric(n, alpha=alpha).bind(None)
     wo = _direction(np.radians(degrees), side)
     s = model.sample(np.repeat(wo[:, None], k, axis=1), np.random.default_rng(7).random((3, k)))
     assert not s.delta.any() and np.all(np.isfinite(s.weight))
@@ -164,9 +164,9 @@ def test_rough_dielectric_sampling_splits_by_walters_reflectance(alpha, n, degre
 # Contracts of the bound models that the radiometry cannot see (found by mutation testing).
 
 SMOOTH_PDF_MODELS = {
-    "lambertian": lambda: bsdfs.Lambertian(0.7),
-    "thin": lambda: bsdfs.ThinLambertian(0.3, 0.5),
-    "mix": lambda: bsdfs.Mix([bsdfs.Lambertian(0.7), bsdfs.ThinLambertian(0.2, 0.6)], [0.3, 0.9]),
+    "lambertian": lambda: et.Lambertian(0.7),
+    "thin": lambda: et.ThinLambertian(0.3, 0.5),
+    "mix": lambda: et.Mix([et.Lambertian(0.7), et.ThinLambertian(0.2, 0.6)], [0.3, 0.9]),
 }
 
 
@@ -194,10 +194,10 @@ def test_mix_and_dispersive_dielectric_validation():
     """A Mix with mismatched weights is refused with a message naming what is wrong, and a dispersive
     index below 1 (valid: e.g. an air bubble in glass as outside_ior > ior) is accepted and used."""
     with pytest.raises(ValueError, match="^Mix needs one weight per component, and at least one component$"):
-        bsdfs.Mix([bsdfs.Lambertian(0.5)], [0.5, 0.5])
+        et.Mix([et.Lambertian(0.5)], [0.5, 0.5])
     index = et.TabulatedSpectrum([400.0, 700.0], [0.8, 0.9])
     band = et.Band(400.0, 700.0, 3)
-    model = bsdfs.Dielectric(index).bind(Binning(band))
+    model = et.Dielectric(index).bind(Binning(band))
     assert model.dispersive
     assert model.at(np.array([550.0])).eta == pytest.approx([0.85], rel=1e-12)
 

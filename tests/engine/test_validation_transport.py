@@ -14,7 +14,7 @@ from scipy import integrate
 
 import analytic as an
 from etendue import engine as et
-from etendue.engine.media import Medium
+from etendue.engine.media.medium import Medium
 
 BAND = et.Band(400.0, 500.0, 1)
 DL = BAND.max_nm - BAND.min_nm

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from etendue import engine as et
-from etendue.engine.media import Medium
-from etendue.engine.voxels import VoxelGrid
+from etendue.engine.media.medium import Medium
+from etendue.engine.media.voxels import VoxelGrid
 
 
 def _oracle(grid, o, d, length, sigma):

@@ -22,10 +22,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import sampling
-from .spectrum import Band, ProductSpectrum, SpectralFunction, TabulatedSpectrum, as_spectrum
+from ..sampling import warps
+from ..spectral.spectrum import (
+    Band,
+    ProductSpectrum,
+    SpectralFunction,
+    TabulatedSpectrum,
+    as_spectrum,
+)
 
-_SPHERE = sampling.UniformSphere()
+_SPHERE = warps.UniformSphere()
 _NORMALISATION_RANGE_NM = (1.0, 1.0e5)
 
 

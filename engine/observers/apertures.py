@@ -25,63 +25,11 @@ Cameras and sight lines have no area (G = 0): their weight is 1 and they estimat
 
 import numpy as np
 
-from . import arguments
-from . import sampling as samplers
-from .transform import Transform
+from .. import arguments
+from ..sampling import warps as samplers
+from .base import Observer, _pixels, _positive, _rigid
 
 TARGETED_PROBABILITY = 0.9
-
-
-def _positive(name, value, unit="m"):
-    value = arguments.real(name, value, unit)
-    if value <= 0:
-        raise ValueError(f"{name} must be finite and > 0 {unit}, got {value!r}")
-    return value
-
-
-def _pixels(pixels):
-    try:
-        nx, ny = pixels
-    except (TypeError, ValueError):
-        raise ValueError(f"pixels must be a pair of integers (nx, ny), got {pixels!r}") from None
-    nx, ny = arguments.integer("pixels (nx)", nx), arguments.integer("pixels (ny)", ny)
-    if nx < 1 or ny < 1:
-        raise ValueError(f"pixels must be >= 1 in each direction, got {pixels!r}")
-    return nx, ny
-
-
-def _rigid(transform):
-    """The rotation + translation part of ``transform`` (observer sizes are given explicitly)."""
-    transform = transform if transform is not None else Transform()
-    if not isinstance(transform, Transform):
-        raise ValueError("transform must be a Transform")
-    u, _, vt = np.linalg.svd(transform.linear)
-    rotation = u @ vt
-    if np.linalg.det(rotation) < 0:
-        raise ValueError("observer transform must not mirror the frame")
-    m = np.eye(4)
-    m[:3, :3], m[:3, 3] = rotation, transform.offset
-    return Transform(m)
-
-
-class Observer:
-    """Base: ``pixels`` is (nx, ny); ``etendue`` per pixel (m^2 sr); ``area`` per pixel (m^2)."""
-
-    kind = "observer"
-    area = 0.0
-    etendue = 0.0
-    acceptance = np.pi / 2
-    pixels = (1, 1)
-    sampling_name = ""
-    imaging = False
-
-    @property
-    def n_pixels(self):
-        return self.pixels[0] * self.pixels[1]
-
-    @property
-    def has_power(self):
-        return self.etendue > 0
 
 
 class ApertureObserver(Observer):
@@ -250,66 +198,3 @@ class Fibre(ApertureObserver):
     def _with(self, sampling):
         targets = self.targets if sampling == "targeted" else None
         return Fibre(self.radius, self.acceptance, sampling, self.transform, targets)
-
-
-class SightLine(Observer):
-    """A single line of sight from the origin along -Z: estimates radiance only (G = 0)."""
-
-    kind = "sightline"
-    sampling_name = "ray"
-
-    def __init__(self, transform=None):
-        self.transform = _rigid(transform)
-        self.axis = -self.transform.axis_z
-
-    dimensions = 0
-
-    def generate(self, rng, pixel, lights, uniforms=None):
-        k = len(pixel)
-        origins = np.repeat(self.transform.origin[:, None], k, axis=1)
-        return origins, np.repeat(self.axis[:, None], k, axis=1), np.ones(k), None
-
-
-class PinholeCamera(Observer):
-    """A pinhole camera of ``pixels`` = (nx, ny) looking along -Z with +Y up (radiance only, G = 0).
-
-    ``fov`` (rad, (0, pi)) spans the larger image dimension, or the one named by ``sensor_fit``
-    ("auto", "horizontal", "vertical"); ``shift`` = (sx, sy) moves the image window in units of the
-    fitted dimension, as Blender's lens shift does. Each sample jitters uniformly over its pixel.
-    Images are (ny, nx) with row 0 at the top.
-    """
-
-    kind = "camera"
-    imaging = True
-    sampling_name = "pinhole"
-
-    def __init__(self, pixels, fov, transform=None, sensor_fit="auto", shift=(0.0, 0.0)):
-        self.pixels = _pixels(pixels)
-        fov = arguments.real("fov", fov, "rad")
-        if not 0 < fov < np.pi:
-            raise ValueError(f"fov must be in (0, pi) rad, got {fov!r}")
-        if sensor_fit not in ("auto", "horizontal", "vertical"):
-            raise ValueError(f"sensor_fit must be 'auto', 'horizontal' or 'vertical', got {sensor_fit!r}")
-        self.fov = fov
-        self.transform = _rigid(transform)
-        nx, ny = self.pixels
-        horizontal = nx >= ny if sensor_fit == "auto" else sensor_fit == "horizontal"
-        half = np.tan(0.5 * fov)
-        fit = nx if horizontal else ny
-        self.half_width = half * nx / fit
-        self.half_height = half * ny / fit
-        self.shift = tuple(arguments.real("shift", s) * 2 * half for s in (shift[0], shift[1]))
-
-    dimensions = 2
-
-    def generate(self, rng, pixel, lights, uniforms=None):
-        k = len(pixel)
-        nx, ny = self.pixels
-        u = rng.random((2, k)) if uniforms is None else uniforms
-        col, row = pixel % nx, pixel // nx
-        x = ((col + u[0]) / nx * 2.0 - 1.0) * self.half_width + self.shift[0]
-        y = (1.0 - (row + u[1]) / ny * 2.0) * self.half_height + self.shift[1]
-        inv_norm = 1.0 / np.sqrt(x * x + y * y + 1.0)
-        local = np.stack([x * inv_norm, y * inv_norm, -inv_norm])
-        origins = np.repeat(self.transform.origin[:, None], k, axis=1)
-        return origins, self.transform.vector(local), np.ones(k), None

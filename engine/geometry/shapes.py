@@ -11,7 +11,7 @@ parameter):
   rays off the surface without an absolute epsilon.
 
 ``bounding_sphere`` (local centre, radius) is what light sampling by projection targets (spheres and
-meshes; disks and rectangles are sampled by area, :class:`~.lights.PlanarTarget`).
+meshes; disks and rectangles are sampled by area, :class:`~etendue.engine.lights.planar.PlanarTarget`).
 """
 
 import numpy as np

@@ -19,7 +19,7 @@ How far each error bar can be trusted (per pixel for images; :mod:`.estimators`)
   when one rare path carries the estimate).
 * ``rel_error`` — the relative standard error reached (RMS over lit pixels for images; inf without
   signal, NaN where unknown) and ``error_trusted`` — whether that error bar can be trusted
-  (:func:`.estimators.trusted`: the variance's relative error, the peak share, at least 10 non-zero
+  (:func:`~etendue.engine.run.estimators.trusted`: the variance's relative error, the peak share, at least 10 non-zero
   samples).
 
 Errors are unknown, never 0, with fewer than 2 samples or no non-zero sample: ``None`` for single
@@ -241,7 +241,7 @@ def _finite_or_none(value):
 
 
 def _effects(session, counters):
-    """The effects simulated, by the scene's analysis (:mod:`etendue.engine.effects`)."""
+    """The effects simulated, by the scene's analysis (:mod:`etendue.engine.scene.effects`)."""
     return list(session.compiled.effects.simulated)
 
 

@@ -1,7 +1,7 @@
 """Surface materials: what a surface emits and how it scatters.
 
 A :class:`Material` is an optional surface emission (spectral radiance L(lambda) in W/m^2/sr/nm,
-uniform and Lambertian, one- or two-sided) plus an optional BSDF (:mod:`~etendue.engine.bsdfs`). No
+uniform and Lambertian, one- or two-sided) plus an optional BSDF (:mod:`~etendue.engine.surfaces`). No
 BSDF means the surface absorbs everything that reaches it. Reflectances are spectral functions with
 values in [0, 1] (checked against the observation band when the scene is compiled).
 
@@ -11,9 +11,11 @@ their own in the integrator, every other BSDF goes through its bound model (``SC
 
 from dataclasses import dataclass
 
-from .bsdfs import BSDF, Lambertian, Mirror
-from .media import Medium
-from .spectrum import SpectralFunction, as_spectrum
+from ..media.medium import Medium
+from ..spectral.spectrum import SpectralFunction, as_spectrum
+from ..surfaces.base import BSDF
+from ..surfaces.conductor import Mirror
+from ..surfaces.diffuse import Lambertian
 
 # Material kinds in a compiled scene's tables.
 ABSORBER, LAMBERT, MIRROR, SCATTER = 0, 1, 2, 3
@@ -26,7 +28,7 @@ class Material:
     One-sided emission leaves from the side the surface normal points to (outside of a sphere, +Z of a
     disk or rectangle, the right-hand-rule side of a mesh triangle).
 
-    Media: a closed surface whose material has an ``interior`` :class:`~etendue.engine.media.Medium`
+    Media: a closed surface whose material has an ``interior`` :class:`~etendue.engine.media.medium.Medium`
     bounds that medium (the side opposite the normal); ``exterior`` is the medium outside it (default:
     the scene's world medium). With an interior and no BSDF the surface is an index-matched boundary:
     rays cross it unchanged and it is not a path vertex. A refracting BSDF (a dielectric) with no

@@ -3,7 +3,7 @@
 The structure follows pbrt-v4's wavefront integrator, written as numpy structure-of-arrays: a batch
 of paths flows through *intersect -> emission (escaped rays and emitting hits) -> surfaces grouped by
 material (Lambert: next-event estimation + cosine sampling; mirror: specular reflection; any other
-BSDF: its bound model's light sampling, eval, pdf and sample, see :mod:`~etendue.engine.bsdfs`) ->
+BSDF: its bound model's light sampling, eval, pdf and sample, see :mod:`~etendue.engine.surfaces`) ->
 Russian roulette*, and only the surviving paths are compacted into the next bounce.
 
 Estimator. For a path x0 (the observer), x1, x2, ... with throughput beta (dimensionless, per bin),
@@ -11,7 +11,7 @@ radiance is the sum over vertices of beta times emitted radiance. At a vertex wi
 (non-delta) lobe, emitters are reached by two strategies combined with Veach's power heuristic (one
 sample each):
 
-* light sampling (:class:`~etendue.engine.lights.LightSampler`): ``f cos L_e w_l / p_light`` with
+* light sampling (:class:`~etendue.engine.lights.sampler.LightSampler`): ``f cos L_e w_l / p_light`` with
   ``w_l = p_light^2 / (p_light^2 + p_bsdf^2)``; the light ray's radiance is whatever it meets first
   (an emitter, the background, a sun, or nothing), so all strategies integrate the same function;
   delta lights (points, spots, delta suns) are reached only this way, ``f cos E / s``; vertices whose
@@ -32,16 +32,15 @@ from functools import cached_property
 
 import numpy as np
 
-from . import fluorescence, sampling, segments
-from .lights import angle_between
-from .materials import ABSORBER, LAMBERT, MIRROR, SCATTER
+from ..geometry.vectors import angle_between, dot
+from ..media import fluorescence
+from ..sampling import warps
+from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SCATTER
+from . import segments
 
 HEMISPHERE = np.pi / 2
-_COSINE = sampling.CosineHemisphere()
+_COSINE = warps.CosineHemisphere()
 
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def emitted(cs, directions, hits):
@@ -54,7 +53,7 @@ def emitted(cs, directions, hits):
         return value
     # Dense over the batch: gathers from the small material tables beat gathers of the rays.
     mat = cs.material_index[np.maximum(hits.prim, 0)]
-    sees = ~escaped & cs.emits[mat] & ((_dot(directions, hits.normal) < 0) | cs.two_sided[mat])
+    sees = ~escaped & cs.emits[mat] & ((dot(directions, hits.normal) < 0) | cs.two_sided[mat])
     value += cs.emission_T[:, mat] * sees
     return value
 
@@ -67,7 +66,7 @@ def _shadow_limit(distances):
 def _trace(cs, origins, directions, medium, leads, t_max=None):
     """(first hit within t_max, transmittance (bins, m) or None) of light and shadow rays: beyond null
     boundaries and through the media on the way when the scene has media (``medium`` their ids,
-    ``leads`` see :func:`~etendue.engine.segments.lead`)."""
+    ``leads`` see :func:`~etendue.engine.integrator.segments.lead`)."""
     if medium is None:
         return cs.intersect(origins, directions, t_max), None
     return segments.light_ray(cs, origins, directions, medium, leads, t_max)
@@ -86,7 +85,7 @@ def delta_irradiance(cs, points, axis, acceptance, offset):
         return total
     origins = points + axis[:, None] * offset
     for w, r, value in cs.lights.delta_geometry(points):
-        cos = _dot(w, axis[:, None])
+        cos = dot(w, axis[:, None])
         rows = np.flatnonzero((cos > 0) & (angle_between(w, axis[:, None]) < acceptance))
         if rows.size:
             o, d = origins[:, rows], w[:, rows]
@@ -120,7 +119,7 @@ def _next_event(cs, rng, point, axis, acceptance, scatter, trace, counters):
         seen = emitted(cs, d, hits)
         if transmittance is not None:
             seen *= transmittance
-        w = sampling.power_heuristic(1, sample.pdf[cone], 1, bsdf_pdf[cone])
+        w = warps.power_heuristic(1, sample.pdf[cone], 1, bsdf_pdf[cone])
         contribution[:, cone] = f_cos[:, cone] * seen * (w / sample.pdf[cone])
     delta = np.flatnonzero(usable & sample.is_delta)
     if delta.size:
@@ -139,7 +138,7 @@ class _Bounce:
     """What the surface stage makes of one bounce's vertices (k of them).
 
     ``direction`` (3, k), ``origin`` (3, k), ``medium`` (k,) ids and ``lead`` (k,) (None without media,
-    see :func:`~etendue.engine.segments.lead`) of the continuing rays, ``weight`` (bins, k) the throughput factor f |cos| / pdf, ``pdf`` (k,) and
+    see :func:`~etendue.engine.integrator.segments.lead`) of the continuing rays, ``weight`` (bins, k) the throughput factor f |cos| / pdf, ``pdf`` (k,) and
     ``delta`` (k,) of the sampled directions;
     next-event estimation ran at the vertices ``nee`` (or None) and gave ``contribution`` (bins, |nee|),
     with the light ``selection`` there and each vertex's ``position`` in it (-1: none).
@@ -172,7 +171,7 @@ def _scatter(cs, rng, v, mat, dr, counters):
     lam = np.flatnonzero(kind == LAMBERT)
     groups = [(m, g, cs.models[m].at(v.wavelength[g]) if cs.models[m].dispersive else cs.models[m])
               for m, g in _scatter_groups(mat, kind)]
-    wo = {m: sampling.to_local(-dr[:, g], v.normal[:, g]) for m, g, _ in groups}
+    wo = {m: warps.to_local(-dr[:, g], v.normal[:, g]) for m, g, _ in groups}
     if cs.effects.light_sampling:
         smooth = [(m, g, model) for m, g, model in groups if model.has_smooth]
         nee = np.concatenate([lam] + [g for _, g, _ in smooth])
@@ -181,17 +180,17 @@ def _scatter(cs, rng, v, mat, dr, counters):
     if lam.size:
         counters["lambert"] += lam.size
         local = _COSINE.sample(rng.random((2, lam.size)))
-        bounce.direction[:, lam] = sampling.to_world(local, v.front[:, lam])
+        bounce.direction[:, lam] = warps.to_world(local, v.front[:, lam])
         bounce.pdf[lam] = local[2] / np.pi
     mir = np.flatnonzero(kind == MIRROR)
     if mir.size:
         counters["mirror"] += mir.size
         dm, nm = dr[:, mir], v.front[:, mir]
-        bounce.direction[:, mir] = dm - 2.0 * _dot(dm, nm) * nm
+        bounce.direction[:, mir] = dm - 2.0 * dot(dm, nm) * nm
     for m, g, model in groups:
         counters["scatter"] += g.size
         s = model.sample(wo[m], rng.random((3, g.size)))
-        bounce.direction[:, g] = sampling.to_world(s.wi, v.normal[:, g])
+        bounce.direction[:, g] = warps.to_world(s.wi, v.normal[:, g])
         bounce.weight[:, g] *= s.weight
         bounce.delta[g] = s.delta
         bounce.pdf[g] = s.pdf
@@ -219,12 +218,12 @@ def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, bounce, counters):
     def scatter(w):
         f_cos, pdf = np.empty((cs.bins, nee.size)), np.zeros(nee.size)
         at = slice(None) if every else position[lam]
-        cos = np.maximum(_dot(w if every else w[:, at], front), 0.0) / np.pi
+        cos = np.maximum(dot(w if every else w[:, at], front), 0.0) / np.pi
         f_cos[:, at] = rho * cos
         pdf[at] = cos
         for m, g, model in smooth:
             at = position[g]
-            wi = sampling.to_local(w[:, at], v.normal[:, g])
+            wi = warps.to_local(w[:, at], v.normal[:, g])
             f_cos[:, at] = model.eval(wo[m], wi)
             pdf[at] = model.pdf(wo[m], wi)
         return f_cos, pdf
@@ -252,7 +251,7 @@ class _Vertices:
     def __init__(self, point, normal, offset, d, medium=None, wavelength=None):
         self.point, self.normal, self.offset, self.medium = point, normal, offset, medium
         self.wavelength = wavelength  # nm per path that dispersion made single-wavelength, else nan
-        self.front = normal * np.where(_dot(d, normal) < 0, 1.0, -1.0)
+        self.front = normal * np.where(dot(d, normal) < 0, 1.0, -1.0)
 
     @cached_property
     def reflected_origin(self):
@@ -262,7 +261,7 @@ class _Vertices:
     def leave(self, w, rows):
         """Origins (3, j) of rays leaving the vertices ``rows`` along ``w`` (3, j), off the right side."""
         n = self.normal[:, rows]
-        side = np.where(_dot(w, n) >= 0, self.offset[rows], -self.offset[rows])
+        side = np.where(dot(w, n) >= 0, self.offset[rows], -self.offset[rows])
         return self.point[:, rows] + n * side
 
 
@@ -332,7 +331,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
         mis = np.flatnonzero(~specular & seen.any(axis=0))
         if mis.size and cs.lights.n_smooth:
             light_pdf = cs.lights.pdf_given(prev_selection.take(prev_index[mis]), d[:, mis])
-            seen[:, mis] *= sampling.power_heuristic(1, prev_pdf[mis], 1, light_pdf)
+            seen[:, mis] *= warps.power_heuristic(1, prev_pdf[mis], 1, light_pdf)
         if depth == 0 and medium is None:
             L += seen  # beta is 1 and every path is still present
         else:

@@ -33,7 +33,13 @@ import math
 
 import numpy as np
 
-from .spectrum import Band, ConstantSpectrum, SpectralFunction, _non_negative, _quadrature_integrals
+from .spectrum import (
+    Band,
+    ConstantSpectrum,
+    SpectralFunction,
+    _non_negative,
+    _quadrature_integrals,
+)
 
 # Lobes of the Wyman-Sloan-Shirley fit, one per row: amplitude, mean (nm), sigma below and above the mean (nm).
 _LOBES = np.array(

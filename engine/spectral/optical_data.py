@@ -17,7 +17,7 @@ public functions:
 
 Outside the range of its data nothing is extrapolated: point values, integrals and bin averages that
 reach beyond a table or a formula's range of validity raise ValueError naming the range and the source.
-(:class:`~etendue.engine.spectrum.TabulatedSpectrum` itself can only give 0 or hold the end values
+(:class:`~etendue.engine.spectral.spectrum.TabulatedSpectrum` itself can only give 0 or hold the end values
 outside its table; :class:`BoundedTable` refuses instead.)
 
 Sources
@@ -83,8 +83,17 @@ import copy
 
 import numpy as np
 
-from .spectrum import (PLANCK_H, SPEED_OF_LIGHT, ConstantSpectrum, ProductSpectrum, SpectralFunction,
-                       TabulatedSpectrum, _finite_number, _non_negative, _quadrature_integrals)
+from .spectrum import (
+    PLANCK_H,
+    SPEED_OF_LIGHT,
+    ConstantSpectrum,
+    ProductSpectrum,
+    SpectralFunction,
+    TabulatedSpectrum,
+    _finite_number,
+    _non_negative,
+    _quadrature_integrals,
+)
 
 _ELEMENTARY_CHARGE = 1.602176634e-19  # C, exact
 _HC_EV_NM = PLANCK_H * SPEED_OF_LIGHT / _ELEMENTARY_CHARGE * 1e9  # photon energy (eV) x wavelength (nm)

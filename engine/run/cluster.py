@@ -32,7 +32,7 @@ from contextlib import contextmanager
 from .session import Session
 
 # This copy of Étendue's package ("bl_ext.<repo>.etendue" in an installed extension), and the workers'.
-_ROOT = __name__.rsplit(".", 2)[0]
+_ROOT = __name__.rsplit(".", 3)[0]  # "etendue": this module is etendue.engine.run.cluster
 _WORKER_ROOT = "etendue"
 
 CONNECT_TIMEOUT_S = 5.0
@@ -87,7 +87,7 @@ def connect(scheduler=None, workers=None, threads_per_worker=1, timeout=CONNECT_
 
 
 class _Pickler(pickle.Pickler):
-    """Pickles Étendue's classes and functions by their names inside the package (``engine.scene``,
+    """Pickles Étendue's classes and functions by their names inside the package (``engine.scene.scene``,
     ``Primitive``), so that each side finds them in its own copy of Étendue: workers import it as
     ``etendue``, Blender as ``bl_ext.<repo>.etendue``. Only the engine travels: workers have no bpy."""
 
@@ -123,7 +123,7 @@ def _unpack(data):
 
 class _OnWorker:
     """A function of this module as the workers name it: it pickles as ``getattr(import_module(
-    "etendue.engine.cluster"), name)``, resolved in the worker's own Étendue (``name`` None: the module)."""
+    "etendue.engine.run.cluster"), name)``, resolved in the worker's own Étendue (``name`` None: the module)."""
 
     def __init__(self, name=None):
         self.name = name
@@ -133,7 +133,7 @@ class _OnWorker:
 
     def __reduce__(self):
         if self.name is None:
-            return importlib.import_module, (f"{_WORKER_ROOT}.engine.cluster",)
+            return importlib.import_module, (f"{_WORKER_ROOT}.engine.run.cluster",)
         return getattr, (_OnWorker(), self.name)
 
 
@@ -167,7 +167,7 @@ def run_task(token, description, task):
 
 
 class DaskRunner:
-    """Runs a session's tasks on a Dask cluster (the protocol of :class:`.session._ThreadRunner`).
+    """Runs a session's tasks on a Dask cluster (the protocol of :class:`~etendue.engine.run.session._ThreadRunner`).
 
     At most :data:`WINDOW_PER_THREAD` tasks per worker thread (counted when the run starts) are pending;
     results are fetched in task order as they finish. Stopping early keeps the finished prefix of the

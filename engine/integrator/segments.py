@@ -3,25 +3,22 @@
 Index-matched boundaries (materials with an interior medium and no BSDF) are crossed without making
 a vertex: the ray goes on in the same direction in the medium on the far side. Inside media, the
 segment up to the next surface adds its emission in closed form and attenuates the throughput, or,
-in scattering media, ends at a sampled collision (:class:`~etendue.engine.media.MediaTables`).
+in scattering media, ends at a sampled collision (:class:`~etendue.engine.media.medium.MediaTables`).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Hits
-
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+from ..geometry.vectors import dot
+from ..scene.compiled import Hits
 
 
 def medium_after_crossing(cs, mat, directions, normals, medium):
     """Medium ids (k,) of rays leaving surfaces of materials ``mat`` along ``directions``: the
     interior where a boundary is entered (against its normal), the exterior where it is left, the
     same medium ``medium`` (k,) where the surface is no boundary."""
-    entering = _dot(directions, normals) < 0
+    entering = dot(directions, normals) < 0
     crossed = np.where(entering, cs.interior[mat], cs.exterior[mat])
     return np.where(cs.boundary[mat], crossed, medium)
 
@@ -31,7 +28,7 @@ def lead(offset, directions, normals):
     its normal: the medium between them, which the next segment adds so that offsets lose none
     (at most 1e3 offsets, for directions within 1e-3 of the surface's plane)."""
     # Capped at 1e3 offsets: a direction that grazes the surface would otherwise give an infinite lead.
-    return np.where(offset > 0, offset / np.maximum(np.abs(_dot(directions, normals)), 1e-3), 0.0)
+    return np.where(offset > 0, offset / np.maximum(np.abs(dot(directions, normals)), 1e-3), 0.0)
 
 
 def _cross_null(cs, hits, rows, directions, medium):
@@ -40,7 +37,7 @@ def _cross_null(cs, hits, rows, directions, medium):
     mat = cs.material_index[hits.prim[rows]]
     new_medium = medium_after_crossing(cs, mat, directions, n, medium)
     offset = cs.spawn_offset(hits, rows)
-    side = np.where(_dot(directions, n) < 0, -offset, offset)
+    side = np.where(dot(directions, n) < 0, -offset, offset)
     return hits.point[:, rows] + n * side, new_medium, lead(offset, directions, n)
 
 
@@ -49,7 +46,7 @@ class Segments:
     """Where each ray's segment ended: ``hits`` at surfaces (prim -1: escaped or collided),
     ``collided`` (m,) bool and the collision ``point`` (3, m); ``fluorescent``: the segments crossed
     in fluorescent media (rows, media, starts, directions, lengths, throughputs at their starts), or
-    None (see :func:`~etendue.engine.fluorescence.add_emission`)."""
+    None (see :func:`~etendue.engine.media.fluorescence.add_emission`)."""
 
     hits: Hits
     collided: np.ndarray

@@ -66,7 +66,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .session import Session
+from ..run.session import Session
 
 TARGETS = (1e-2, 1e-3, 1e-4)
 CONFIDENCE = 0.95  # of every interval but the goodness of fit's

@@ -12,13 +12,11 @@ lie in z >= 0. ``alpha`` > 0 is the distribution's width (Blender's roughness r 
 
 import numpy as np
 
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+from ..geometry.vectors import dot
 
 
 def normalise(v):
-    return v / np.sqrt(_dot(v, v))
+    return v / np.sqrt(dot(v, v))
 
 
 class GGX:
@@ -48,7 +46,7 @@ class GGX:
     def pdf_visible(self, w, wm):
         """Density (1/sr) of the normals ``wm`` visible from ``w`` flipped into z >= 0 (as sampled)."""
         z = np.abs(w[2])
-        facing = np.maximum(np.where(w[2] < 0, -1.0, 1.0) * _dot(w, wm), 0.0)
+        facing = np.maximum(np.where(w[2] < 0, -1.0, 1.0) * dot(w, wm), 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
             value = self.G1(w) * facing * self.D(wm) / z
         return np.where(z > 0, value, 0.0)

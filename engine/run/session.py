@@ -23,11 +23,14 @@ from functools import cached_property
 
 import numpy as np
 
-from . import allocator, arguments, integrator, qmc
+from .. import arguments
+from ..integrator import path
+from ..sampling import qmc
+from ..sampling.random import stream
+from ..spectral.spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
+from . import allocator
 from .estimators import Accumulator, RandomisedEstimate, headline
-from .random import stream
 from .readings import Reading, Run
-from .spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
 
 DEFAULT_BAND = Band(380.0, 780.0, 40)
 
@@ -53,7 +56,7 @@ class Progress:
     ``snapshot()`` builds the reading of everything merged so far (status "partial"), e.g. to refine
     a displayed image pass by pass; ``pass_complete`` is True when every pixel has the same number of
     samples (the end of a refinement pass); ``error_trusted`` whether ``rel_error``'s error bar can be
-    trusted yet (:func:`.estimators.trusted`); ``seconds_left`` the least of the time to all samples,
+    trusted yet (:func:`~etendue.engine.run.estimators.trusted`); ``seconds_left`` the least of the time to all samples,
     the forecast time to the target and the time limit's remainder. ``rel_error`` and
     ``error_trusted`` are computed when first read, like ``snapshot()`` from what has been merged by
     then (read them in the callback): a pass over every pixel (70 ms for a megapixel CCD) is too much to
@@ -279,12 +282,12 @@ class Session:
             np.minimum(uniforms, np.nextafter(1.0, 0.0), out=uniforms)
         origins, directions, weight, area_points = obs.generate(rng, pixels, self.observer_lights, uniforms)
         counters = Counter()
-        L, truncated = integrator.radiance(self.compiled, origins, directions, rng, self.max_depth,
+        L, truncated = path.radiance(self.compiled, origins, directions, rng, self.max_depth,
                                            self.roulette_floor, counters)
         value = L * weight
         if area_points is not None and self.compiled.lights.n_deltas:
             offset = 64 * np.finfo(float).eps * (np.abs(area_points).max(axis=0) + self.compiled.scale)
-            value += obs.area * integrator.delta_irradiance(self.compiled, area_points, obs.axis, obs.acceptance,
+            value += obs.area * path.delta_irradiance(self.compiled, area_points, obs.axis, obs.acceptance,
                                                             offset)
         width = self.band.bin_width_nm if value.shape[0] > 1 else self.band.width_nm
         with np.errstate(over="ignore", invalid="ignore"):
@@ -303,7 +306,7 @@ class Session:
         Runs until every sample ran, ``cancel`` is set, ``time_limit`` seconds (>= 0; None: no limit)
         have passed, or, with ``target_rel_error`` (in (0, 1]; ``samples`` is then the cap), the relative
         standard error of the total (RMS over lit pixels for images) is at or below the target with an
-        error bar that can be trusted (:func:`.estimators.trusted`), after at least ``min_samples``
+        error bar that can be trusted (:func:`~etendue.engine.run.estimators.trusted`), after at least ``min_samples``
         samples and ``min_nonzero`` non-zero ones in all. The reading says which (``stopped_by``) and is
         "complete" only if the request was met (:mod:`.readings`). The time limit is checked while tasks
         run: at most the tasks already running (one task's time) finish after it, and are kept.
@@ -414,7 +417,7 @@ class Session:
 class _ThreadRunner:
     """Runs a session's tasks on a pool of its ``threads`` threads in this process (the default).
 
-    The protocol :meth:`Session.run` drives (shared with :class:`.cluster.DaskRunner`): ``window``
+    The protocol :meth:`Session.run` drives (shared with :class:`~etendue.engine.run.cluster.DaskRunner`): ``window``
     tasks pending at most, ``submit(task)`` -> future, ``result(future, cancel)`` -> the task's result
     (None if ``cancel`` was set first), ``stop(pending)`` -> the (task, result) pairs kept when a run
     stops early (a prefix of ``pending``, the rest cancelled), ``close()``.
@@ -471,7 +474,7 @@ class _Watch:
 
 def _headline(acc):
     """The relative standard error of an accumulator's total (RMS over lit pixels for images) and
-    whether it can be trusted (:func:`.estimators.trusted`)."""
+    whether it can be trusted (:func:`~etendue.engine.run.estimators.trusted`)."""
     return headline(acc.count, acc.nonzero, acc.total_mean, acc.total_error, acc.total_variance_rel_error,
                     acc.total_peak_share)
 

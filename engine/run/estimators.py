@@ -38,7 +38,6 @@ rescaling by a power of two is exact. An accumulator that has seen only zeros ha
 
 import numpy as np
 
-
 TRUSTED_VARIANCE_REL_ERROR = 0.5
 TRUSTED_PEAK_SHARE = 0.1
 TRUSTED_NONZERO = 10

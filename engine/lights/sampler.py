@@ -10,7 +10,7 @@ Non-surface emitters (all spectral quantities per nm, SI units):
 
 The :class:`LightSampler` samples a direction towards one emitter per shading point:
 
-* flat emitters (a :class:`~.shapes.Disk` or :class:`~.shapes.Rectangle` under any affine transform:
+* flat emitters (a :class:`~etendue.engine.geometry.shapes.Disk` or :class:`~etendue.engine.geometry.shapes.Rectangle` under any affine transform:
   :class:`PlanarTarget`) by a point uniform over their world area, which in solid angle has the
   density p(w) = t^2 / (A |cos theta_e|) (t the distance along w to the emitter, theta_e the angle to
   its normal) where w meets the emitter's front (or either face, two-sided), 0 elsewhere;
@@ -30,145 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import sampling
-from .shapes import Disk, Rectangle
-from .spectrum import as_spectrum
-from .transform import Transform
-
-
-@dataclass(frozen=True)
-class SpotProfile:
-    """A spot cone of half-angle ``half_angle`` (rad, (0, pi]) with Cycles' smoothstep edge.
-
-    Relative intensity at angle theta from the axis: 0 outside the cone; inside it
-    smoothstep(t) with t = (cos theta - cos a) / ((1 - cos a) * blend), or 1 when ``blend`` is 0.
-    """
-
-    half_angle: float
-    blend: float = 0.0
-
-    def __post_init__(self):
-        if not (np.isfinite(self.half_angle) and 0 < self.half_angle <= np.pi):
-            raise ValueError(f"spot half_angle must be in (0, pi] rad, got {self.half_angle!r}")
-        if not (np.isfinite(self.blend) and 0 <= self.blend <= 1):
-            raise ValueError(f"spot blend must be in [0, 1], got {self.blend!r}")
-
-    def relative_intensity(self, cos_theta):
-        one_minus_cos_a = sampling.one_minus_cos(self.half_angle)
-        inside = 1.0 - cos_theta < one_minus_cos_a
-        if self.blend == 0:
-            return inside.astype(np.float64)
-        t = np.clip((cos_theta - (1.0 - one_minus_cos_a)) / (one_minus_cos_a * self.blend), 0.0, 1.0)
-        return np.where(inside, t * t * (3.0 - 2.0 * t), 0.0)
-
-
-class PointLight:
-    """Point emitter of intensity ``intensity`` (W/sr/nm) at the transform's origin.
-
-    With a ``spot`` profile the intensity is shaped around the local -Z axis.
-    """
-
-    def __init__(self, intensity, transform=None, spot=None):
-        self.intensity = as_spectrum(intensity, "intensity")
-        self.transform = transform if transform is not None else Transform()
-        if spot is not None and not isinstance(spot, SpotProfile):
-            raise ValueError("spot must be a SpotProfile")
-        self.spot = spot
-
-
-class DistantLight:
-    """Light from direction ``-direction`` (``direction`` is where the light travels).
-
-    ``irradiance`` E(lambda) (W/m^2/nm) is measured on a surface facing the light; ``angular_radius``
-    (rad, [0, pi/2)) is the source's apparent radius, 0 for a delta direction.
-    """
-
-    def __init__(self, irradiance, direction, angular_radius=0.0):
-        self.irradiance = as_spectrum(irradiance, "irradiance")
-        direction = np.asarray(direction, dtype=np.float64)
-        norm = np.linalg.norm(direction)
-        if direction.shape != (3,) or not np.isfinite(norm) or norm == 0:
-            raise ValueError("direction must be a finite non-zero 3-vector")
-        self.direction = direction / norm
-        if not (np.isfinite(angular_radius) and 0 <= angular_radius < np.pi / 2):
-            raise ValueError(f"angular_radius must be in [0, pi/2) rad, got {angular_radius!r}")
-        self.angular_radius = float(angular_radius)
-
-    @property
-    def sin2_half(self):
-        """sin^2(a/2) of the source's cone (0 for a delta)."""
-        return np.sin(0.5 * self.angular_radius) ** 2
-
-    def radiance_scale(self):
-        """Radiance / irradiance of the uniform disk: 1 / (pi sin^2 a)."""
-        return 1.0 / (np.pi * np.sin(self.angular_radius) ** 2)
-
-
-def angle_between(a, b):
-    """Angle (rad) between unit vectors (3, m) (or (3, 1)), accurate at 0 and pi: 2 asin(|a - b| / 2)."""
-    d = a - b
-    return 2.0 * np.arcsin(np.minimum(0.5 * np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), 1.0))
+from ..geometry.vectors import angle_between, dot
+from ..sampling import warps
 
 
 def _as_axis(a):
     """A per-point (3, m) axis, or a fixed one as (3,) (stored as (3, 1))."""
     return a[:, 0] if a.shape[1] == 1 else a
-
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-class PlanarTarget:
-    """A flat emitting primitive (disk or rectangle, any affine transform) sampled by area.
-
-    ``scale`` is its largest bin radiance (the selection weight's radiance factor); a one-sided emitter
-    radiates from its front, the side of its transformed local +Z normal.
-    """
-
-    def __init__(self, shape, transform, two_sided, scale):
-        if not isinstance(shape, (Disk, Rectangle)):
-            raise ValueError(f"a planar target is a Disk or a Rectangle, not a {type(shape).__name__}")
-        self.shape, self.transform, self.two_sided, self.scale = shape, transform, bool(two_sided), float(scale)
-        self._local = (sampling.DiskSampler(shape.radius) if isinstance(shape, Disk)
-                       else sampling.RectangleSampler(shape.width, shape.height))
-        self.centre = transform.origin
-        normal = transform.normal(np.array([[0.0], [0.0], [1.0]]))[:, 0]
-        self.normal = normal / np.linalg.norm(normal)
-        e_x = transform.vector(np.array([[1.0], [0.0], [0.0]]))[:, 0]
-        e_y = transform.vector(np.array([[0.0], [1.0], [0.0]]))[:, 0]
-        #: World area (m^2): an affine map scales every area of the plane by |M e_x x M e_y|.
-        self.area = shape.area * float(np.linalg.norm(np.cross(e_x, e_y)))
-        self.bounding_radius = shape.bounding_sphere[1] * transform.max_scale
-
-    def _faces(self, points):
-        """Where the emitter shows an emitting face to ``points`` (3, m), strictly off its plane."""
-        height = _dot(points - self.centre[:, None], self.normal[:, None])
-        return (height != 0) if self.two_sided else (height > 0)
-
-    def solid_angle_estimate(self, points):
-        """min(2 pi, A |cos theta_e| / d^2) from its centre (m,): 0 where no emitting face is seen."""
-        d = self.centre[:, None] - points
-        r2 = _dot(d, d)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            omega = self.area * np.abs(_dot(d, self.normal[:, None])) / (r2 * np.sqrt(r2))
-        return np.where(self._faces(points) & (r2 > 0), np.minimum(omega, 2.0 * np.pi), 0.0)
-
-    def sample(self, u, points):
-        """Unit directions (3, m) from ``points`` to points uniform over the emitter (``u`` (2, m))."""
-        d = self.transform.point(self._local.sample(u)) - points
-        return d / np.sqrt(_dot(d, d))
-
-    def pdf(self, points, directions):
-        """Solid-angle density (m,) of :meth:`sample`'s directions: t^2 / (A |cos theta_e|) where the
-        ray meets an emitting face of the emitter, else 0."""
-        o = self.transform.to_local_point(points)
-        t, _ = self.shape.intersect(o, self.transform.to_local_vector(directions))
-        cos = np.abs(_dot(directions, self.normal[:, None]))
-        # From a point that sees an emitting face, every ray that meets the emitter meets that face.
-        ok = np.isfinite(t) & (cos > 0) & self._faces(points)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(ok, t * t / (self.area * cos), 0.0)
 
 
 class LightSampler:
@@ -212,7 +80,7 @@ class LightSampler:
         m = points.shape[1]
         axes, sin2 = [], []
         for centre, radius in zip(self.sphere_centres, self.sphere_radii):
-            axis, s2, inside = sampling.sphere_subtended_cone(points, centre, radius)
+            axis, s2, inside = warps.sphere_subtended_cone(points, centre, radius)
             axes.append(axis)
             sin2.append(np.where(inside, 0.0, s2))
         for axis, s2 in zip(self.sun_axes, self.sun_sin2):
@@ -231,12 +99,12 @@ class LightSampler:
         for position, axis, spot, intensity in zip(self.point_positions, self.point_axes, self.point_spots,
                                                    self.point_intensity):
             diff = position[:, None] - points
-            r = np.sqrt(_dot(diff, diff))
+            r = np.sqrt(dot(diff, diff))
             safe = np.where(r > 0, r, 1.0)
             w = diff / safe
             scale = np.where(r > 0, 1.0 / (safe * safe), 0.0)
             if spot is not None:
-                scale = scale * spot.relative_intensity(-_dot(w, axis[:, None]))
+                scale = scale * spot.relative_intensity(-dot(w, axis[:, None]))
             out.append((w, r, intensity[:, None] * scale))
         for axis, irradiance in zip(self.dsun_axes, self.dsun_irradiance):
             out.append((np.broadcast_to(axis[:, None], (3, m)), np.full(m, np.inf),
@@ -251,11 +119,11 @@ class LightSampler:
         for k, (a, s2) in enumerate(zip(cone_axes, sin2)):
             half = 2.0 * np.arcsin(np.sqrt(np.minimum(s2, 1.0)))
             visible = angle_between(a, axis) < half + acceptance
-            weights.append(np.where(visible, sampling.cone_solid_angle(s2) * self.cone_scale[k], 0.0))
+            weights.append(np.where(visible, warps.cone_solid_angle(s2) * self.cone_scale[k], 0.0))
         plane_omega = []
         for plane in self.planes:
             # Reachable unless its bounding sphere, seen from outside, lies wholly beyond the acceptance.
-            a, s2, inside = sampling.sphere_subtended_cone(points, plane.centre, plane.bounding_radius)
+            a, s2, inside = warps.sphere_subtended_cone(points, plane.centre, plane.bounding_radius)
             half = 2.0 * np.arcsin(np.sqrt(np.minimum(s2, 1.0)))
             visible = inside | (angle_between(a, axis) < half + acceptance)
             omega = plane.solid_angle_estimate(points)
@@ -264,7 +132,7 @@ class LightSampler:
         deltas = self.delta_geometry(points) if with_deltas and self.n_deltas else []
         for w, _, value in deltas:
             accepted = angle_between(w, axis) < acceptance
-            weights.append(np.where(accepted, value.max(axis=0) * np.abs(_dot(w, axis)), 0.0))
+            weights.append(np.where(accepted, value.max(axis=0) * np.abs(dot(w, axis)), 0.0))
         m = points.shape[1]
         prob = np.array(weights).reshape(len(weights), m)
         total = prob.sum(axis=0)
@@ -282,8 +150,8 @@ class LightSampler:
         total = np.zeros(directions.shape[1])
         for k in range(self.n_cones):
             s2, prob = selection.sin2[k], selection.prob[k]
-            inside = sampling.in_cone(directions, _as_axis(selection.cone_axes[k]), s2) & (prob > 0)
-            omega = sampling.cone_solid_angle(s2)
+            inside = warps.in_cone(directions, _as_axis(selection.cone_axes[k]), s2) & (prob > 0)
+            omega = warps.cone_solid_angle(s2)
             total += np.where(inside, prob / np.where(inside, omega, 1.0), 0.0)
         for j, plane in enumerate(self.planes):
             prob = selection.prob[self.n_cones + j]
@@ -317,7 +185,7 @@ class LightSampler:
             if rows.size:
                 a = _as_axis(selection.cone_axes[k])
                 a = a[:, rows] if a.ndim == 2 else a
-                directions[:, rows] = sampling.sample_cone_about(u[1:, rows], a, selection.sin2[k][rows])
+                directions[:, rows] = warps.sample_cone_about(u[1:, rows], a, selection.sin2[k][rows])
         for j, plane in enumerate(self.planes):
             rows = np.flatnonzero(valid & (choice == self.n_cones + j))
             if rows.size:
@@ -368,4 +236,4 @@ class Selection:
     def solid_angles(self):
         """Per non-delta candidate, the solid angle (m,) it was weighted by: cones exactly, flat
         emitters by their estimate."""
-        return [sampling.cone_solid_angle(s2) for s2 in self.sin2] + list(self.plane_omega)
+        return [warps.cone_solid_angle(s2) for s2 in self.sin2] + list(self.plane_omega)

@@ -1,0 +1,144 @@
+"""The scene: primitives (shape + material + transform), non-surface lights and a uniform background.
+
+:meth:`Scene.compile` turns the description into a :class:`CompiledScene` for one wavelength band:
+material properties become bin-average arrays, emitters become light-sampling candidates, and the
+scene decides whether it is spectrally flat (every spectral function constant), in which case the
+tracer carries one bin instead of ``band.bins`` and copies the result into every bin at the end.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..geometry.mesh import TriangleMesh
+from ..geometry.shapes import Disk, Rectangle, Sphere
+from ..geometry.transform import Transform
+from ..lights.distant import DistantLight
+from ..lights.point import PointLight
+from ..media.medium import Medium
+from ..spectral.spectrum import as_spectrum
+from .compiled import CompiledScene
+from .materials import Material
+
+_SHAPES = (Sphere, Disk, Rectangle, TriangleMesh)
+
+
+@dataclass
+class Primitive:
+    """A shape placed in the world with a material.
+
+    ``target``: whether light sampling aims at this primitive (None: yes if it emits).
+    """
+
+    shape: object
+    material: Material
+    transform: Transform = field(default_factory=Transform)
+    target: bool = None
+    name: str = ""
+
+    def __post_init__(self):
+        if not isinstance(self.shape, _SHAPES):
+            raise ValueError(f"shape must be one of {[s.__name__ for s in _SHAPES]}, got {self.shape!r}")
+        if not isinstance(self.material, Material):
+            raise ValueError(f"material must be a Material, got {self.material!r}")
+        if not isinstance(self.transform, Transform):
+            raise ValueError("transform must be a Transform")
+        if self.target is None:
+            self.target = self.material.emission is not None
+
+    def world_bounding_sphere(self):
+        centre, radius = self.shape.bounding_sphere
+        return self.transform.point(centre), radius * self.transform.max_scale
+
+
+def sphere_light(intensity, radius, transform=None, name="", target=True):
+    """A spherical point emitter: a Lambertian sphere of radius ``radius`` (m) radiating ``intensity``.
+
+    A uniform Lambertian sphere of radiance L has intensity pi R^2 L in every direction, so
+    L = I / (pi R^2) (W/m^2/sr/nm, ``intensity`` in W/sr/nm). Returns the primitive to add to a scene.
+    """
+    sphere = Sphere(radius)
+    radiance = as_spectrum(intensity, "intensity").scaled(1.0 / (np.pi * sphere.radius**2))
+    return Primitive(sphere, Material(emission=radiance), transform if transform is not None else Transform(),
+                     target, name)
+
+
+class Scene:
+    """Primitives, point/spot/distant lights, a uniform background radiance and a world medium.
+
+    ``medium``: the :class:`~etendue.engine.media.medium.Medium` filling space outside every closed boundary
+    (None: clear).
+    """
+
+    def __init__(self, primitives=(), lights=(), background=None, medium=None):
+        self.primitives = []
+        self.lights = []
+        self.background = None if background is None else as_spectrum(background, "background")
+        if medium is not None and not isinstance(medium, Medium):
+            raise ValueError(f"medium must be a Medium, got {medium!r}")
+        self.medium = medium
+        for p in primitives:
+            self.add_primitive(p)
+        for light in lights:
+            self.add_light(light)
+
+    def add(self, shape, material, transform=None, target=None, name=""):
+        """Add ``shape`` with ``material`` at ``transform`` (local -> world); returns the primitive."""
+        primitive = Primitive(shape, material, transform if transform is not None else Transform(), target, name)
+        self.primitives.append(primitive)
+        return primitive
+
+    def add_primitive(self, primitive):
+        if not isinstance(primitive, Primitive):
+            raise ValueError("primitives must be Primitive instances")
+        self.primitives.append(primitive)
+
+    def add_light(self, light):
+        if not isinstance(light, (PointLight, DistantLight)):
+            raise ValueError(f"lights must be PointLight or DistantLight, got {light!r}")
+        self.lights.append(light)
+
+    def spectral_functions(self):
+        """Every spectral function the scene uses (to decide whether it is spectrally flat)."""
+        for p in self.primitives:
+            if p.material.emission is not None:
+                yield p.material.emission
+            if p.material.bsdf is not None:
+                yield from p.material.bsdf.spectra()
+        for medium in self.media():
+            yield from medium.spectra()
+        for light in self.lights:
+            yield light.intensity if isinstance(light, PointLight) else light.irradiance
+        if self.background is not None:
+            yield self.background
+
+    def media(self):
+        """Every distinct medium of the scene, the world's first."""
+        found = [] if self.medium is None else [self.medium]
+        for p in self.primitives:
+            for medium in (p.material.interior, p.material.exterior):
+                if medium is not None and not any(medium is f for f in found):
+                    found.append(medium)
+        return found
+
+    @property
+    def is_flat(self):
+        return all(f.is_constant for f in self.spectral_functions())
+
+    @property
+    def has_emitters(self):
+        return bool(self.lights) or self.background is not None or any(
+            p.material.emission is not None for p in self.primitives
+        ) or any(medium.emission is not None for medium in self.media())
+
+    def compile(self, band, emission_weight=None, fluorescence=True):
+        """Compile for ``band``.
+
+        ``emission_weight`` W(lambda) (e.g. an observer's response x photons per joule) multiplies
+        every emitter's spectrum before bin averaging, so bins hold averages of L W, not products of
+        averages. A scene whose spectra (and W) are all constant is traced with a single bin.
+        ``fluorescence``: trace fluorescent media's re-emission (off in the scenes compiled for their
+        excitation bands: no cascades).
+        """
+        flat = self.is_flat and (emission_weight is None or emission_weight.is_constant)
+        return CompiledScene(self, band, flat, emission_weight, fluorescence)

@@ -1,0 +1,134 @@
+"""Dielectric interfaces: Fresnel reflection and refraction, smooth or GGX-rough, total internal reflection."""
+
+import numpy as np
+
+from ..geometry.vectors import dot
+from . import fresnel
+from .base import (
+    BSDF,
+    ScatterSample,
+    _index,
+    _Model,
+    _positive_number,
+    _reflect,
+    _reflect_z,
+    _refract,
+)
+from .microfacet import GGX
+
+
+class Dielectric(BSDF):
+    """An interface between ``outside_ior`` (front, the normal's side) and ``ior`` (back).
+
+    Indices are numbers or spectral functions of the vacuum wavelength (e.g. a Sellmeier glass from
+    :mod:`~etendue.engine.spectral.optical_data`): a wavelength-dependent one disperses, and paths that meet
+    it are traced at one wavelength from then on (see the integrator). ``alpha`` = 0: smooth (Fresnel
+    reflection and Snell refraction, total internal reflection past the critical angle); ``alpha`` > 0:
+    GGX microfacets (Walter et al. 2007).
+    """
+
+    def __init__(self, ior, outside_ior=1.0, alpha=0.0):
+        self.ior = _index(ior, "ior")
+        self.outside_ior = _index(outside_ior, "outside_ior")
+        self.alpha = _positive_number(alpha, "alpha", allow_zero=True)
+        self.specular = self.alpha == 0
+
+    def spectra(self):
+        return (self.ior, self.outside_ior)
+
+    def bind(self, binning):
+        if self.ior.is_constant and self.outside_ior.is_constant:
+            return _DielectricModel(self._eta(np.array([550.0]))[0], self.alpha)
+        if not np.all(np.asarray(binning(self.ior)) > 0) or not np.all(np.asarray(binning(self.outside_ior)) > 0):
+            raise ValueError("refractive indices must be finite and > 0 over the observation band")
+        return _DielectricModel(None, self.alpha, self._eta)
+
+    def _eta(self, wavelength_nm):
+        eta = self.ior(wavelength_nm) / self.outside_ior(wavelength_nm)
+        if not np.all(np.isfinite(eta) & (eta > 0)):
+            raise ValueError("refractive indices must be finite and > 0 over the observation band")
+        return eta
+
+
+class _DielectricModel(_Model):
+    refracts = True
+
+    def __init__(self, eta, alpha, index=None):
+        super().__init__(1)  # the same weights in every bin (dispersive: the path has one wavelength)
+        self.eta, self.alpha, self.index = eta, alpha, index
+        self.dispersive = index is not None
+        self.ggx = GGX(alpha) if alpha > 0 else None
+        self.has_smooth = self.smooth_transmits = self.ggx is not None
+        self.effects = ("glossy reflection", "refraction") if self.has_smooth else ("specular reflection", "refraction")
+
+    def at(self, wavelength_nm):
+        """The interface at one wavelength per path: eta (k,) from the indices."""
+        return _DielectricModel(self.index(wavelength_nm), self.alpha) if self.dispersive else self
+
+    def sample(self, wo, u):
+        k = wo.shape[1]
+        if self.ggx is None:
+            R = fresnel.dielectric(wo[2], self.eta)
+            reflect = u[0] < R
+            wt, etap, ok = _refract(wo, np.array([0.0, 0.0, 1.0])[:, None], self.eta)
+            wi = np.where(reflect, _reflect_z(wo), wt)
+            weight = np.where(reflect, 1.0, 1.0 / (etap * etap)) * (wo[2] != 0)
+            return self._delta(wi, weight[None, :], np.where(reflect, R, 1.0 - R))
+        wm = self.ggx.sample_visible(wo, u[1:])
+        cos_om = dot(wo, wm)
+        R = fresnel.dielectric(cos_om, self.eta)
+        reflect = u[0] < R
+        wr = _reflect(wo, wm)
+        wt, etap, refracted = _refract(wo, wm, self.eta)
+        wi = np.where(reflect, wr, wt)
+        same = wo[2] * wi[2] > 0
+        ok = np.where(reflect, same, refracted & ~same & (wi[2] != 0)) & (wo[2] != 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = self.ggx.G(wo, wi) / self.ggx.G1(wo)
+            weight = np.where(reflect, ratio, ratio / (etap * etap))
+        weight = np.where(ok & np.isfinite(weight), weight, 0.0)
+        pdf = np.where(ok, self.pdf(wo, wi), 0.0)
+        return ScatterSample(wi, np.broadcast_to(weight, (self.bins, k)), pdf, np.zeros(k, dtype=bool))
+
+    def _half(self, wo, wi):
+        """The generalised half vector (z >= 0), etap and the validity of the pair (wo, wi)."""
+        reflect = wo[2] * wi[2] > 0
+        etap = np.where(reflect, 1.0, np.where(wo[2] > 0, self.eta, 1.0 / self.eta))
+        h = wi * etap + wo
+        length2 = dot(h, h)
+        ok = (wo[2] != 0) & (wi[2] != 0) & (length2 > 0)
+        wm = h / np.sqrt(np.where(ok, length2, 1.0))
+        wm = wm * np.where(wm[2] < 0, -1.0, 1.0)
+        # Microfacets seen from behind by either direction contribute nothing.
+        ok &= (dot(wm, wi) * wi[2] > 0) & (dot(wm, wo) * wo[2] > 0)
+        return reflect, etap, wm, ok
+
+    def eval(self, wo, wi):
+        if self.ggx is None:
+            return super().eval(wo, wi)
+        reflect, etap, wm, ok = self._half(wo, wi)
+        D, G = self.ggx.D(wm), self.ggx.G(wo, wi)
+        F = fresnel.dielectric(dot(wo, wm), self.eta)
+        cos_om, cos_im = dot(wo, wm), dot(wi, wm)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f_cos_r = D * G * F / (4.0 * np.abs(wo[2]))
+            denominator = cos_im + cos_om / etap
+            f_cos_t = D * G * (1.0 - F) * np.abs(cos_im * cos_om / (wo[2] * denominator * denominator)) / (
+                etap * etap)
+        value = np.where(reflect, f_cos_r, f_cos_t)
+        value = np.where(ok & np.isfinite(value), value, 0.0)
+        return np.broadcast_to(value, (self.bins, wo.shape[1]))
+
+    def pdf(self, wo, wi):
+        if self.ggx is None:
+            return super().pdf(wo, wi)
+        reflect, etap, wm, ok = self._half(wo, wi)
+        F = fresnel.dielectric(dot(wo, wm), self.eta)
+        cos_om, cos_im = dot(wo, wm), dot(wi, wm)
+        visible = self.ggx.pdf_visible(wo, wm)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p_r = visible / (4.0 * np.abs(cos_om)) * F
+            denominator = cos_im + cos_om / etap
+            p_t = visible * np.abs(cos_im) / (denominator * denominator) * (1.0 - F)
+        value = np.where(reflect, p_r, p_t)
+        return np.where(ok & np.isfinite(value), value, 0.0)

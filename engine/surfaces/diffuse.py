@@ -1,0 +1,90 @@
+"""Diffuse surfaces: Lambertian reflection, and a thin diffuser that reflects and transmits (Lambert lobes)."""
+
+import numpy as np
+
+from ..spectral.spectrum import as_spectrum
+from .base import _COSINE, BSDF, ScatterSample, _albedo, _flip_to, _Model, _side
+
+
+class Lambertian(BSDF):
+    """Ideal diffuse reflector, f = rho(lambda) / pi on the side light arrives from."""
+
+    def __init__(self, reflectance):
+        self.reflectance = as_spectrum(reflectance, "reflectance")
+
+    def spectra(self):
+        return (self.reflectance,)
+
+    def bind(self, binning):
+        return _LambertianModel(_albedo(binning, self.reflectance, "reflectance"))
+
+
+class ThinLambertian(BSDF):
+    """A thin diffusing sheet: f = R / pi back to the side light came from, T / pi through to the other."""
+
+    def __init__(self, reflectance, transmittance):
+        self.reflectance = as_spectrum(reflectance, "reflectance")
+        self.transmittance = as_spectrum(transmittance, "transmittance")
+
+    def spectra(self):
+        return (self.reflectance, self.transmittance)
+
+    def bind(self, binning):
+        R = _albedo(binning, self.reflectance, "reflectance")
+        T = _albedo(binning, self.transmittance, "transmittance")
+        if np.any(R + T > 1.0 + 1e-12):
+            raise ValueError("reflectance + transmittance must be <= 1 over the observation band")
+        return _ThinLambertianModel(R, T)
+
+
+class _LambertianModel(_Model):
+    has_smooth = True
+    effects = ("diffuse reflection",)
+
+    def __init__(self, rho):
+        super().__init__(rho.shape[0])
+        self.rho = rho
+
+    def sample(self, wo, u):
+        side = _side(wo)
+        wi = _flip_to(_COSINE.sample(u[1:]), side)
+        ok = wo[2] != 0
+        return ScatterSample(wi, self.rho * ok, np.abs(wi[2]) / np.pi * ok, np.zeros(wo.shape[1], dtype=bool))
+
+    def eval(self, wo, wi):
+        return self.rho * self.pdf(wo, wi)
+
+    def pdf(self, wo, wi):
+        return np.where(wo[2] * wi[2] > 0, np.abs(wi[2]) / np.pi, 0.0)
+
+
+class _ThinLambertianModel(_Model):
+    has_smooth = True
+    smooth_transmits = True
+    effects = ("diffuse reflection", "diffuse transmission")
+
+    def __init__(self, R, T):
+        super().__init__(R.shape[0])
+        self.R, self.T = R, T
+        total = R.mean() + T.mean()
+        self.p_reflect = R.mean() / total if total > 0 else 1.0
+
+    def sample(self, wo, u):
+        reflect = u[0] < self.p_reflect
+        side = _side(wo) * np.where(reflect, 1.0, -1.0)
+        wi = _flip_to(_COSINE.sample(u[1:]), side)
+        p = np.where(reflect, self.p_reflect, 1.0 - self.p_reflect)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            weight = np.where(reflect, self.R, self.T) / p
+        ok = (wo[2] != 0) & (p > 0)
+        return ScatterSample(wi, np.where(ok, weight, 0.0), p * np.abs(wi[2]) / np.pi * ok,
+                             np.zeros(wo.shape[1], dtype=bool))
+
+    def eval(self, wo, wi):
+        same = wo[2] * wi[2] > 0
+        return np.where(same, self.R, self.T) * (np.abs(wi[2]) / np.pi) * (wo[2] != 0) * (wi[2] != 0)
+
+    def pdf(self, wo, wi):
+        same = wo[2] * wi[2] > 0
+        p = np.where(same, self.p_reflect, 1.0 - self.p_reflect)
+        return p * np.abs(wi[2]) / np.pi * (wo[2] != 0) * (wi[2] != 0)

@@ -1,0 +1,30 @@
+"""A surface light passes straight through (a null interface: no refraction, no loss)."""
+
+from ..spectral.spectrum import as_spectrum
+from .base import BSDF, _albedo, _Model
+
+
+class Transparent(BSDF):
+    """Light passes straight through, scaled by ``transmittance`` (Blender's Transparent BSDF)."""
+
+    specular = True
+
+    def __init__(self, transmittance=1.0):
+        self.transmittance = as_spectrum(transmittance, "transmittance")
+
+    def spectra(self):
+        return (self.transmittance,)
+
+    def bind(self, binning):
+        return _TransparentModel(_albedo(binning, self.transmittance, "transmittance"))
+
+
+class _TransparentModel(_Model):
+    effects = ("transparency",)
+
+    def __init__(self, T):
+        super().__init__(T.shape[0])
+        self.T = T
+
+    def sample(self, wo, u):
+        return self._delta(-wo, self.T)
