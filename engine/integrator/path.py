@@ -36,10 +36,10 @@ from ..geometry.vectors import angle_between, dot
 from ..media import fluorescence
 from ..sampling import warps
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SCATTER
+from ..surfaces.local import COSINE
 from . import segments
 
 HEMISPHERE = np.pi / 2
-_COSINE = warps.CosineHemisphere()
 
 
 
@@ -179,7 +179,7 @@ def _scatter(cs, rng, v, mat, dr, counters):
             _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, bounce, counters)
     if lam.size:
         counters["lambert"] += lam.size
-        local = _COSINE.sample(rng.random((2, lam.size)))
+        local = COSINE.sample(rng.random((2, lam.size)))
         bounce.direction[:, lam] = warps.to_world(local, v.front[:, lam])
         bounce.pdf[lam] = local[2] / np.pi
     mir = np.flatnonzero(kind == MIRROR)

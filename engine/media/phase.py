@@ -1,9 +1,13 @@
-"""Phase functions: Henyey-Greenstein, described and bound for one observation (sampled and evaluated per bin)."""
+"""Phase functions: the angular distribution (1/sr) of light scattered in a medium.
+
+:class:`HenyeyGreenstein` describes it; :class:`PhaseModel` is it as a bound scattering model, sampled
+exactly (weight 1) so that the integrator treats a collision like a surface vertex with one smooth lobe.
+"""
 
 import numpy as np
 
 from ..sampling import warps
-from ..surfaces.base import ScatterSample
+from ..surfaces.base import BoundModel, Lobe, ScatterSample
 
 
 class HenyeyGreenstein:
@@ -40,21 +44,19 @@ class HenyeyGreenstein:
         return warps.to_world(local, d), self.pdf(cos)
 
 
-class PhaseModel:
-    """A medium's phase function as a bound scattering model (see :mod:`~etendue.engine.surfaces`).
+class PhaseModel(BoundModel):
+    """A medium's phase function as a bound scattering model (:class:`~etendue.engine.surfaces.base.BoundModel`).
 
     In the local frame of any axis: eval = pdf = p(theta) with cos theta = -wo . wi (wo points back
     along the ray), sampled exactly, so the sample weight is 1 (the albedo is in the collision weight).
+    One smooth lobe over the whole sphere, the same in every bin.
     """
 
-    has_smooth = True
-    smooth_transmits = True
-    refracts = False
-    dispersive = False
+    lobes = (Lobe.REFLECTION | Lobe.TRANSMISSION | Lobe.GLOSSY,)
     effects = ("volume scattering",)
-    bins = 1
 
     def __init__(self, g):
+        super().__init__(1)
         self.phase = HenyeyGreenstein(g)
 
     def eval(self, wo, wi):

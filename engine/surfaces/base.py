@@ -4,7 +4,7 @@ A :class:`BSDF` describes a surface with spectral functions; :meth:`BSDF.bind` t
 for one observation (its spectra as bin averages, (bins, 1) columns) whose methods work on batches of
 local directions (3, k) in the frame of the surface's geometric normal (+z: the side the shape's normal
 points to, the "front"). Directions point away from the surface: ``wo`` towards the previous vertex of
-the path (the observer's side), ``wi`` towards where the light comes from. A bound model has
+the path (the observer's side), ``wi`` towards where the light comes from. A :class:`BoundModel` has
 
 * ``sample(wo, u)`` with u (3, k) uniforms -> :class:`ScatterSample`: ``wi``, ``weight`` (bins, k) =
   f |cos theta_i| / pdf for smooth lobes or the lobe's value over its choice probability for deltas,
@@ -12,31 +12,69 @@ the path (the observer's side), ``wi`` towards where the light comes from. A bou
   sampling fails (below the horizon, total internal reflection of a microfacet refraction);
 * ``eval(wo, wi)`` f |cos theta_i| (bins, k) and ``pdf(wo, wi)`` (k,) of the smooth lobes only, so
   light sampling and sampling of the BSDF combine by multiple importance sampling;
-* flags: ``has_smooth`` (worth light sampling), ``smooth_transmits`` (a smooth lobe transmits: light
-  sampling over the whole sphere),
-  ``refracts`` (the surface bounds a medium: crossing it changes the medium) and ``effects`` (the
-  names reported in readings).
+* ``lobes``: one :class:`Lobe` flag set per lobe (pbrt-v4's BxDFFlags: reflection or transmission,
+  and diffuse, glossy or specular), from which follow ``has_smooth`` (a non-delta lobe: light sampling
+  is worth it), ``smooth_transmits`` (a smooth lobe transmits: light sampling over the whole sphere),
+  ``specular`` (every lobe a delta) and the ``effects`` named in readings; besides them ``refracts``
+  (the surface bounds a medium: crossing it changes the medium) and ``dispersive`` (it depends on
+  the wavelength within a bin: ``at(wavelength)`` gives the model for single-wavelength paths).
 
 Radiance transport: a transmission from the far side (index n_i) into the observer's side (n_o)
 carries (n_o / n_i)^2 of the radiance (radiance / n^2 is what is conserved), included in f, so that
 f(wo, wi) / n_o^2 = f(wi, wo) / n_i^2 (generalised reciprocity).
 
-Models: :class:`Lambertian`, :class:`Mirror`, :class:`Conductor` (complex index, smooth or GGX),
-:class:`Dielectric` (smooth or GGX, Fresnel, total internal reflection), :class:`ThinLambertian`
-(diffuse reflection and transmission of a thin sheet), :class:`Transparent` (straight through) and
-:class:`Mix` (weighted sums, Blender's Mix and Add shaders). Single-scattering GGX loses the energy of
-light that would scatter between microfacets more than once: rough lobes have albedo below 1.
+Estimator: the integrator multiplies a path's throughput (dimensionless, per bin) by the sample
+weight, which is unbiased for f |cos| / pdf; f is in 1/sr (a delta lobe's value is a pure number).
+
+Models, one module per family: :mod:`~etendue.engine.surfaces.diffuse` (``Lambertian``,
+``ThinLambertian``: diffuse reflection and transmission of a thin sheet),
+:mod:`~etendue.engine.surfaces.conductor` (``Mirror``, ``Conductor``: complex index, smooth or GGX),
+:mod:`~etendue.engine.surfaces.dielectric` (``Dielectric``: smooth or GGX, Fresnel, total internal
+reflection), :mod:`~etendue.engine.surfaces.transparent` (straight through) and
+:mod:`~etendue.engine.surfaces.mix` (weighted sums, Blender's Mix and Add shaders); their parts in
+:mod:`~etendue.engine.surfaces.fresnel`, :mod:`~etendue.engine.surfaces.microfacet`,
+:mod:`~etendue.engine.surfaces.local` (local-frame vector operations) and
+:mod:`~etendue.engine.surfaces.parameters` (checks of their settings). Single-scattering GGX loses the
+energy of light that would scatter between microfacets more than once: rough lobes have albedo below 1.
 """
 
+import enum
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.vectors import dot
-from ..sampling import warps
-from ..spectral.spectrum import ConstantSpectrum, SpectralFunction
 
-_COSINE = warps.CosineHemisphere()
+class Lobe(enum.IntFlag):
+    """What one lobe of a scattering model does (pbrt-v4's BxDFFlags).
+
+    REFLECTION / TRANSMISSION: back to the side light came from / through to the other side (relative
+    to the frame's +z; a phase function's lobe covers the sphere, both). DIFFUSE, GLOSSY (smooth lobes,
+    a density over solid angle) or SPECULAR (a delta: one direction per incident one).
+    """
+
+    REFLECTION = 1
+    TRANSMISSION = 2
+    DIFFUSE = 4
+    GLOSSY = 8
+    SPECULAR = 16
+
+    @property
+    def smooth(self):
+        """A density over solid angle (diffuse or glossy), reachable by light sampling."""
+        return bool(self & (Lobe.DIFFUSE | Lobe.GLOSSY))
+
+
+# The effects (names in readings) of surface lobes: (lobe, refracts) -> name.
+_EFFECTS = {
+    (Lobe.REFLECTION | Lobe.DIFFUSE, False): "diffuse reflection",
+    (Lobe.REFLECTION | Lobe.GLOSSY, False): "glossy reflection",
+    (Lobe.REFLECTION | Lobe.SPECULAR, False): "specular reflection",
+    (Lobe.TRANSMISSION | Lobe.DIFFUSE, False): "diffuse transmission",
+    (Lobe.TRANSMISSION | Lobe.SPECULAR, False): "transparency",
+    (Lobe.TRANSMISSION | Lobe.GLOSSY, True): "refraction",
+    (Lobe.TRANSMISSION | Lobe.SPECULAR, True): "refraction",
+}
 
 
 @dataclass
@@ -49,99 +87,73 @@ class ScatterSample:
     delta: np.ndarray
 
 
-def _reflect_z(w):
-    return np.array([-w[0], -w[1], w[2]])
-
-
-def _reflect(w, m):
-    return 2.0 * dot(w, m) * m - w
-
-
-def _refract(w, m, eta):
-    """Refraction of ``w`` through the interface of normal ``m`` (z >= 0) and relative index ``eta``.
-
-    Returns (wt, etap, ok): etap = n_t / n_w, the index of the side wt enters over that of w's side;
-    ok is False on total internal reflection.
-    """
-    cos_i = dot(w, m)
-    etap = np.where(cos_i < 0, 1.0 / eta, eta)
-    side = np.where(cos_i < 0, -1.0, 1.0)
-    cos_i = np.abs(cos_i)
-    sin2_t = (1.0 - cos_i) * (1.0 + cos_i) / (etap * etap)
-    ok = sin2_t < 1.0
-    cos_t = np.sqrt(np.maximum(1.0 - sin2_t, 0.0))
-    wt = -w / etap + (cos_i / etap - cos_t) * (m * side)
-    return wt, etap, ok
-
-
-def _flip_to(w, sign):
-    """``w`` with its z component multiplied by ``sign`` (k,): mirror a frame to a surface's other side."""
-    return np.array([w[0], w[1], w[2] * sign])
-
-
-def _side(w):
-    return np.where(w[2] < 0, -1.0, 1.0)
-
-
-def _albedo(binning, spectrum, name):
-    values = np.asarray(binning(spectrum), dtype=np.float64)
-    if np.any(values > 1.0 + 1e-12):
-        raise ValueError(f"{name} must lie in [0, 1] over the observation band")
-    return values[:, None]
-
-
-def _positive_number(value, name, allow_zero=False):
-    number = float(value)
-    if not np.isfinite(number) or number < 0 or (number == 0 and not allow_zero):
-        raise ValueError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
-    return number
-
-
-def _index(value, name):
-    """A refractive index as a spectral function: a number > 0 or a SpectralFunction (dispersion)."""
-    if not isinstance(value, SpectralFunction):
-        return ConstantSpectrum(_positive_number(value, name))
-    return value
-
-
-class BSDF:
-    """Base of the scattering descriptions. ``specular``: every lobe is a delta."""
-
-    specular = False
+class BSDF(ABC):
+    """A surface's scattering, described by spectral functions (independent of any observation)."""
 
     def spectra(self):
         """The spectral functions the BSDF uses (whether a scene is spectrally flat depends on them)."""
         return ()
 
+    @abstractmethod
     def bind(self, binning):
-        """The model for one observation: a :class:`~etendue.engine.spectral.spectrum.Binning`, whose call
-        gives a spectrum's bin averages (bins,)."""
-        raise NotImplementedError
+        """The :class:`BoundModel` for one observation: a :class:`~etendue.engine.spectral.spectrum.Binning`,
+        whose call gives a spectrum's bin averages (bins,)."""
 
 
-class _Model:
-    """Shared defaults of bound models: no smooth lobe, reflection only."""
+class BoundModel(ABC):
+    """A scattering model bound to one observation's bins (see the module docstring for the protocol).
 
-    has_smooth = False
-    smooth_transmits = False
+    Defaults: no lobe evaluates (delta lobes only), no refraction, no dispersion. Subclasses set
+    ``lobes`` and implement :meth:`sample`.
+    """
+
+    lobes = ()
     refracts = False
     dispersive = False
-    effects = ()
 
     def __init__(self, bins):
         self.bins = bins
 
+    @property
+    def has_smooth(self):
+        """A lobe is smooth: light sampling (combined with sampling the model by MIS) is worth it."""
+        return any(lobe.smooth for lobe in self.lobes)
+
+    @property
+    def smooth_transmits(self):
+        """A smooth lobe transmits: light sampling looks over the whole sphere, not a hemisphere."""
+        return any(lobe.smooth and lobe & Lobe.TRANSMISSION for lobe in self.lobes)
+
+    @property
+    def specular(self):
+        """Every lobe is a delta."""
+        return all(lobe & Lobe.SPECULAR for lobe in self.lobes)
+
+    @property
+    def effects(self):
+        """The names of the lobes' effects in readings (see :mod:`~etendue.engine.scene.effects`)."""
+        return tuple(dict.fromkeys(_EFFECTS[lobe, self.refracts and bool(lobe & Lobe.TRANSMISSION)]
+                                   for lobe in self.lobes))
+
+    @abstractmethod
+    def sample(self, wo, u):
+        """A :class:`ScatterSample` of directions wi for the directions ``wo`` (3, k); ``u`` (3, k) uniforms."""
+
     def eval(self, wo, wi):
+        """f |cos theta_i| (bins, k) of the smooth lobes."""
         return np.zeros((self.bins, wo.shape[1]))
 
     def pdf(self, wo, wi):
+        """The solid-angle density (k,) with which :meth:`sample` gives ``wi`` by its smooth lobes."""
         return np.zeros(wo.shape[1])
 
     def at(self, wavelength_nm):
         """The model for paths at single wavelengths (k,) (only dispersive models depend on them)."""
         return self
 
-    def _delta(self, wi, weight, pdf=None):
+    def delta_sample(self, wi, weight, pdf=None):
+        """The sample of delta lobes: directions ``wi`` (3, k), weights broadcast to (bins, k), choice
+        probabilities ``pdf`` (k,) (1 for a single lobe)."""
         k = wi.shape[1]
         weight = np.broadcast_to(weight, (self.bins, k))
         return ScatterSample(wi, weight, np.ones(k) if pdf is None else pdf, np.ones(k, dtype=bool))

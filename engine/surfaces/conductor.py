@@ -5,26 +5,16 @@ import numpy as np
 from ..geometry.vectors import dot
 from ..spectral.spectrum import TabulatedSpectrum, as_spectrum
 from . import fresnel
-from .base import (
-    BSDF,
-    ScatterSample,
-    _albedo,
-    _flip_to,
-    _Model,
-    _positive_number,
-    _reflect,
-    _reflect_z,
-    _side,
-)
+from .base import BSDF, BoundModel, Lobe, ScatterSample
+from .local import flip_to, reflect, reflect_z, side
 from .microfacet import GGX
+from .parameters import albedo, positive_number
 
 _FRESNEL_TABLE = 4097  # cos steps of a dispersive conductor's bin-averaged reflectance
 
 
 class Mirror(BSDF):
     """Ideal specular mirror with reflectance rho(lambda), the same from both sides."""
-
-    specular = True
 
     def __init__(self, reflectance=1.0):
         self.reflectance = as_spectrum(reflectance, "reflectance")
@@ -33,7 +23,7 @@ class Mirror(BSDF):
         return (self.reflectance,)
 
     def bind(self, binning):
-        return _MirrorModel(_albedo(binning, self.reflectance, "reflectance"))
+        return _MirrorModel(albedo(binning, self.reflectance, "reflectance"))
 
 
 class Conductor(BSDF):
@@ -49,9 +39,8 @@ class Conductor(BSDF):
 
     def __init__(self, n, k, alpha=0.0, outside_ior=1.0):
         self.n, self.k = as_spectrum(n, "n"), as_spectrum(k, "k")
-        self.alpha = _positive_number(alpha, "alpha", allow_zero=True)
-        self.outside_ior = _positive_number(outside_ior, "outside_ior")
-        self.specular = self.alpha == 0
+        self.alpha = positive_number(alpha, "alpha", allow_zero=True)
+        self.outside_ior = positive_number(outside_ior, "outside_ior")
 
     def spectra(self):
         return (self.n, self.k)
@@ -74,18 +63,18 @@ class Conductor(BSDF):
         return _ConductorModel(self.alpha, table=table)
 
 
-class _MirrorModel(_Model):
-    effects = ("specular reflection",)
+class _MirrorModel(BoundModel):
+    lobes = (Lobe.REFLECTION | Lobe.SPECULAR,)
 
     def __init__(self, rho):
         super().__init__(rho.shape[0])
         self.rho = rho
 
     def sample(self, wo, u):
-        return self._delta(_reflect_z(wo), self.rho)
+        return self.delta_sample(reflect_z(wo), self.rho)
 
 
-class _ConductorModel(_Model):
+class _ConductorModel(BoundModel):
     """Fresnel from the complex index ``eta`` (bins, 1), or from a ``table`` (bins, cos steps) of
     bin-averaged reflectance over cos in [0, 1]."""
 
@@ -93,22 +82,21 @@ class _ConductorModel(_Model):
         super().__init__((eta if table is None else table).shape[0])
         self.eta, self.table = eta, table
         self.ggx = GGX(alpha) if alpha > 0 else None
-        self.has_smooth = self.ggx is not None
-        self.effects = ("glossy reflection",) if self.has_smooth else ("specular reflection",)
+        self.lobes = (Lobe.REFLECTION | (Lobe.SPECULAR if self.ggx is None else Lobe.GLOSSY),)
 
     def sample(self, wo, u):
         if self.ggx is None:
-            return self._delta(_reflect_z(wo), self._fresnel(np.abs(wo[2])))
-        side = _side(wo)
-        up = _flip_to(wo, side)
+            return self.delta_sample(reflect_z(wo), self._fresnel(np.abs(wo[2])))
+        front = side(wo)
+        up = flip_to(wo, front)
         wm = self.ggx.sample_visible(up, u[1:])
-        wi = _reflect(up, wm)
+        wi = reflect(up, wm)
         ok = (wi[2] > 0) & (up[2] > 0)
         with np.errstate(divide="ignore", invalid="ignore"):
             weight = self._fresnel(dot(up, wm)) * (self.ggx.G(up, wi) / self.ggx.G1(up))
             pdf = self.ggx.pdf_visible(up, wm) / (4.0 * np.abs(dot(up, wm)))
         weight = np.where(ok & np.isfinite(weight), weight, 0.0)
-        return ScatterSample(_flip_to(wi, side), weight, np.where(ok, pdf, 0.0), np.zeros(wo.shape[1], dtype=bool))
+        return ScatterSample(flip_to(wi, front), weight, np.where(ok, pdf, 0.0), np.zeros(wo.shape[1], dtype=bool))
 
     def _fresnel(self, cos):
         """Reflectance (bins, k) at cosines (k,)."""
@@ -121,8 +109,8 @@ class _ConductorModel(_Model):
         return self.table[:, i] * (1.0 - f) + self.table[:, i + 1] * f
 
     def _half(self, wo, wi):
-        side = _side(wo)
-        up, ui = _flip_to(wo, side), _flip_to(wi, side)
+        front = side(wo)
+        up, ui = flip_to(wo, front), flip_to(wi, front)
         ok = (up[2] > 0) & (ui[2] > 0)
         h = up + ui
         length2 = dot(h, h)

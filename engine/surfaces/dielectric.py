@@ -4,17 +4,10 @@ import numpy as np
 
 from ..geometry.vectors import dot
 from . import fresnel
-from .base import (
-    BSDF,
-    ScatterSample,
-    _index,
-    _Model,
-    _positive_number,
-    _reflect,
-    _reflect_z,
-    _refract,
-)
+from .base import BSDF, BoundModel, Lobe, ScatterSample
+from .local import NORMAL, reflect, reflect_z, refract
 from .microfacet import GGX
+from .parameters import positive_number, refractive_index
 
 
 class Dielectric(BSDF):
@@ -28,10 +21,9 @@ class Dielectric(BSDF):
     """
 
     def __init__(self, ior, outside_ior=1.0, alpha=0.0):
-        self.ior = _index(ior, "ior")
-        self.outside_ior = _index(outside_ior, "outside_ior")
-        self.alpha = _positive_number(alpha, "alpha", allow_zero=True)
-        self.specular = self.alpha == 0
+        self.ior = refractive_index(ior, "ior")
+        self.outside_ior = refractive_index(outside_ior, "outside_ior")
+        self.alpha = positive_number(alpha, "alpha", allow_zero=True)
 
     def spectra(self):
         return (self.ior, self.outside_ior)
@@ -50,7 +42,7 @@ class Dielectric(BSDF):
         return eta
 
 
-class _DielectricModel(_Model):
+class _DielectricModel(BoundModel):
     refracts = True
 
     def __init__(self, eta, alpha, index=None):
@@ -58,8 +50,8 @@ class _DielectricModel(_Model):
         self.eta, self.alpha, self.index = eta, alpha, index
         self.dispersive = index is not None
         self.ggx = GGX(alpha) if alpha > 0 else None
-        self.has_smooth = self.smooth_transmits = self.ggx is not None
-        self.effects = ("glossy reflection", "refraction") if self.has_smooth else ("specular reflection", "refraction")
+        width = Lobe.SPECULAR if self.ggx is None else Lobe.GLOSSY
+        self.lobes = (Lobe.REFLECTION | width, Lobe.TRANSMISSION | width)
 
     def at(self, wavelength_nm):
         """The interface at one wavelength per path: eta (k,) from the indices."""
@@ -69,31 +61,31 @@ class _DielectricModel(_Model):
         k = wo.shape[1]
         if self.ggx is None:
             R = fresnel.dielectric(wo[2], self.eta)
-            reflect = u[0] < R
-            wt, etap, ok = _refract(wo, np.array([0.0, 0.0, 1.0])[:, None], self.eta)
-            wi = np.where(reflect, _reflect_z(wo), wt)
-            weight = np.where(reflect, 1.0, 1.0 / (etap * etap)) * (wo[2] != 0)
-            return self._delta(wi, weight[None, :], np.where(reflect, R, 1.0 - R))
+            reflected = u[0] < R
+            wt, etap, ok = refract(wo, NORMAL, self.eta)
+            wi = np.where(reflected, reflect_z(wo), wt)
+            weight = np.where(reflected, 1.0, 1.0 / (etap * etap)) * (wo[2] != 0)
+            return self.delta_sample(wi, weight[None, :], np.where(reflected, R, 1.0 - R))
         wm = self.ggx.sample_visible(wo, u[1:])
         cos_om = dot(wo, wm)
         R = fresnel.dielectric(cos_om, self.eta)
-        reflect = u[0] < R
-        wr = _reflect(wo, wm)
-        wt, etap, refracted = _refract(wo, wm, self.eta)
-        wi = np.where(reflect, wr, wt)
+        reflected = u[0] < R
+        wr = reflect(wo, wm)
+        wt, etap, refracted = refract(wo, wm, self.eta)
+        wi = np.where(reflected, wr, wt)
         same = wo[2] * wi[2] > 0
-        ok = np.where(reflect, same, refracted & ~same & (wi[2] != 0)) & (wo[2] != 0)
+        ok = np.where(reflected, same, refracted & ~same & (wi[2] != 0)) & (wo[2] != 0)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = self.ggx.G(wo, wi) / self.ggx.G1(wo)
-            weight = np.where(reflect, ratio, ratio / (etap * etap))
+            weight = np.where(reflected, ratio, ratio / (etap * etap))
         weight = np.where(ok & np.isfinite(weight), weight, 0.0)
         pdf = np.where(ok, self.pdf(wo, wi), 0.0)
         return ScatterSample(wi, np.broadcast_to(weight, (self.bins, k)), pdf, np.zeros(k, dtype=bool))
 
     def _half(self, wo, wi):
         """The generalised half vector (z >= 0), etap and the validity of the pair (wo, wi)."""
-        reflect = wo[2] * wi[2] > 0
-        etap = np.where(reflect, 1.0, np.where(wo[2] > 0, self.eta, 1.0 / self.eta))
+        reflected = wo[2] * wi[2] > 0
+        etap = np.where(reflected, 1.0, np.where(wo[2] > 0, self.eta, 1.0 / self.eta))
         h = wi * etap + wo
         length2 = dot(h, h)
         ok = (wo[2] != 0) & (wi[2] != 0) & (length2 > 0)
@@ -101,12 +93,12 @@ class _DielectricModel(_Model):
         wm = wm * np.where(wm[2] < 0, -1.0, 1.0)
         # Microfacets seen from behind by either direction contribute nothing.
         ok &= (dot(wm, wi) * wi[2] > 0) & (dot(wm, wo) * wo[2] > 0)
-        return reflect, etap, wm, ok
+        return reflected, etap, wm, ok
 
     def eval(self, wo, wi):
         if self.ggx is None:
             return super().eval(wo, wi)
-        reflect, etap, wm, ok = self._half(wo, wi)
+        reflected, etap, wm, ok = self._half(wo, wi)
         D, G = self.ggx.D(wm), self.ggx.G(wo, wi)
         F = fresnel.dielectric(dot(wo, wm), self.eta)
         cos_om, cos_im = dot(wo, wm), dot(wi, wm)
@@ -115,14 +107,14 @@ class _DielectricModel(_Model):
             denominator = cos_im + cos_om / etap
             f_cos_t = D * G * (1.0 - F) * np.abs(cos_im * cos_om / (wo[2] * denominator * denominator)) / (
                 etap * etap)
-        value = np.where(reflect, f_cos_r, f_cos_t)
+        value = np.where(reflected, f_cos_r, f_cos_t)
         value = np.where(ok & np.isfinite(value), value, 0.0)
         return np.broadcast_to(value, (self.bins, wo.shape[1]))
 
     def pdf(self, wo, wi):
         if self.ggx is None:
             return super().pdf(wo, wi)
-        reflect, etap, wm, ok = self._half(wo, wi)
+        reflected, etap, wm, ok = self._half(wo, wi)
         F = fresnel.dielectric(dot(wo, wm), self.eta)
         cos_om, cos_im = dot(wo, wm), dot(wi, wm)
         visible = self.ggx.pdf_visible(wo, wm)
@@ -130,5 +122,5 @@ class _DielectricModel(_Model):
             p_r = visible / (4.0 * np.abs(cos_om)) * F
             denominator = cos_im + cos_om / etap
             p_t = visible * np.abs(cos_im) / (denominator * denominator) * (1.0 - F)
-        value = np.where(reflect, p_r, p_t)
+        value = np.where(reflected, p_r, p_t)
         return np.where(ok & np.isfinite(value), value, 0.0)

@@ -3,7 +3,9 @@
 import numpy as np
 
 from ..spectral.spectrum import as_spectrum
-from .base import _COSINE, BSDF, ScatterSample, _albedo, _flip_to, _Model, _side
+from .base import BSDF, BoundModel, Lobe, ScatterSample
+from .local import COSINE, flip_to, side
+from .parameters import albedo
 
 
 class Lambertian(BSDF):
@@ -16,7 +18,7 @@ class Lambertian(BSDF):
         return (self.reflectance,)
 
     def bind(self, binning):
-        return _LambertianModel(_albedo(binning, self.reflectance, "reflectance"))
+        return _LambertianModel(albedo(binning, self.reflectance, "reflectance"))
 
 
 class ThinLambertian(BSDF):
@@ -30,24 +32,22 @@ class ThinLambertian(BSDF):
         return (self.reflectance, self.transmittance)
 
     def bind(self, binning):
-        R = _albedo(binning, self.reflectance, "reflectance")
-        T = _albedo(binning, self.transmittance, "transmittance")
+        R = albedo(binning, self.reflectance, "reflectance")
+        T = albedo(binning, self.transmittance, "transmittance")
         if np.any(R + T > 1.0 + 1e-12):
             raise ValueError("reflectance + transmittance must be <= 1 over the observation band")
         return _ThinLambertianModel(R, T)
 
 
-class _LambertianModel(_Model):
-    has_smooth = True
-    effects = ("diffuse reflection",)
+class _LambertianModel(BoundModel):
+    lobes = (Lobe.REFLECTION | Lobe.DIFFUSE,)
 
     def __init__(self, rho):
         super().__init__(rho.shape[0])
         self.rho = rho
 
     def sample(self, wo, u):
-        side = _side(wo)
-        wi = _flip_to(_COSINE.sample(u[1:]), side)
+        wi = flip_to(COSINE.sample(u[1:]), side(wo))
         ok = wo[2] != 0
         return ScatterSample(wi, self.rho * ok, np.abs(wi[2]) / np.pi * ok, np.zeros(wo.shape[1], dtype=bool))
 
@@ -58,10 +58,8 @@ class _LambertianModel(_Model):
         return np.where(wo[2] * wi[2] > 0, np.abs(wi[2]) / np.pi, 0.0)
 
 
-class _ThinLambertianModel(_Model):
-    has_smooth = True
-    smooth_transmits = True
-    effects = ("diffuse reflection", "diffuse transmission")
+class _ThinLambertianModel(BoundModel):
+    lobes = (Lobe.REFLECTION | Lobe.DIFFUSE, Lobe.TRANSMISSION | Lobe.DIFFUSE)
 
     def __init__(self, R, T):
         super().__init__(R.shape[0])
@@ -71,8 +69,7 @@ class _ThinLambertianModel(_Model):
 
     def sample(self, wo, u):
         reflect = u[0] < self.p_reflect
-        side = _side(wo) * np.where(reflect, 1.0, -1.0)
-        wi = _flip_to(_COSINE.sample(u[1:]), side)
+        wi = flip_to(COSINE.sample(u[1:]), side(wo) * np.where(reflect, 1.0, -1.0))
         p = np.where(reflect, self.p_reflect, 1.0 - self.p_reflect)
         with np.errstate(divide="ignore", invalid="ignore"):
             weight = np.where(reflect, self.R, self.T) / p

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .base import BSDF, ScatterSample, _Model
+from .base import BSDF, BoundModel, ScatterSample
 
 
 class Mix(BSDF):
@@ -19,7 +19,6 @@ class Mix(BSDF):
             raise ValueError("Mix components must be BSDFs")
         if not all(np.isfinite(w) and w >= 0 for w in self.weights) or sum(self.weights) <= 0:
             raise ValueError(f"Mix weights must be finite, >= 0 and not all 0, got {weights!r}")
-        self.specular = all(c.specular for w, c in zip(self.weights, self.components) if w > 0)
 
     def spectra(self):
         return tuple(f for c in self.components for f in c.spectra())
@@ -29,19 +28,24 @@ class Mix(BSDF):
         return _MixModel([w for w, _ in used], [m for _, m in used])
 
 
-class _MixModel(_Model):
-    """Weighted sum of bound models; one-sample mixture sampling (Veach's balance over components)."""
+class _MixModel(BoundModel):
+    """Weighted sum of bound models; one-sample mixture sampling (Veach's balance over components).
+
+    Its lobes and effects are the components'; it refracts or disperses where a component does."""
 
     def __init__(self, weights, models):
         super().__init__(max(m.bins for m in models))
         self.weights, self.models = np.array(weights), models
         self.choice = self.weights / self.weights.sum()
-        self.has_smooth = any(m.has_smooth for m in models)
-        self.smooth_transmits = any(m.smooth_transmits for m in models)
+        self.lobes = tuple(dict.fromkeys(lobe for m in models for lobe in m.lobes))
         self.refracts = any(m.refracts for m in models)
         self.dispersive = any(m.dispersive for m in models)
-        self.effects = tuple(dict.fromkeys(e for m in models for e in m.effects))
         self.wavelength = None
+
+    @property
+    def effects(self):
+        """The components' effects (a transparent component stays transparency beside a refracting one)."""
+        return tuple(dict.fromkeys(e for m in self.models for e in m.effects))
 
     def at(self, wavelength_nm):
         if not self.dispersive:

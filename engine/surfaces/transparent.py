@@ -1,13 +1,12 @@
 """A surface light passes straight through (a null interface: no refraction, no loss)."""
 
 from ..spectral.spectrum import as_spectrum
-from .base import BSDF, _albedo, _Model
+from .base import BSDF, BoundModel, Lobe
+from .parameters import albedo
 
 
 class Transparent(BSDF):
     """Light passes straight through, scaled by ``transmittance`` (Blender's Transparent BSDF)."""
-
-    specular = True
 
     def __init__(self, transmittance=1.0):
         self.transmittance = as_spectrum(transmittance, "transmittance")
@@ -16,15 +15,15 @@ class Transparent(BSDF):
         return (self.transmittance,)
 
     def bind(self, binning):
-        return _TransparentModel(_albedo(binning, self.transmittance, "transmittance"))
+        return _TransparentModel(albedo(binning, self.transmittance, "transmittance"))
 
 
-class _TransparentModel(_Model):
-    effects = ("transparency",)
+class _TransparentModel(BoundModel):
+    lobes = (Lobe.TRANSMISSION | Lobe.SPECULAR,)
 
     def __init__(self, T):
         super().__init__(T.shape[0])
         self.T = T
 
     def sample(self, wo, u):
-        return self._delta(-wo, self.T)
+        return self.delta_sample(-wo, self.T)

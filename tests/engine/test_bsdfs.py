@@ -30,7 +30,9 @@ import pytest
 from scipy import stats
 
 from etendue import engine as et
+from etendue.engine.media.phase import PhaseModel
 from etendue.engine.surfaces import fresnel
+from etendue.engine.surfaces.base import BoundModel
 from etendue.engine.surfaces.microfacet import GGX
 from etendue.engine.spectral.spectrum import Band, Binning, ConstantSpectrum, TabulatedSpectrum
 
@@ -681,7 +683,7 @@ def test_smooth_conductor_weight_is_fresnel():
     """
     bsdf = et.Conductor(METAL_N, METAL_K, outside_ior=1.33)
     model = bsdf.bind(_three_bins)
-    assert bsdf.specular and not model.has_smooth
+    assert model.specular and not model.has_smooth
     rng = _rng(4200)
     wo = _incidences(rng, 2000)
     s = model.sample(wo, rng.random((3, wo.shape[1])))
@@ -1061,10 +1063,10 @@ def test_limits_are_accepted():
 )
 def test_flags(bsdf, specular, has_smooth, smooth_transmits):
     """specular (every lobe a delta), has_smooth (light sampling is worth it) and smooth_transmits (a
-    smooth lobe transmits: light sampling over the whole sphere; delta transmission needs none) describe
-    the lobes; a Mix component of weight 0 does not count."""
+    smooth lobe transmits: light sampling over the whole sphere; delta transmission needs none) follow
+    from the lobes; a Mix component of weight 0 does not count."""
     model = bsdf.bind(_one_bin)
-    assert (bsdf.specular, model.has_smooth, model.smooth_transmits) == (specular, has_smooth, smooth_transmits)
+    assert (model.specular, model.has_smooth, model.smooth_transmits) == (specular, has_smooth, smooth_transmits)
 
 
 ALL_MODELS = {
@@ -1075,6 +1077,46 @@ ALL_MODELS = {
     "smooth-dielectric-1.5": (lambda: et.Dielectric(1.5), _one_bin),
     "smooth-dielectric-1/1.5": (lambda: et.Dielectric(1.0, outside_ior=1.5), _one_bin),
 }
+
+
+@pytest.mark.parametrize(
+    "bsdf, effects",
+    [
+        (et.Lambertian(0.5), {"diffuse reflection"}),
+        (et.ThinLambertian(0.3, 0.5), {"diffuse reflection", "diffuse transmission"}),
+        (et.Mirror(), {"specular reflection"}),
+        (et.Transparent(), {"transparency"}),
+        (et.Conductor(0.2, 3.0), {"specular reflection"}),
+        (et.Conductor(0.2, 3.0, alpha=0.3), {"glossy reflection"}),
+        (et.Dielectric(1.5), {"specular reflection", "refraction"}),
+        (et.Dielectric(1.5, alpha=0.3), {"glossy reflection", "refraction"}),
+        (et.Mix([et.Dielectric(1.5), et.Transparent()], [0.5, 0.5]),
+         {"specular reflection", "refraction", "transparency"}),
+        (et.Mix([et.Lambertian(0.5), et.Mirror()], [0.0, 1.0]), {"specular reflection"}),
+    ],
+)
+def test_effects_follow_the_lobes(bsdf, effects):
+    """The effects a model reports in readings, written out by hand per model: each lobe names one
+    (a transmitting lobe is refraction only where the model bends light: a transparent component of a
+    Mix beside a glass stays transparency); a Mix component of weight 0 names none."""
+    assert set(bsdf.bind(_one_bin).effects) == effects
+
+
+def test_scattering_interfaces_are_abstract():
+    """BSDF and BoundModel are abstract: a description without ``bind`` or a bound model without
+    ``sample`` cannot be made; every bound model (phase functions included) is a BoundModel."""
+    class Unbound(et.BSDF):
+        pass
+
+    class Unsampled(BoundModel):
+        pass
+
+    with pytest.raises(TypeError):
+        Unbound()
+    with pytest.raises(TypeError):
+        Unsampled(1)
+    models = [make().bind(bins_of) for make, bins_of in ALL_MODELS.values()] + [PhaseModel(0.3)]
+    assert all(isinstance(model, BoundModel) for model in models)
 
 
 @pytest.mark.parametrize("name", ALL_MODELS)
