@@ -2,9 +2,10 @@
 
 The structure follows pbrt-v4's wavefront integrator, written as numpy structure-of-arrays: a batch
 of paths flows through *intersect -> emission (escaped rays and emitting hits) -> surfaces grouped by
-material (Lambert: next-event estimation + cosine sampling; mirror: specular reflection; any other
-BSDF: its bound model's light sampling, eval, pdf and sample, see :mod:`~etendue.engine.surfaces`) ->
-Russian roulette*, and only the surviving paths are compacted into the next bounce.
+material (the fast paths a bound model admits, :class:`~etendue.engine.surfaces.base.FastPath`:
+Lambert, next-event estimation + cosine sampling, and mirror, specular reflection; any other model:
+its light sampling, eval, pdf and sample, see :mod:`~etendue.engine.surfaces.base`) -> Russian
+roulette*, and only the surviving paths are compacted into the next bounce.
 
 Estimator. For a path x0 (the observer), x1, x2, ... with throughput beta (dimensionless, per bin),
 radiance is the sum over vertices of beta times emitted radiance. At a vertex with a smooth
@@ -161,9 +162,9 @@ def _scatter(cs, rng, v, mat, dr, counters):
     """The scattering stage: next-event estimation and BSDF sampling at the vertices ``v``.
 
     ``mat`` (k,) their materials (a medium's pseudo-material at collisions), ``dr`` (3, k) the
-    arriving directions. Lambertian and mirror vertices take fast paths; every other BSDF's vertices
-    (and media's phase functions) are grouped by material and go through its bound model in the frame
-    of the geometric normal.
+    arriving directions. Vertices whose model admits a fast path (Lambert, mirror) take it; every
+    other model's vertices (media's phase functions included) are grouped by material and go through
+    the bound model in the frame of the geometric normal.
     """
     kind = cs.kind[mat]
     k = mat.size

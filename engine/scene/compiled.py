@@ -18,7 +18,7 @@ from ..media.phase import PhaseModel
 from ..sampling.warps import in_cone
 from ..spectral.spectrum import Binning, ProductSpectrum
 from .effects import analyse
-from .materials import LAMBERT, MIRROR, SCATTER, Lambertian, Mirror
+from .materials import SCATTER
 
 
 @dataclass
@@ -68,9 +68,10 @@ class CompiledScene:
             self.two_sided[k] = mat.two_sided
             if mat.bsdf is not None:
                 self.models[k] = mat.bsdf.bind(self._bins)
-                self.kind[k] = {Lambertian: LAMBERT, Mirror: MIRROR}.get(type(mat.bsdf), SCATTER)
-                if self.kind[k] != SCATTER:  # the fast paths read the reflectance from the table
-                    self.reflectance[k] = self.models[k].rho[:, 0]
+                fast = self.models[k].fast_path()
+                self.kind[k] = SCATTER if fast is None else fast[0]
+                if fast is not None:  # the fast paths read the reflectance from the table
+                    self.reflectance[k] = fast[1]
         self._compile_media(scene, materials)
         self.fluorescence = {} if not fluorescence else {
             1 + i: CompiledFluorescence.compile(medium.fluorescence, scene, self._bins, emission_weight, band)

@@ -5,20 +5,22 @@ uniform and Lambertian, one- or two-sided) plus an optional BSDF (:mod:`~etendue
 BSDF means the surface absorbs everything that reaches it. Reflectances are spectral functions with
 values in [0, 1] (checked against the observation band when the scene is compiled).
 
-The compiled scene gives each material a kind: Lambertian and mirror surfaces have fast paths of
-their own in the integrator, every other BSDF goes through its bound model (``SCATTER``).
+The compiled scene gives each material a kind: no BSDF (``ABSORBER``), a fast path of the integrator
+where the bound model admits one (``LAMBERT``, ``MIRROR``: see
+:class:`~etendue.engine.surfaces.base.FastPath`), else its bound model (``SCATTER``).
 """
 
 from dataclasses import dataclass
 
 from ..media.medium import Medium
 from ..spectral.spectrum import SpectralFunction, as_spectrum
-from ..surfaces.base import BSDF
+from ..surfaces.base import BSDF, FastPath
 from ..surfaces.conductor import Mirror
 from ..surfaces.diffuse import Lambertian
 
 # Material kinds in a compiled scene's tables.
-ABSORBER, LAMBERT, MIRROR, SCATTER = 0, 1, 2, 3
+ABSORBER, SCATTER = 0, 3
+LAMBERT, MIRROR = int(FastPath.LAMBERT), int(FastPath.MIRROR)
 
 
 @dataclass(frozen=True)

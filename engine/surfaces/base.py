@@ -17,7 +17,10 @@ the path (the observer's side), ``wi`` towards where the light comes from. A :cl
   is worth it), ``smooth_transmits`` (a smooth lobe transmits: light sampling over the whole sphere),
   ``specular`` (every lobe a delta) and the ``effects`` named in readings; besides them ``refracts``
   (the surface bounds a medium: crossing it changes the medium) and ``dispersive`` (it depends on
-  the wavelength within a bin: ``at(wavelength)`` gives the model for single-wavelength paths).
+  the wavelength within a bin: ``at(wavelength)`` gives the model for single-wavelength paths);
+* ``fast_path()``: the :class:`FastPath` (an integrator kernel for one ideal lobe) that computes
+  exactly this model, with its reflectance, or None: a model says so itself, so a subclass or a
+  :class:`~etendue.engine.surfaces.mix.Mix` of such lobes takes the kernel too.
 
 Radiance transport: a transmission from the far side (index n_i) into the observer's side (n_o)
 carries (n_o / n_i)^2 of the radiance (radiance / n^2 is what is conserved), included in f, so that
@@ -63,6 +66,19 @@ class Lobe(enum.IntFlag):
     def smooth(self):
         """A density over solid angle (diffuse or glossy), reachable by light sampling."""
         return bool(self & (Lobe.DIFFUSE | Lobe.GLOSSY))
+
+
+class FastPath(enum.IntEnum):
+    """The integrator's kernels for ideal lobes (:mod:`~etendue.engine.integrator.path`), without a
+    bound model's general sample / eval / pdf.
+
+    LAMBERT: f = rho / pi on the side the path arrives from, cosine-sampled about that side's normal,
+    light sampling over its hemisphere; MIRROR: a delta reflection about the normal of weight rho, from both sides. Their values
+    are the material kinds in a compiled scene's tables (:mod:`~etendue.engine.scene.materials`).
+    """
+
+    LAMBERT = 1
+    MIRROR = 2
 
 
 # The effects (names in readings) of surface lobes: (lobe, refracts) -> name.
@@ -150,6 +166,11 @@ class BoundModel(ABC):
     def at(self, wavelength_nm):
         """The model for paths at single wavelengths (k,) (only dispersive models depend on them)."""
         return self
+
+    def fast_path(self):
+        """None, or (:class:`FastPath`, reflectance (bins,)) where an integrator kernel computes exactly
+        this model: the same estimator with fewer operations."""
+        return None
 
     def delta_sample(self, wi, weight, pdf=None):
         """The sample of delta lobes: directions ``wi`` (3, k), weights broadcast to (bins, k), choice

@@ -5,7 +5,7 @@ import numpy as np
 from ..geometry.vectors import dot
 from ..spectral.spectrum import TabulatedSpectrum, as_spectrum
 from . import fresnel
-from .base import BSDF, BoundModel, Lobe, ScatterSample
+from .base import BSDF, BoundModel, FastPath, Lobe, ScatterSample
 from .local import flip_to, reflect, reflect_z, side
 from .microfacet import GGX
 from .parameters import albedo, positive_number
@@ -69,6 +69,9 @@ class _MirrorModel(BoundModel):
     def __init__(self, rho):
         super().__init__(rho.shape[0])
         self.rho = rho
+
+    def fast_path(self):
+        return FastPath.MIRROR, self.rho[:, 0]
 
     def sample(self, wo, u):
         return self.delta_sample(reflect_z(wo), self.rho)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from ..spectral.spectrum import as_spectrum
-from .base import BSDF, BoundModel, Lobe, ScatterSample
+from .base import BSDF, BoundModel, FastPath, Lobe, ScatterSample
 from .local import COSINE, flip_to, side
 from .parameters import albedo
 
@@ -45,6 +45,9 @@ class _LambertianModel(BoundModel):
     def __init__(self, rho):
         super().__init__(rho.shape[0])
         self.rho = rho
+
+    def fast_path(self):
+        return FastPath.LAMBERT, self.rho[:, 0]
 
     def sample(self, wo, u):
         wi = flip_to(COSINE.sample(u[1:]), side(wo))

@@ -47,6 +47,14 @@ class _MixModel(BoundModel):
         """The components' effects (a transparent component stays transparency beside a refracting one)."""
         return tuple(dict.fromkeys(e for m in self.models for e in m.effects))
 
+    def fast_path(self):
+        """The components' fast path where they all admit the same one: its reflectance is the
+        weighted sum of theirs (f = sum of w_j rho_j / pi for Lambert lobes, a mirror of sum w_j rho_j)."""
+        paths = [m.fast_path() for m in self.models]
+        if any(p is None for p in paths) or len({kind for kind, _ in paths}) != 1:
+            return None
+        return paths[0][0], sum(w * rho for w, (_, rho) in zip(self.weights, paths))
+
     def at(self, wavelength_nm):
         if not self.dispersive:
             return self

@@ -223,3 +223,37 @@ def test_rough_conductor_under_a_sphere_light(alpha):
         return value, error
 
     an.assert_z2_over_seeds(run, expected)
+
+
+class _Matte(et.Lambertian):
+    """A subclass of Lambertian that changes nothing (a user's own name for it)."""
+
+
+@pytest.mark.parametrize("bsdf, rho, path", [
+    (et.Lambertian(0.3), 0.3, "lambert"),
+    (_Matte(0.3), 0.3, "lambert"),
+    (et.Mix([et.Lambertian(0.6)], [0.5]), 0.3, "lambert"),
+    (et.Mix([et.Lambertian(0.25), et.Lambertian(0.5)], [0.5, 0.5]), 0.375, "lambert"),
+    (et.Mirror(0.4), 0.4, "mirror"),
+    (et.Mix([et.Mirror(0.8)], [0.5]), 0.4, "mirror"),
+    (et.Mix([et.Lambertian(0.6), et.Mirror(0.8)], [0.25, 0.25]), 0.35, "scatter"),
+])
+def test_fast_paths_are_declared_by_the_model(bsdf, rho, path):
+    """A plane of reflectance rho in a uniform background L = 1 (a furnace) reads rho L, whichever
+    kernel traces it, and the model's own declaration picks the kernel (the reading's stage counters):
+    a Lambertian, a subclass of it and a Mix of Lambert lobes (f = sum w_j rho_j / pi) take the Lambert
+    fast path, a Mix of one mirror the mirror path, a Mix of both kinds the general bound model.
+
+    Derivation: the 4 km plane fills the lower half of the view of a fibre 1 m above it looking down;
+    every point of it sees the background over its upper hemisphere (to 1e-6 sr), so the radiance it
+    reflects is rho L (diffuse: rho E / pi with E = pi L; mirror: rho L). Within 4 standard errors
+    (diffuse readings scatter by MIS of background and BSDF sampling; mirror ones only by the fibre's
+    sample weights, 2e-7 relative).
+    """
+    scene = et.Scene(background=1.0)
+    scene.add(et.Rectangle(4000.0, 4000.0), et.Material(bsdf=bsdf))
+    fibre = et.Fibre(1e-5, 1e-3, transform=et.translate(0.0, 0.0, 1.0))
+    reading, value, error = _radiance(scene, fibre, 4000, seed=11)
+    stages = {stage for stage in ("lambert", "mirror", "scatter") if reading.counters.get(stage, 0) > 0}
+    assert stages == {path}
+    assert error is not None and abs(value - rho) < 4.0 * error
