@@ -1,4 +1,11 @@
-"""Conductors: the ideal mirror and a metal of complex index n + ik, smooth or GGX-rough."""
+"""Conductors: the ideal mirror and a metal of complex index n + ik, smooth or GGX-rough.
+
+Reflection only, the same from both sides (a back-side wo is mirrored to the front). Reflectances are
+dimensionless bin averages; a rough lobe's f (1/sr) is D F G / (4 |cos_o| |cos_i|). Estimators: a
+smooth surface is one delta lobe (the mirror direction, weight rho or F(|cos_o|), choice probability
+1); a rough one samples the GGX normals visible from wo (Heitz 2018) and reflects about them, weight
+F G / G1 and pdf D_wo / (4 |wo . wm|) (:mod:`~etendue.engine.surfaces.microfacet`).
+"""
 
 import numpy as np
 

@@ -1,4 +1,12 @@
-"""Dielectric interfaces: Fresnel reflection and refraction, smooth or GGX-rough, total internal reflection."""
+"""Dielectric interfaces: Fresnel reflection and refraction, smooth or GGX-rough, total internal reflection.
+
+The relative index eta = n_back / n_front is dimensionless; refraction into the observer's side
+carries (n_o / n_i)^2 of the radiance (:mod:`~etendue.engine.surfaces.base`). Estimators: a smooth
+interface reflects with probability F(cos_o) and refracts otherwise (weights 1 and 1 / etap^2, the
+Fresnel factor cancelling its choice probability); a rough one samples the GGX normals visible from
+wo, then reflects with probability F(wo . wm) or refracts (Walter et al. 2007), weight G / G1 (over
+etap^2 for refraction), so every bin has the same weight (bins = 1).
+"""
 
 import numpy as np
 

@@ -1,4 +1,9 @@
-"""Diffuse surfaces: Lambertian reflection, and a thin diffuser that reflects and transmits (Lambert lobes)."""
+"""Diffuse surfaces: Lambertian reflection, and a thin diffuser that reflects and transmits (Lambert lobes).
+
+f = rho / pi (1/sr) with rho a dimensionless bin average. Estimator: cosine sampling of the lobe's
+hemisphere, so the weight f |cos| / pdf is rho exactly; the thin sheet first picks reflection with
+probability mean(R) / (mean(R) + mean(T)) and divides by it.
+"""
 
 import numpy as np
 

@@ -1,4 +1,9 @@
-"""Weighted sums of BSDFs (Blender's Mix and Add shaders)."""
+"""Weighted sums of BSDFs (Blender's Mix and Add shaders): f = sum of w_j f_j, weights dimensionless.
+
+Estimator: one-sample mixture sampling, component j with probability w_j / sum(w); a smooth sample's
+weight is then the whole mixture's f |cos| / pdf (eval and pdf summed over the components, Veach's
+balance over them), a delta sample's the component's weight times w_j over its choice probability.
+"""
 
 import numpy as np
 

@@ -1,4 +1,8 @@
-"""A surface light passes straight through (a null interface: no refraction, no loss)."""
+"""A surface light passes straight through (a null interface: no refraction, no loss).
+
+One delta lobe: wi = -wo with weight t (the dimensionless bin-averaged transmittance), choice
+probability 1; the surface bounds no medium.
+"""
 
 from ..spectral.spectrum import as_spectrum
 from .base import BSDF, BoundModel, Lobe
