@@ -1,8 +1,13 @@
-"""Weighted sums of BSDFs (Blender's Mix and Add shaders)."""
+"""Weighted sums of BSDFs (Blender's Mix and Add shaders): f = sum of w_j f_j, weights dimensionless.
+
+Estimator: one-sample mixture sampling, component j with probability w_j / sum(w); a smooth sample's
+weight is then the whole mixture's f |cos| / pdf (eval and pdf summed over the components, Veach's
+balance over them), a delta sample's the component's weight times w_j over its choice probability.
+"""
 
 import numpy as np
 
-from .base import BSDF, ScatterSample, _Model
+from .base import BSDF, BoundModel, ScatterSample
 
 
 class Mix(BSDF):
@@ -19,7 +24,6 @@ class Mix(BSDF):
             raise ValueError("Mix components must be BSDFs")
         if not all(np.isfinite(w) and w >= 0 for w in self.weights) or sum(self.weights) <= 0:
             raise ValueError(f"Mix weights must be finite, >= 0 and not all 0, got {weights!r}")
-        self.specular = all(c.specular for w, c in zip(self.weights, self.components) if w > 0)
 
     def spectra(self):
         return tuple(f for c in self.components for f in c.spectra())
@@ -29,19 +33,32 @@ class Mix(BSDF):
         return _MixModel([w for w, _ in used], [m for _, m in used])
 
 
-class _MixModel(_Model):
-    """Weighted sum of bound models; one-sample mixture sampling (Veach's balance over components)."""
+class _MixModel(BoundModel):
+    """Weighted sum of bound models; one-sample mixture sampling (Veach's balance over components).
+
+    Its lobes and effects are the components'; it refracts or disperses where a component does."""
 
     def __init__(self, weights, models):
         super().__init__(max(m.bins for m in models))
         self.weights, self.models = np.array(weights), models
         self.choice = self.weights / self.weights.sum()
-        self.has_smooth = any(m.has_smooth for m in models)
-        self.smooth_transmits = any(m.smooth_transmits for m in models)
+        self.lobes = tuple(dict.fromkeys(lobe for m in models for lobe in m.lobes))
         self.refracts = any(m.refracts for m in models)
         self.dispersive = any(m.dispersive for m in models)
-        self.effects = tuple(dict.fromkeys(e for m in models for e in m.effects))
         self.wavelength = None
+
+    @property
+    def effects(self):
+        """The components' effects (a transparent component stays transparency beside a refracting one)."""
+        return tuple(dict.fromkeys(e for m in self.models for e in m.effects))
+
+    def fast_path(self):
+        """The components' fast path where they all admit the same one: its reflectance is the
+        weighted sum of theirs (f = sum of w_j rho_j / pi for Lambert lobes, a mirror of sum w_j rho_j)."""
+        paths = [m.fast_path() for m in self.models]
+        if any(p is None for p in paths) or len({kind for kind, _ in paths}) != 1:
+            return None
+        return paths[0][0], sum(w * rho for w, (_, rho) in zip(self.weights, paths))
 
     def at(self, wavelength_nm):
         if not self.dispersive:
