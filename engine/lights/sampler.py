@@ -48,23 +48,21 @@ class LightSampler:
     The acceptance of a sampling point is a cone (``axis`` (3, m) or (3,), half-angle ``acceptance``,
     a number or one per point): pi/2 for a surface's hemisphere, pi for a surface that also transmits,
     the fibre's acceptance angle for a fibre. Points and directions
-    are (3, m) structure-of-arrays; per-candidate arrays are lists indexed by candidate.
+    are (3, m) structure-of-arrays.
+
+    The candidates are named records (:mod:`.base`): ``spheres`` (:class:`BoundingSpheres`), ``suns``
+    (:class:`DistantCones`), ``point_lights`` (:class:`PointDeltas`), ``delta_suns``
+    (:class:`DistantDeltas`) and ``planes`` (a list of :class:`PlanarTarget`).
     """
 
-    def __init__(self, spheres, suns, points, delta_suns, planes=()):
-        # spheres: (centres (K,3), radii (K,), scale (K,)); suns: (axes (S,3), sin2 (S,), scale (S,));
-        # points: (positions (D,3), axes (D,3), spots [SpotProfile|None], intensity (D,nb), scale (D,));
-        # delta_suns: (axes towards the light (E,3), irradiance (E,nb), scale (E,)); planes: [PlanarTarget]
-        self.sphere_centres, self.sphere_radii, self.sphere_scale = spheres
-        self.sun_axes, self.sun_sin2, self.sun_scale = suns
-        self.point_positions, self.point_axes, self.point_spots, self.point_intensity, self.point_scale = points
-        self.dsun_axes, self.dsun_irradiance, self.dsun_scale = delta_suns
+    def __init__(self, spheres, suns, point_lights, delta_suns, planes=()):
+        self.spheres, self.suns, self.point_lights, self.delta_suns = spheres, suns, point_lights, delta_suns
         self.planes = list(planes)
-        self.bins = self.point_intensity.shape[1]
-        self.n_cones = len(self.sphere_radii) + len(self.sun_sin2)
+        self.bins = point_lights.intensity.shape[1]
+        self.n_cones = len(spheres) + len(suns)
         self.n_smooth = self.n_cones + len(self.planes)
-        self.n_deltas = len(self.point_scale) + len(self.dsun_scale)
-        self.cone_scale = np.concatenate([self.sphere_scale, self.sun_scale])
+        self.n_deltas = len(point_lights) + len(delta_suns)
+        self.cone_scale = np.concatenate([spheres.scale, suns.scale])
 
     @property
     def empty(self):
@@ -79,11 +77,11 @@ class LightSampler:
         """
         m = points.shape[1]
         axes, sin2 = [], []
-        for centre, radius in zip(self.sphere_centres, self.sphere_radii):
+        for centre, radius in zip(self.spheres.centres, self.spheres.radii):
             axis, s2, inside = warps.sphere_subtended_cone(points, centre, radius)
             axes.append(axis)
             sin2.append(np.where(inside, 0.0, s2))
-        for axis, s2 in zip(self.sun_axes, self.sun_sin2):
+        for axis, s2 in zip(self.suns.axes, self.suns.sin2_half):
             axes.append(axis[:, None])
             sin2.append(np.full(m, s2))
         return axes, sin2
@@ -96,8 +94,8 @@ class LightSampler:
         """
         m = points.shape[1]
         out = []
-        for position, axis, spot, intensity in zip(self.point_positions, self.point_axes, self.point_spots,
-                                                   self.point_intensity):
+        lamps = self.point_lights
+        for position, axis, spot, intensity in zip(lamps.positions, lamps.axes, lamps.spots, lamps.intensity):
             diff = position[:, None] - points
             r = np.sqrt(dot(diff, diff))
             safe = np.where(r > 0, r, 1.0)
@@ -106,7 +104,7 @@ class LightSampler:
             if spot is not None:
                 scale = scale * spot.relative_intensity(-dot(w, axis[:, None]))
             out.append((w, r, intensity[:, None] * scale))
-        for axis, irradiance in zip(self.dsun_axes, self.dsun_irradiance):
+        for axis, irradiance in zip(self.delta_suns.axes, self.delta_suns.irradiance):
             out.append((np.broadcast_to(axis[:, None], (3, m)), np.full(m, np.inf),
                         np.broadcast_to(irradiance[:, None], (len(irradiance), m))))
         return out

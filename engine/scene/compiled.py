@@ -8,6 +8,7 @@ import numpy as np
 
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Disk, Rectangle, Sphere
+from ..lights.base import BoundingSpheres, DistantCones, DistantDeltas, PointDeltas
 from ..lights.distant import DistantLight
 from ..lights.planar import PlanarTarget
 from ..lights.point import PointLight
@@ -175,22 +176,16 @@ class CompiledScene:
         radii = np.array([r for _, r in spheres])
         sun_axes = np.array([-s.direction for s in self.suns]).reshape(-1, 3)
         sun_sin2 = np.array([s.sin2_half for s in self.suns])
-        sun_scale = self.sun_radiance.max(axis=1) if len(self.suns) else np.zeros(0)
         points = [l for l in scene_lights if isinstance(l, PointLight)]
-        p_intensity = np.array([self._emission_bins(l.intensity) for l in points]).reshape(-1, nb)
         dsuns = [l for l in scene_lights if isinstance(l, DistantLight) and l.angular_radius == 0]
-        ds_irr = np.array([self._emission_bins(l.irradiance) for l in dsuns]).reshape(-1, nb)
         return LightSampler(
-            (centres, radii, sphere_scale),
-            (sun_axes, sun_sin2, sun_scale),
-            (
-                np.array([l.transform.origin for l in points]).reshape(-1, 3),
-                np.array([-l.transform.axis_z for l in points]).reshape(-1, 3),
-                [l.spot for l in points],
-                p_intensity,
-                p_intensity.max(axis=1) if len(points) else np.zeros(0),
-            ),
-            (np.array([-l.direction for l in dsuns]).reshape(-1, 3), ds_irr, ds_irr.max(axis=1) if dsuns else np.zeros(0)),
+            BoundingSpheres(centres, radii, sphere_scale),
+            DistantCones(sun_axes, sun_sin2, self.sun_radiance),
+            PointDeltas(np.array([l.transform.origin for l in points]).reshape(-1, 3),
+                        np.array([-l.transform.axis_z for l in points]).reshape(-1, 3), tuple(l.spot for l in points),
+                        np.array([self._emission_bins(l.intensity) for l in points]).reshape(-1, nb)),
+            DistantDeltas(np.array([-l.direction for l in dsuns]).reshape(-1, 3),
+                          np.array([self._emission_bins(l.irradiance) for l in dsuns]).reshape(-1, nb)),
             planes,
         )
 
