@@ -1,6 +1,9 @@
-"""Light-sampling candidates: what an emitter becomes in a scene compiled for one band.
+"""The light interface, and the light-sampling candidates a light becomes in a scene compiled for one band.
 
-Each record holds one row per emitter (the first axis of every array), in SI units per nm, with the
+A :class:`Light` (point and spot lights, distant lights, the targets of emitting primitives) states
+its spectra and binds, for one band, to one candidate row of the :class:`~etendue.engine.lights.sampler.LightSampler`:
+a cone (aimed at through a bounding sphere, or fixed at infinity), a planar target or a delta.
+A new kind of light that fits one of these candidates is one new :class:`Light` subclass. Each record holds one row per emitter (the first axis of every array), in SI units per nm, with the
 observer's emission weight W(lambda) already folded into every bin value:
 
 * :class:`BoundingSpheres` — emitting primitives sampled by the projection method (the cone that
@@ -13,9 +16,28 @@ Flat emitters are the fifth kind, :class:`~etendue.engine.lights.planar.PlanarTa
 ``scale`` is each row's selection weight factor: its largest bin value.
 """
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, fields
 
 import numpy as np
+
+
+class Light(ABC):
+    """An emitter that light sampling aims at."""
+
+    @abstractmethod
+    def spectra(self):
+        """Every spectral function of the light (a scene whose functions are all constant is flat)."""
+
+    @abstractmethod
+    def bind(self, emission_bins):
+        """The light's candidate for one band: a one-row :class:`BoundingSpheres`, :class:`DistantCones`,
+        :class:`PointDeltas` or :class:`DistantDeltas` record, or a
+        :class:`~etendue.engine.lights.planar.PlanarTarget`.
+
+        ``emission_bins`` maps an emitted spectral function to the values (bins,) rays carry: bin
+        averages over the band with the observer's emission weight included.
+        """
 
 
 def _column(tail):

@@ -3,9 +3,10 @@
 import numpy as np
 
 from ..spectral.spectrum import as_spectrum
+from .base import DistantCones, DistantDeltas, Light
 
 
-class DistantLight:
+class DistantLight(Light):
     """Light from direction ``-direction`` (``direction`` is where the light travels).
 
     ``irradiance`` E(lambda) (W/m^2/nm) is measured on a surface facing the light; ``angular_radius``
@@ -31,3 +32,15 @@ class DistantLight:
     def radiance_scale(self):
         """Radiance / irradiance of the uniform disk: 1 / (pi sin^2 a)."""
         return 1.0 / (np.pi * np.sin(self.angular_radius) ** 2)
+
+    def spectra(self):
+        return (self.irradiance,)
+
+    def bind(self, emission_bins):
+        """A fixed cone towards the light of radiance E / (pi sin^2 a) (W/m^2/sr/nm) when a > 0, else a delta
+        direction of irradiance E (W/m^2/nm)."""
+        towards = -self.direction[None]
+        if self.angular_radius > 0:
+            return DistantCones(towards, np.array([self.sin2_half]),
+                                (emission_bins(self.irradiance) * self.radiance_scale())[None])
+        return DistantDeltas(towards, emission_bins(self.irradiance)[None])

@@ -9,6 +9,7 @@ import numpy as np
 from ..geometry.transform import Transform
 from ..sampling import warps
 from ..spectral.spectrum import as_spectrum
+from .base import Light, PointDeltas
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,7 @@ class SpotProfile:
         return np.where(inside, t * t * (3.0 - 2.0 * t), 0.0)
 
 
-class PointLight:
+class PointLight(Light):
     """Point emitter of intensity ``intensity`` (W/sr/nm) at the transform's origin.
 
     With a ``spot`` profile the intensity is shaped around the local -Z axis.
@@ -49,3 +50,11 @@ class PointLight:
         if spot is not None and not isinstance(spot, SpotProfile):
             raise ValueError("spot must be a SpotProfile")
         self.spot = spot
+
+    def spectra(self):
+        return (self.intensity,)
+
+    def bind(self, emission_bins):
+        """A delta position: the light's origin, spot axis (world -Z) and intensity bins (W/sr/nm)."""
+        return PointDeltas(self.transform.origin[None], -self.transform.axis_z[None], (self.spot,),
+                           emission_bins(self.intensity)[None])

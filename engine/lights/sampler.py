@@ -32,6 +32,8 @@ import numpy as np
 
 from ..geometry.vectors import angle_between, dot
 from ..sampling import warps
+from .base import BoundingSpheres, DistantCones, DistantDeltas, PointDeltas
+from .planar import PlanarTarget
 
 
 def _as_axis(a):
@@ -54,6 +56,19 @@ class LightSampler:
     (:class:`DistantCones`), ``point_lights`` (:class:`PointDeltas`), ``delta_suns``
     (:class:`DistantDeltas`) and ``planes`` (a list of :class:`PlanarTarget`).
     """
+
+    @classmethod
+    def bind(cls, lights, emission_bins, bins):
+        """The sampler of ``lights`` (:class:`~etendue.engine.lights.base.Light`) for one band: each binds to
+        its candidate (see :meth:`Light.bind <etendue.engine.lights.base.Light.bind>`), kept in the
+        order given within each kind; ``bins`` is the number of values rays carry."""
+        candidates = [light.bind(emission_bins) for light in lights]
+
+        def rows(kind):
+            return kind.stack([c for c in candidates if type(c) is kind], bins)
+
+        planes = [c for c in candidates if isinstance(c, PlanarTarget)]
+        return cls(rows(BoundingSpheres), rows(DistantCones), rows(PointDeltas), rows(DistantDeltas), planes)
 
     def __init__(self, spheres, suns, point_lights, delta_suns, planes=()):
         self.spheres, self.suns, self.point_lights, self.delta_suns = spheres, suns, point_lights, delta_suns

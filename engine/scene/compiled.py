@@ -7,12 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.mesh import TriangleMesh
-from ..geometry.shapes import Disk, Rectangle, Sphere
-from ..lights.base import BoundingSpheres, DistantCones, DistantDeltas, PointDeltas
-from ..lights.distant import DistantLight
-from ..lights.planar import PlanarTarget
-from ..lights.point import PointLight
+from ..geometry.shapes import Sphere
 from ..lights.sampler import LightSampler
+from ..lights.surface import SurfaceEmitter
 from ..media.fluorescence import CompiledFluorescence
 from ..media.medium import MediaTables
 from ..media.phase import PhaseModel
@@ -83,13 +80,9 @@ class CompiledScene:
         self.reflectance_T = np.ascontiguousarray(self.reflectance.T)
         self.prim_emits = self.emits[self.material_index] if self.primitives else np.zeros(0, dtype=bool)
         self.background = None if scene.background is None else self._emission_bins(scene.background)
-        self.suns = [l for l in scene.lights if isinstance(l, DistantLight) and l.angular_radius > 0]
-        self.has_environment = self.background is not None or bool(self.suns)
-        self.sun_radiance = np.array([self._emission_bins(s.irradiance) * s.radiance_scale() for s in self.suns]).reshape(
-            len(self.suns), self.bins
-        )
         self._scene_lights = list(scene.lights)
-        self.lights = self._light_sampler(self._scene_lights)
+        self.lights = self._light_sampler()
+        self.has_environment = self.background is not None or bool(len(self.lights.suns))
         self._placed = [_placed(p) for p in self.primitives]
         self.effects = analyse(self)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
@@ -160,34 +153,13 @@ class CompiledScene:
         unknown = set(names) - emitting
         if unknown:
             raise ValueError(f"targets {sorted(unknown)} are not emitting primitives of the scene")
-        return self._light_sampler(self._scene_lights, set(names))
+        return self._light_sampler(set(names))
 
-    def _light_sampler(self, scene_lights, names=None):
-        nb = self.bins
-        chosen = [p for p in self.primitives if p.material.emission is not None
-                  and (p.target if names is None else p.name in names)]
-        flat = [isinstance(p.shape, (Disk, Rectangle)) for p in chosen]
-        planes = [PlanarTarget(p.shape, p.transform, p.material.two_sided, self._emission_bins(p.material.emission).max())
-                  for p, f in zip(chosen, flat) if f]
-        targets = [p for p, f in zip(chosen, flat) if not f]
-        spheres = [p.world_bounding_sphere() for p in targets]
-        sphere_scale = np.array([self._emission_bins(p.material.emission).max() for p in targets])
-        centres = np.array([c for c, _ in spheres]).reshape(-1, 3)
-        radii = np.array([r for _, r in spheres])
-        sun_axes = np.array([-s.direction for s in self.suns]).reshape(-1, 3)
-        sun_sin2 = np.array([s.sin2_half for s in self.suns])
-        points = [l for l in scene_lights if isinstance(l, PointLight)]
-        dsuns = [l for l in scene_lights if isinstance(l, DistantLight) and l.angular_radius == 0]
-        return LightSampler(
-            BoundingSpheres(centres, radii, sphere_scale),
-            DistantCones(sun_axes, sun_sin2, self.sun_radiance),
-            PointDeltas(np.array([l.transform.origin for l in points]).reshape(-1, 3),
-                        np.array([-l.transform.axis_z for l in points]).reshape(-1, 3), tuple(l.spot for l in points),
-                        np.array([self._emission_bins(l.intensity) for l in points]).reshape(-1, nb)),
-            DistantDeltas(np.array([-l.direction for l in dsuns]).reshape(-1, 3),
-                          np.array([self._emission_bins(l.irradiance) for l in dsuns]).reshape(-1, nb)),
-            planes,
-        )
+    def _light_sampler(self, names=None):
+        """The sampler of the targeted emitting primitives (or those ``names``) and every scene light."""
+        targets = [SurfaceEmitter(p) for p in self.primitives if p.material.emission is not None
+                   and (p.target if names is None else p.name in names)]
+        return LightSampler.bind(targets + self._scene_lights, self._emission_bins, self.bins)
 
     def intersect(self, origins, directions, t_max=None, among=None):
         """Closest hits of world rays (origins and unit directions (3, m)) with t < t_max (default inf).
@@ -261,9 +233,10 @@ class CompiledScene:
         value = np.zeros((self.bins, m))
         if self.background is not None:
             value += self.background[:, None]
-        for k, sun in enumerate(self.suns):
-            inside = in_cone(directions, -sun.direction, np.full(m, sun.sin2_half))
-            value[:, inside] += self.sun_radiance[k][:, None]
+        suns = self.lights.suns
+        for axis, sin2_half, radiance in zip(suns.axes, suns.sin2_half, suns.radiance):
+            inside = in_cone(directions, axis, np.full(m, sin2_half))
+            value[:, inside] += radiance[:, None]
         return value
 
 

@@ -13,8 +13,8 @@ import numpy as np
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Disk, Rectangle, Sphere
 from ..geometry.transform import Transform
-from ..lights.distant import DistantLight
-from ..lights.point import PointLight
+from ..lights.base import Light
+from ..lights.surface import SurfaceEmitter
 from ..media.medium import Medium
 from ..spectral.spectrum import as_spectrum
 from .compiled import CompiledScene
@@ -94,8 +94,9 @@ class Scene:
         self.primitives.append(primitive)
 
     def add_light(self, light):
-        if not isinstance(light, (PointLight, DistantLight)):
-            raise ValueError(f"lights must be PointLight or DistantLight, got {light!r}")
+        if not isinstance(light, Light) or isinstance(light, SurfaceEmitter):
+            raise ValueError(f"lights must be PointLight or DistantLight (emitting surfaces are primitives), "
+                             f"got {light!r}")
         self.lights.append(light)
 
     def spectral_functions(self):
@@ -108,7 +109,7 @@ class Scene:
         for medium in self.media():
             yield from medium.spectra()
         for light in self.lights:
-            yield light.intensity if isinstance(light, PointLight) else light.irradiance
+            yield from light.spectra()
         if self.background is not None:
             yield self.background
 
