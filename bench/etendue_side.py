@@ -38,7 +38,7 @@ def ccd(spec: scenes.CCDScene):
 def ccd_pixel_centre(observer, row, col, n=256):
     """World centre of the ray origins of image pixel [row, col] (images are (ny, nx), row-major)."""
     pixel = np.full(n, row * observer.pixels[0] + col)
-    origins = observer.generate(np.random.default_rng(0), pixel, None)[0]
+    origins = observer.generate(np.random.default_rng(0), pixel, None).origins
     return origins.mean(axis=1)
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import arguments
 from ..sampling import warps as samplers
-from .base import Observer, _pixels, _positive, _rigid
+from .base import Observer, RayBatch, _pixels, _positive, _rigid
 
 TARGETED_PROBABILITY = 0.9
 
@@ -52,11 +52,8 @@ class ApertureObserver(Observer):
         return 8 if self._targeted else 4
 
     def generate(self, rng, pixel, lights, uniforms=None):
-        """Rays for samples of ``pixel`` (k,) -> origins (3, k), directions (3, k), power weights W (k,)
-        in m^2 sr, and the world sample points (for delta-light irradiance).
-
-        ``uniforms`` ((dimensions, k), e.g. randomised quasi-random points) replace draws from ``rng``.
-        """
+        """Rays for samples of ``pixel`` (k,): a :class:`RayBatch` of power weights W (m^2 sr) whose area
+        points are the ray origins (see :meth:`Observer.generate`)."""
         k = len(pixel)
         u = rng.random((self.dimensions, k)) if uniforms is None else uniforms
         local = self._aperture.sample(u[:2])
@@ -67,7 +64,7 @@ class ApertureObserver(Observer):
         own[2] = -own[2]  # the observer looks along its local -Z
         directions = self.transform.vector(own)
         if not self._targeted:
-            return points, directions, self._own_weight(-own[2]), points
+            return RayBatch(points, directions, self._own_weight(-own[2]), points)
         light = lights.sample(u[5:8], points, self.axis, self.acceptance, with_deltas=False)
         c = self._light_probability(light)
         choose_light = u[4] < c
@@ -78,7 +75,7 @@ class ApertureObserver(Observer):
         pdf = c * lights.pdf_given(light.selection_state, directions) + (1.0 - c) * own_pdf
         accepted = (pdf > 0) & (own_pdf > 0)
         weight = np.where(accepted, self.area * local_dirs[2] / np.where(accepted, pdf, 1.0), 0.0)
-        return points, directions, weight, points
+        return RayBatch(points, directions, weight, points)
 
     def _light_probability(self, light):
         """Per-point probability c of sampling the lights in the targeted mixture.

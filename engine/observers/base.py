@@ -1,4 +1,12 @@
-"""The observer interface: pixels, étendue and area per pixel, and the checks every observer's settings pass."""
+"""The observer interface: the ray batches an observer starts (:class:`RayBatch`), its pixels, étendue and
+area per pixel, and the checks every observer's settings pass.
+
+Units: metres, steradians; a batch's weights W make (1/N) sum W_j L_j the estimate of power (W per nm
+of spectral radiance, W = A cos / p in m^2 sr) or of radiance itself (W = 1, observers without area).
+"""
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,8 +46,28 @@ def _rigid(transform):
     return Transform(m)
 
 
-class Observer:
-    """Base: ``pixels`` is (nx, ny); ``etendue`` per pixel (m^2 sr); ``area`` per pixel (m^2)."""
+@dataclass(frozen=True)
+class RayBatch:
+    """The rays of k samples, structure-of-arrays.
+
+    ``origins`` (3, k) world points (m); ``directions`` (3, k) unit world directions; ``weights`` (k,)
+    the estimator weights W_j: A cos(theta_j) / p(w_j) in m^2 sr for apertures (power), 1 for observers
+    without area (radiance); ``area_points`` (3, k) the sampled aperture points (m), where delta lights'
+    irradiance is added, or None for observers without area.
+    """
+
+    origins: np.ndarray
+    directions: np.ndarray
+    weights: np.ndarray
+    area_points: np.ndarray | None
+
+
+class Observer(ABC):
+    """Base: ``pixels`` is (nx, ny); ``etendue`` per pixel (m^2 sr); ``area`` per pixel (m^2).
+
+    ``targets``: the names of the emitting primitives targeted sampling aims at (None: every
+    light-sampling target of the scene; observers that do not target keep None).
+    """
 
     kind = "observer"
     area = 0.0
@@ -48,6 +76,21 @@ class Observer:
     pixels = (1, 1)
     sampling_name = ""
     imaging = False
+    targets = None
+
+    @property
+    @abstractmethod
+    def dimensions(self):
+        """Uniforms per sample :meth:`generate` uses (0: it does not sample)."""
+
+    @abstractmethod
+    def generate(self, rng, pixel, lights, uniforms=None):
+        """The :class:`RayBatch` of one sample per entry of ``pixel`` (k,) (pixel indices, row-major).
+
+        ``rng`` a numpy Generator, ``lights`` the :class:`~etendue.engine.lights.sampler.LightSampler`
+        targeted sampling uses, ``uniforms`` ((dimensions, k), e.g. randomised quasi-random points)
+        replace draws from ``rng``.
+        """
 
     @property
     def n_pixels(self):

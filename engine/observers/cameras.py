@@ -3,7 +3,7 @@
 import numpy as np
 
 from .. import arguments
-from .base import Observer, _pixels, _rigid
+from .base import Observer, RayBatch, _pixels, _rigid
 
 
 class SightLine(Observer):
@@ -21,7 +21,7 @@ class SightLine(Observer):
     def generate(self, rng, pixel, lights, uniforms=None):
         k = len(pixel)
         origins = np.repeat(self.transform.origin[:, None], k, axis=1)
-        return origins, np.repeat(self.axis[:, None], k, axis=1), np.ones(k), None
+        return RayBatch(origins, np.repeat(self.axis[:, None], k, axis=1), np.ones(k), None)
 
 
 class PinholeCamera(Observer):
@@ -66,4 +66,4 @@ class PinholeCamera(Observer):
         inv_norm = 1.0 / np.sqrt(x * x + y * y + 1.0)
         local = np.stack([x * inv_norm, y * inv_norm, -inv_norm])
         origins = np.repeat(self.transform.origin[:, None], k, axis=1)
-        return origins, self.transform.vector(local), np.ones(k), None
+        return RayBatch(origins, self.transform.vector(local), np.ones(k), None)

@@ -193,7 +193,7 @@ class Session:
             weight = PhotonsPerJoule() if weight is None else ProductSpectrum(weight, PhotonsPerJoule())
         self.photons = bool(photons)
         self.compiled = scene.compile(band, emission_weight=weight)
-        self.observer_lights = self.compiled.observer_lights(getattr(observer, "targets", None))
+        self.observer_lights = self.compiled.observer_lights(observer.targets)
         # Measured on the benchmark scenes: 65536 rays per task for flat (one-bin) scenes, 32768 when
         # every ray carries many bins (larger batches then fall out of the caches); with more bins,
         # fewer rays, so that a task holds at most SPECTRAL_VALUES_PER_TASK values per spectral array.
@@ -280,14 +280,14 @@ class Session:
             # A uniform dither inside each point's 2^-32 cell removes the 32-bit grid's bias (~1e-10).
             uniforms += rng.random(uniforms.shape) * 2.0**-32
             np.minimum(uniforms, np.nextafter(1.0, 0.0), out=uniforms)
-        origins, directions, weight, area_points = obs.generate(rng, pixels, self.observer_lights, uniforms)
+        rays = obs.generate(rng, pixels, self.observer_lights, uniforms)
         counters = Counter()
-        L, truncated = path.radiance(self.compiled, origins, directions, rng, self.max_depth,
+        L, truncated = path.radiance(self.compiled, rays.origins, rays.directions, rng, self.max_depth,
                                            self.roulette_floor, counters)
-        value = L * weight
-        if area_points is not None and self.compiled.lights.n_deltas:
-            offset = 64 * np.finfo(float).eps * (np.abs(area_points).max(axis=0) + self.compiled.scale)
-            value += obs.area * path.delta_irradiance(self.compiled, area_points, obs.axis, obs.acceptance,
+        value = L * rays.weights
+        if rays.area_points is not None and self.compiled.lights.n_deltas:
+            offset = 64 * np.finfo(float).eps * (np.abs(rays.area_points).max(axis=0) + self.compiled.scale)
+            value += obs.area * path.delta_irradiance(self.compiled, rays.area_points, obs.axis, obs.acceptance,
                                                             offset)
         width = self.band.bin_width_nm if value.shape[0] > 1 else self.band.width_nm
         with np.errstate(over="ignore", invalid="ignore"):

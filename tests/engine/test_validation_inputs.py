@@ -71,7 +71,8 @@ def test_pinhole_rays_point_through_their_image_points(fit, pixels, shift):
     k = nx * ny * 3
     pixel = np.arange(k) % (nx * ny)
     u = np.random.default_rng(2).random((2, k))
-    _, directions, weights, _ = camera.generate(np.random.default_rng(0), pixel, None, uniforms=u)
+    rays = camera.generate(np.random.default_rng(0), pixel, None, uniforms=u)
+    directions, weights = rays.directions, rays.weights
     horizontal = nx >= ny if fit == "auto" else fit == "horizontal"
     span = 2.0 * np.tan(0.5 * fov)
     width, height = (span, span * ny / nx) if horizontal else (span * nx / ny, span)
