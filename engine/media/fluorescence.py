@@ -86,13 +86,16 @@ class Fluorescence:
 class CompiledFluorescence:
     """One fluorescent medium for one observation: the excitation scene and the two bin factors."""
 
-    excitation: object  # CompiledScene of the excitation band (fluorescence off)
+    excitation: object  # the CompiledScene of the excitation band (fluorescence off)
     observed: np.ndarray  # (bins,) Phi <S W / lambda>_b
     excited: np.ndarray  # (excitation bins,) <sigma_f lambda>_e dl_e
 
     @classmethod
-    def compile(cls, fluorescence, scene, bins_of, emission_weight, band):
-        excitation = scene.compile(fluorescence.excitation_band, fluorescence=False)
+    def bind(cls, fluorescence, excitation, bins_of, emission_weight):
+        """The factors of ``fluorescence`` observed through ``bins_of`` (the observed band's
+        :class:`~etendue.engine.spectral.spectrum.Binning`) with the observer's ``emission_weight``
+        (None: 1); ``excitation`` is the scene compiled for the excitation band, without fluorescence
+        (the scene compiler builds it: :meth:`~etendue.engine.scene.scene.Scene.compile`)."""
         weight = fluorescence.emission if emission_weight is None else ProductSpectrum(
             fluorescence.emission, emission_weight)
         observed = fluorescence.quantum_yield * np.asarray(bins_of(ProductSpectrum(weight, _Reciprocal(-1))))

@@ -10,12 +10,11 @@ from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Sphere
 from ..lights.sampler import LightSampler
 from ..lights.surface import SurfaceEmitter
-from ..media.fluorescence import CompiledFluorescence
 from ..media.medium import MediaTables
 from ..media.phase import PhaseModel
 from ..sampling.warps import in_cone
 from ..spectral.spectrum import Binning, ProductSpectrum
-from .effects import analyse
+from .effects import Contents, analyse
 from .materials import LAMBERT, MIRROR, SCATTER, Lambertian, Mirror
 
 
@@ -39,9 +38,12 @@ class CompiledScene:
     """A scene ready to trace for one band: intersection, material tables and the light sampler.
 
     ``bins`` is the number of spectral values carried per ray: 1 for a flat scene, else band.bins.
+    Built by :meth:`Scene.compile <etendue.engine.scene.scene.Scene.compile>`, which also compiles
+    ``fluorescence``: {medium id: :class:`~etendue.engine.media.fluorescence.CompiledFluorescence`}
+    (ids as in :attr:`media`: 1 + the medium's index in ``scene.media()``).
     """
 
-    def __init__(self, scene, band, flat, emission_weight=None, fluorescence=True):
+    def __init__(self, scene, band, flat, emission_weight=None, fluorescence=None):
         self.band = band
         self.emission_weight = emission_weight
         self.flat = bool(flat)
@@ -70,9 +72,7 @@ class CompiledScene:
                 if self.kind[k] != SCATTER:  # the fast paths read the reflectance from the table
                     self.reflectance[k] = self.models[k].rho[:, 0]
         self._compile_media(scene, materials)
-        self.fluorescence = {} if not fluorescence else {
-            1 + i: CompiledFluorescence.compile(medium.fluorescence, scene, self._bins, emission_weight, band)
-            for i, medium in enumerate(scene.media()) if medium.fluorescence is not None}
+        self.fluorescence = dict(fluorescence or {})
         self.dispersive = np.array([model is not None and model.dispersive for model in self.models])
         self.emits = self.emission.max(axis=1) > 0
         # (bins, materials) copies: columns gathered per ray give (bins, m) structure-of-arrays.
@@ -84,9 +84,21 @@ class CompiledScene:
         self.lights = self._light_sampler()
         self.has_environment = self.background is not None or bool(len(self.lights.suns))
         self._placed = [_placed(p) for p in self.primitives]
-        self.effects = analyse(self)
+        self.contents = self.describe()
+        self.effects = analyse(self.contents)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
         self.scale = max(scales) if scales else 1.0
+
+    def describe(self):
+        """What this scene holds, as the effect analysis reads it (:class:`~.effects.Contents`)."""
+        used = sorted(set(self.material_index.tolist())) if len(self.primitives) else []
+        models = [self.models[m] for m in used if self.models[m] is not None]
+        scattering = np.flatnonzero(self.media.present & self.media.scatters)
+        models += [self.models[self.phase_material[i]] for i in scattering]
+        return Contents(models=tuple(models), light_targets=not self.lights.empty,
+                        media=bool(self.media.present.any()),
+                        volume_emission=bool((self.media.emission.max(axis=1) > 0).any()),
+                        fluorescence=bool(self.fluorescence), bins=self.bins)
 
     def _compile_media(self, scene, materials):
         """Media tables (id 0: clear), each material's interior/exterior ids and boundary flags."""

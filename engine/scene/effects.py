@@ -13,8 +13,6 @@ bins. Fluorescence runs only in scenes with a fluorescent medium.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 SURFACE_EFFECTS = ("diffuse reflection", "specular reflection", "glossy reflection", "refraction",
                    "diffuse transmission", "transparency")
 
@@ -29,23 +27,42 @@ class Effects:
     skipped: tuple
 
 
-def analyse(cs):
-    """The effects ``cs`` (a CompiledScene) calls for."""
-    used = set(cs.material_index.tolist()) if len(cs.primitives) else set()
-    models = [cs.models[m] for m in sorted(used) if cs.models[m] is not None]
-    media = cs.media.present
-    models += [cs.models[cs.phase_material[i]] for i in np.flatnonzero(media & cs.media.scatters)]
+@dataclass(frozen=True)
+class Contents:
+    """What a compiled scene holds, as far as the choice of stages goes
+    (:meth:`~etendue.engine.scene.compiled.CompiledScene.describe` builds it).
+
+    ``models``: the bound scattering models in use: the BSDF models of the materials some primitive
+    uses (absorbers have none) and the phase models of the media present that scatter; each states its
+    ``effects`` (names from :data:`SURFACE_EFFECTS` or "volume scattering"), ``has_smooth`` (a
+    non-delta lobe) and ``dispersive``. ``light_targets``: light sampling has an emitter to aim at.
+    ``media``: some medium is present (not clear over the band); ``volume_emission``: some medium
+    emits; ``fluorescence``: some fluorescent medium re-emits into the band; ``bins``: the spectral
+    values each ray carries (1 for a flat scene).
+    """
+
+    models: tuple
+    light_targets: bool
+    media: bool
+    volume_emission: bool
+    fluorescence: bool
+    bins: int
+
+
+def analyse(contents):
+    """The effects a scene holding ``contents`` (:class:`Contents`) calls for."""
+    models = contents.models
     surface = {e for model in models for e in model.effects}
     bounces = bool(models)
-    light_sampling = any(model.has_smooth for model in models) and not cs.lights.empty
+    light_sampling = any(model.has_smooth for model in models) and contents.light_targets
     named = {"emission": True, "direct lighting (light sampling)": light_sampling}
     named.update({name: name in surface for name in SURFACE_EFFECTS})
-    named["participating media"] = bool(media.any())
-    named["volume emission"] = bool((cs.media.emission.max(axis=1) > 0).any())
+    named["participating media"] = contents.media
+    named["volume emission"] = contents.volume_emission
     named["volume scattering"] = "volume scattering" in surface
-    named["fluorescence"] = bool(cs.fluorescence)
+    named["fluorescence"] = contents.fluorescence
     named["dispersion"] = any(model.dispersive for model in models)
-    named["spectral bins"] = cs.bins > 1
+    named["spectral bins"] = contents.bins > 1
     simulated = tuple(name for name, on in named.items() if on)
     skipped = tuple(name for name, on in named.items() if not on)
     return Effects(bounces, light_sampling, simulated, skipped)

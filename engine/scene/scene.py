@@ -15,8 +15,9 @@ from ..geometry.shapes import Disk, Rectangle, Sphere
 from ..geometry.transform import Transform
 from ..lights.base import Light
 from ..lights.surface import SurfaceEmitter
+from ..media.fluorescence import CompiledFluorescence
 from ..media.medium import Medium
-from ..spectral.spectrum import as_spectrum
+from ..spectral.spectrum import Binning, as_spectrum
 from .compiled import CompiledScene
 from .materials import Material
 
@@ -142,4 +143,13 @@ class Scene:
         excitation bands: no cascades).
         """
         flat = self.is_flat and (emission_weight is None or emission_weight.is_constant)
-        return CompiledScene(self, band, flat, emission_weight, fluorescence)
+        glowing = self._compile_fluorescence(Binning(band, flat), emission_weight) if fluorescence else {}
+        return CompiledScene(self, band, flat, emission_weight, glowing)
+
+    def _compile_fluorescence(self, bins_of, emission_weight):
+        """Per fluorescent medium (by its compiled id, 1 + its index in :meth:`media`) its
+        :class:`CompiledFluorescence`: the scene compiled for its excitation band and its bin factors."""
+        return {1 + i: CompiledFluorescence.bind(medium.fluorescence,
+                                                 self.compile(medium.fluorescence.excitation_band, fluorescence=False),
+                                                 bins_of, emission_weight)
+                for i, medium in enumerate(self.media()) if medium.fluorescence is not None}

@@ -53,3 +53,28 @@ def test_flat_scene_traces_one_bin_and_equals_spectral_tracing():
     assert "spectral bins" not in flat.effects and "spectral bins" in spectral.effects
     np.testing.assert_allclose(flat.spectral_power_W_nm, spectral.spectral_power_W_nm, rtol=1e-12)
     assert flat.power_W == pytest.approx(spectral.power_W, rel=1e-12)
+
+
+def test_analysis_reads_only_the_scene_description():
+    """analyse() takes an explicit Contents: a mirror-only scene (no smooth lobe) bounces without light
+    sampling even with emitters to aim at; a Lambertian one samples lights only if there is a target;
+    the other flags are passed through to the lists."""
+    from etendue.engine.scene.effects import Contents, analyse
+    from etendue.engine.spectral.spectrum import Binning
+
+    binning = Binning(BAND)
+    mirror, diffuse = et.Mirror(0.9).bind(binning), et.Lambertian(0.5).bind(binning)
+    glossy = analyse(Contents(models=(mirror,), light_targets=True, media=False, volume_emission=False,
+                              fluorescence=True, bins=1))
+    assert glossy.bounces and not glossy.light_sampling
+    assert "specular reflection" in glossy.simulated and "fluorescence" in glossy.simulated
+    assert "spectral bins" in glossy.skipped and "diffuse reflection" in glossy.skipped
+    lit = analyse(Contents(models=(diffuse,), light_targets=True, media=True, volume_emission=True,
+                           fluorescence=False, bins=6))
+    assert lit.light_sampling and {"participating media", "volume emission", "spectral bins"} <= set(lit.simulated)
+    dark = analyse(Contents(models=(diffuse,), light_targets=False, media=False, volume_emission=False,
+                            fluorescence=False, bins=6))
+    assert dark.bounces and not dark.light_sampling
+    nothing = analyse(Contents(models=(), light_targets=True, media=False, volume_emission=False,
+                               fluorescence=False, bins=6))
+    assert not nothing.bounces and not nothing.light_sampling

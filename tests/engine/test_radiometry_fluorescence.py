@@ -180,3 +180,15 @@ def test_excitation_paths_that_bounce_off_a_blue_reflecting_floor():
     total = np.mean([r.radiance_W_m2_sr for r in readings])
     error = np.sqrt(np.sum([r.radiance_error_W_m2_sr**2 for r in readings])) / 4
     an.assert_single_z(total, error, _expected_bins().sum() * BAND.bin_width_nm)
+
+
+def test_scene_compiler_builds_the_excitation_scene():
+    """Scene.compile compiles each fluorescent medium's excitation scene (its band, no fluorescence of
+    its own: no cascades) and keys it by the medium's compiled id; fluorescence=False builds none."""
+    scene = _scene()
+    compiled = scene.compile(BAND)
+    (medium_id, glow), = compiled.fluorescence.items()
+    assert medium_id == 1 and compiled.media.fluorescent[medium_id]
+    assert glow.excitation.band is EXCITATION and glow.excitation.fluorescence == {}
+    assert glow.excitation.bins == EXCITATION.bins and glow.observed.shape == (BAND.bins,)
+    assert scene.compile(BAND, fluorescence=False).fluorescence == {}
