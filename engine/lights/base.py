@@ -1,9 +1,12 @@
 """The light interface, and the light-sampling candidates a light becomes in a scene compiled for one band.
 
 A :class:`Light` (point and spot lights, distant lights, the targets of emitting primitives) states
-its spectra and binds, for one band, to one candidate row of the :class:`~etendue.engine.lights.sampler.LightSampler`:
-a cone (aimed at through a bounding sphere, or fixed at infinity), a planar target or a delta.
-A new kind of light that fits one of these candidates is one new :class:`Light` subclass. Each record holds one row per emitter (the first axis of every array), in SI units per nm, with the
+its spectra and binds, for one band, to one candidate row of the
+:class:`~etendue.engine.lights.sampler.LightSampler`: a cone (aimed at through a bounding sphere, or
+fixed at infinity), a planar target or a delta. A new kind of light that fits one of these candidates
+is one new :class:`Light` subclass.
+
+Each record holds one row per emitter (the first axis of every array), in SI units per nm, with the
 observer's emission weight W(lambda) already folded into every bin value:
 
 * :class:`BoundingSpheres` — emitting primitives sampled by the projection method (the cone that

@@ -1,4 +1,8 @@
-"""Flat emitters (disks, rectangles under any affine transform) as light-sampling targets, sampled by area."""
+"""Flat emitters (disks, rectangles under any affine transform) as light-sampling targets, sampled by area.
+
+A point uniform over the world area A (m^2) seen from x along w at distance t (m) has the solid-angle
+density t^2 / (A |cos theta_e|) (1/sr), theta_e the angle between w and the emitter's normal.
+"""
 
 import numpy as np
 

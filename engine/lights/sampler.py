@@ -1,19 +1,14 @@
-"""Emitters that are not surfaces, and the light sampler that targets every emitter of a scene.
-
-Non-surface emitters (all spectral quantities per nm, SI units):
-
-* :class:`PointLight` — an isotropic point of intensity I(lambda) in W/sr/nm, optionally shaped by a
-  :class:`SpotProfile` around its local -Z axis (a delta light: only light sampling can reach it).
-* :class:`DistantLight` — light arriving from one direction with irradiance E(lambda) in W/m^2/nm on a
-  surface facing it. With ``angular_radius`` a > 0 it is a uniform disk of radiance
-  E / (pi sin^2 a) (the sun); with a = 0 it is a delta.
+"""The light sampler: one emitter and a direction towards it per shading point, and the light pdf (1/sr)
+of any direction. Points in m, directions unit (3, m) arrays; the emitters are the candidates every
+:class:`~etendue.engine.lights.base.Light` of the scene binds to (:mod:`.base`), their bin values per nm.
 
 The :class:`LightSampler` samples a direction towards one emitter per shading point:
 
-* flat emitters (a :class:`~etendue.engine.geometry.shapes.Disk` or :class:`~etendue.engine.geometry.shapes.Rectangle` under any affine transform:
-  :class:`PlanarTarget`) by a point uniform over their world area, which in solid angle has the
-  density p(w) = t^2 / (A |cos theta_e|) (t the distance along w to the emitter, theta_e the angle to
-  its normal) where w meets the emitter's front (or either face, two-sided), 0 elsewhere;
+* flat emitters (a :class:`~etendue.engine.geometry.shapes.Disk` or
+  :class:`~etendue.engine.geometry.shapes.Rectangle` under any affine transform: :class:`PlanarTarget`)
+  by a point uniform over their world area, which in solid angle has the density
+  p(w) = t^2 / (A |cos theta_e|) (t the distance along w to the emitter, theta_e the angle to its
+  normal) where w meets the emitter's front (or either face, two-sided), 0 elsewhere;
 * every other targeted emitter by the *projection method*: it is wrapped in its bounding sphere, and the
   cone subtending that sphere is sampled uniformly (exact for a sphere, and for a distant light of finite
   size, which is its own cone);

@@ -7,10 +7,11 @@ re-emits a fraction Phi (the quantum yield) of the absorbed photons with the nor
 
 (W/m^3/sr/nm; E0 = int L dw the scalar irradiance; l' / lambda converts absorbed to emitted energy
 per photon). The excitation band need not overlap the observed one: the excitation field is traced
-in a scene compiled for the excitation band. Along a segment [0, t] of an observed path in the medium
-the tracer estimates int_0^t T(s) epsilon(x(s)) ds with one point s (pdf proportional to exp(-sigma s)
-for the mean obs-band attenuation sigma, uniform where it is 0) and one direction w uniform over the
-sphere, L(x, w, l') from a path traced at the excitation wavelengths:
+in a scene compiled for the excitation band (by the scene compiler, next to the observed band's).
+Along a segment [0, t] of an observed path in the medium the tracer estimates
+int_0^t T(s) epsilon(x(s)) ds with one point s (pdf proportional to exp(-sigma s) for the mean
+obs-band attenuation sigma, uniform where it is 0) and one direction w uniform over the sphere,
+L(x, w, l') from a path traced at the excitation wavelengths:
 
     T_b(s) / p(s) * Phi <S W / lambda>_b * sum_e <sigma_f lambda>_e dl_e L_e(x, w),
 

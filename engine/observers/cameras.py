@@ -1,4 +1,5 @@
-"""Observers without area: sight lines and pinhole cameras estimate radiance only (weight 1, étendue 0)."""
+"""Observers without area: sight lines and pinhole cameras estimate radiance only (W/m^2/sr per nm of
+the spectral radiance's band; weight 1, étendue 0). Angles in rad, positions in m."""
 
 import numpy as np
 

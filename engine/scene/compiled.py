@@ -1,5 +1,9 @@
 """A scene compiled for one wavelength band: the tables the integrator reads (bin-average material
 properties, light-sampling candidates, media) and ray intersection with float64 hits and spawn offsets.
+
+Lengths in m; every spectral table holds bin averages per nm (radiance W/m^2/sr/nm, intensity W/sr/nm,
+irradiance W/m^2/nm) times the observer's emission weight. The scene compiler
+(:meth:`~etendue.engine.scene.scene.Scene.compile`) builds it, fluorescent media's excitation scenes included.
 """
 
 from dataclasses import dataclass

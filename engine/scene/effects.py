@@ -1,7 +1,10 @@
 """Which effects a compiled scene calls for: the integrator runs only those stages.
 
-The analysis looks at what the scene holds, never at the observation's budget, and skips a stage only
-when its contribution is exactly zero: with no reflecting or transmitting material no path ever
+The analysis reads an explicit description of what the compiled scene holds (:class:`Contents`: its
+scattering models in use, whether it has light-sampling targets, media, volume emission, fluorescence,
+and how many spectral bins a ray carries), never the compiled scene's tables. It looks at what the
+scene holds, never at the observation's budget, and skips a stage only when its contribution is
+exactly zero: with no reflecting or transmitting material no path ever
 bounces (so neither bounces nor light sampling run: emitters and absorbers are seen directly); with
 such materials but none with a smooth (non-delta) lobe, or no emitter that light sampling can reach,
 light sampling does not run (BSDF sampling still finds every emitter, background included); a scene

@@ -4,6 +4,8 @@
 material properties become bin-average arrays, emitters become light-sampling candidates, and the
 scene decides whether it is spectrally flat (every spectral function constant), in which case the
 tracer carries one bin instead of ``band.bins`` and copies the result into every bin at the end.
+The compiler also compiles each fluorescent medium's excitation band (a scene of its own, without
+fluorescence). Lengths in m; spectra per nm (radiance W/m^2/sr/nm, intensity W/sr/nm, irradiance W/m^2/nm).
 """
 
 from dataclasses import dataclass, field
