@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import engine
 from ..engine.report import plots
+from ..engine.run import cluster
 from .observers import band, engine_observer, response
 from .translate import translate
 
@@ -83,7 +84,7 @@ class Job:
         try:
             reading = self.session.run(self.samples, time_limit=self.time_limit or None,
                                        target_rel_error=self.target_error or None,
-                                       progress=progress, cancel=cancel, client=client)
+                                       progress=progress, cancel=cancel, runner=cluster.runner(client))
         except (ValueError, FloatingPointError) as error:
             return Measurement(self.name, error=f"{self.name}: {error}", warnings=list(self.warnings))
         record = reading.record(self.name)
@@ -302,7 +303,8 @@ def convergence_report(depsgraph, name, out_dir, client=None, replicates=None, m
                                        min_samples, points)
     all_runs = convergence.runs(session.scene, session.observer, counts, session.band,
                                 replicates=convergence.MIN_REPLICATES if replicates is None else replicates,
-                                seed=session.seed, threads=session.threads, client=client, progress=progress)
+                                seed=session.seed, threads=session.threads, runner=cluster.runner(client),
+                                progress=progress)
     rows = convergence.table(all_runs)
     paths = convergence.write(all_runs, rows, out_dir)
     bpy.data.objects[job.object_name].etendue.observer.convergence = json.dumps(rows)

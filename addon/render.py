@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import engine
 from ..engine.spectral.colour import spectrum_to_linear_rec709
+from ..engine.run import cluster
 from ..engine.run.readings import describe
 from .observers import engine_camera
 from .translate import REFERENCE_WIDTH_NM, translate
@@ -70,7 +71,7 @@ def render_camera(depsgraph, progress=None, cancel=None, samples=None, passes=1,
     spp = settings.samples if samples is None else samples
     reading = session.run(spp, progress=progress, cancel=cancel, passes=min(spp, passes),
                           target_rel_error=settings.target_error or None, time_limit=settings.time_limit or None,
-                          client=client)
+                          runner=cluster.runner(client))
     return reading, band, warnings
 
 

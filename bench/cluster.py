@@ -29,12 +29,13 @@ LARGE_BATCH = 262144
 def _timed(scene, observer, samples, repeats, client=None, threads=2, batch=None):
     """(fastest wall time in s, reading) of ``repeats`` observations after one untimed warm-up run;
     the time covers Session construction and run, as ``et.observe`` does."""
-    et.observe(scene, observer, samples, band=E.BAND, seed=1, threads=threads, batch=batch, client=client)
+    runner = cluster.runner(client)
+    et.observe(scene, observer, samples, band=E.BAND, seed=1, threads=threads, batch=batch, runner=runner)
     best = None
     for _ in range(repeats):
         start = time.perf_counter()
         reading = et.observe(scene, observer, samples, band=E.BAND, seed=1, threads=threads, batch=batch,
-                             client=client)
+                             runner=runner)
         seconds = time.perf_counter() - start
         if best is None or seconds < best[0]:
             best = (seconds, reading)

@@ -194,10 +194,11 @@ def _total(reading):
     return float(np.sum(value)), float(np.sqrt(np.sum(np.square(error))))
 
 
-def runs(scene, observer, sample_counts, band, replicates=MIN_REPLICATES, seed=0, threads=2, client=None,
+def runs(scene, observer, sample_counts, band, replicates=MIN_REPLICATES, seed=0, threads=2, runner=None,
          strategies=None, quasi_random=(False, True), progress=None):
     """Observe ``observer`` ``replicates`` times with each strategy x ``quasi_random`` at each of
-    ``sample_counts`` (on ``client``'s Dask cluster if given: times are then the cluster's).
+    ``sample_counts`` (``runner``: where the tasks run, as in :meth:`Session.run`; on a Dask cluster the
+    times are the cluster's).
 
     Run i (in the order strategy, plain/RQMC, count, replicate) has seed ``seed + 1 + i`` (mod 2^64).
     ``strategies``: a subset of ``observer.strategies`` (default all). ``progress(label, samples)``
@@ -220,7 +221,7 @@ def runs(scene, observer, sample_counts, band, replicates=MIN_REPLICATES, seed=0
                     run_seed = (int(seed) + index) % 2**64
                     session = Session(scene, variant, band=band, seed=run_seed, threads=threads,
                                       quasi_random=quasi)
-                    reading = session.run(int(n), client=client)
+                    reading = session.run(int(n), runner=runner)
                     value, error = _total(reading)
                     out.append(Run(strategy, bool(quasi), reading.samples, run_seed, value, error, reading.seconds,
                                    float(np.nanmax(reading.peak_share)) if np.any(np.isfinite(reading.peak_share))

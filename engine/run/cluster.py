@@ -1,7 +1,7 @@
 """Observations on a Dask cluster: the same tasks as in-process, run by ``distributed`` workers.
 
-:meth:`Session.run(..., client=client) <etendue.engine.Session.run>` hands its tasks to a
-:class:`DaskRunner`. The session's description (scene, observer, options: :meth:`Session.description`)
+:meth:`Session.run(..., runner=runner(client)) <etendue.engine.Session.run>` hands its tasks to a
+:class:`DaskRunner` (the :class:`~.runners.Runner` protocol). The session's description (scene, observer, options: :meth:`Session.description`)
 is scattered to every worker once per run; each worker builds its own session, compiled scene and
 Embree scenes from it on its first task and reuses them for every later task of the run (kept by the
 run's token, dropped when the run ends). Descriptions, tasks and results travel as bytes that name
@@ -28,7 +28,9 @@ import types
 import uuid
 from collections import OrderedDict
 from contextlib import contextmanager
+from functools import partial
 
+from .runners import Runner
 from .session import Session
 
 # This copy of Étendue's package ("bl_ext.<repo>.etendue" in an installed extension), and the workers'.
@@ -166,8 +168,14 @@ def run_task(token, description, task):
     return _pack(_session(token, description)._run_task(_unpack(task)))
 
 
-class DaskRunner:
-    """Runs a session's tasks on a Dask cluster (the protocol of :class:`~etendue.engine.run.session._ThreadRunner`).
+def runner(client):
+    """The runner factory of :meth:`Session.run` for ``client``'s Dask cluster (a ``distributed.Client``):
+    a callable session -> :class:`DaskRunner`; None (this process's threads) when ``client`` is None."""
+    return None if client is None else partial(DaskRunner, client=client)
+
+
+class DaskRunner(Runner):
+    """Runs a session's tasks on a Dask cluster (the :class:`~.runners.Runner` protocol).
 
     At most :data:`WINDOW_PER_THREAD` tasks per worker thread (counted when the run starts) are pending;
     results are fetched in task order as they finish. Stopping early keeps the finished prefix of the
@@ -188,7 +196,6 @@ class DaskRunner:
         return future
 
     def result(self, future, cancel):
-        """The task's result (its exception re-raised here), or None once ``cancel`` is set."""
         distributed = _distributed()
         while not future.done():
             if cancel is not None and cancel.cancelled:

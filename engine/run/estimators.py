@@ -78,11 +78,13 @@ def trusted(rel, variance_rel_error, peak_share, nonzero):
                 & (peak <= TRUSTED_PEAK_SHARE) & (np.asarray(nonzero) >= TRUSTED_NONZERO))
 
 
-def headline(count, nonzero, mean, error, variance_rel_error, peak_share):
-    """An observation's relative standard error and whether it can be trusted: (rel, trusted).
+def headline(estimate):
+    """An observation's relative standard error and whether it can be trusted: (rel, trusted); the one
+    place that computes a reading's ``rel_error`` (and a run's, for its target and progress).
 
-    Per-pixel ``count``, ``nonzero``, total ``mean`` and ``error``, ``variance_rel_error`` and
-    ``peak_share`` (P,). One pixel: rel = error / |mean|, trusted by :func:`trusted`. An image: rel is
+    ``estimate``: an :class:`Accumulator` or :class:`RandomisedEstimate`, whose per-pixel (P,)
+    ``count``, ``nonzero``, ``total_mean``, ``total_error``, ``total_variance_rel_error`` and
+    ``total_peak_share`` are used. One pixel: rel = error / |mean|, trusted by :func:`trusted`. An image: rel is
     the RMS of error / |mean| over lit pixels (>= 2 samples, mean != 0); it is trusted when the pixels
     whose own error bars are trusted carry at least TRUSTED_IMAGE_SHARE of the sum of the relative
     variances v_p = (error_p / mean_p)^2, and the mean of the v_p, each estimated independently with
@@ -90,9 +92,11 @@ def headline(count, nonzero, mean, error, variance_rel_error, peak_share):
     TRUSTED_VARIANCE_REL_ERROR; never while a sampled pixel has a single sample. rel is inf without
     signal and NaN where no error is known.
     """
-    count, nonzero = np.asarray(count), np.asarray(nonzero)
-    mean, error = np.asarray(mean, dtype=np.float64), np.asarray(error, dtype=np.float64)
-    r, peak = np.asarray(variance_rel_error, dtype=np.float64), np.asarray(peak_share, dtype=np.float64)
+    count, nonzero = np.asarray(estimate.count), np.asarray(estimate.nonzero)
+    mean = np.asarray(estimate.total_mean, dtype=np.float64)
+    error = np.asarray(estimate.total_error, dtype=np.float64)
+    r = np.asarray(estimate.total_variance_rel_error, dtype=np.float64)
+    peak = np.asarray(estimate.total_peak_share, dtype=np.float64)
     lit = (count > 1) & (mean != 0)
     if not lit.any():
         return (np.inf if (count > 1).any() else np.nan), False

@@ -88,21 +88,19 @@ class Reading:
     total_power_note: str = None
 
     @classmethod
-    def from_accumulator(cls, session, acc, run):
-        """The reading of an accumulator's per-sample statistics, for the run ``run`` (a :class:`Run`)."""
-        rel, reliable = headline(acc.count, acc.nonzero, acc.total_mean, acc.total_error,
-                                 acc.total_variance_rel_error, acc.total_peak_share)
-        reading = cls.from_statistics(session, acc.count, acc.mean, acc.error, acc.total_mean, acc.total_error,
-                                      run.status, run.seconds, acc.total_variance_rel_error, acc.total_peak_share)
-        reading.rel_error = rel
-        reading.error_trusted = reliable
+    def from_accumulator(cls, info, acc, run):
+        """The reading of an observation (``info``, an :class:`ObservationInfo`) from its accumulated
+        per-sample statistics ``acc`` (an :class:`~.estimators.Accumulator` or
+        :class:`~.estimators.RandomisedEstimate`), for the run ``run`` (a :class:`Run`)."""
+        reading = cls._from_statistics(info, acc, run)
+        reading.rel_error, reading.error_trusted = headline(acc)
         reading.samples_requested, reading.stopped_by = run.samples_requested, run.stopped_by
         reading.time_limit_s, reading.target_rel_error = run.time_limit_s, run.target_rel_error
         if reading.pixel_samples is not None:
             reading._total(acc.count, acc.nonzero)
         if run.target_rel_error is not None:
             reading.target_reached = bool(run.target_reached)
-            growth = (rel / run.target_rel_error) ** 2 - 1.0
+            growth = (reading.rel_error / run.target_rel_error) ** 2 - 1.0
             if not run.target_reached and np.isfinite(growth) and growth > 0:
                 reading.samples_to_target = int(np.ceil(reading.samples * growth))
                 reading.seconds_to_target = float(run.seconds * growth)
@@ -127,14 +125,14 @@ class Reading:
         self.total_power_error_W = float(np.sqrt(np.sum(np.square(error))))
 
     @classmethod
-    def from_statistics(cls, session, count, mean, error, total_mean, total_error, status, seconds,
-                        variance_rel_error, peak_share):
-        """The reading of per-pixel estimates: spectral (P, bins) and total (P,) means and errors (NaN:
-        unknown), and the per-pixel reliability of the totals' error bars (P,)."""
-        obs, band = session.observer, session.band
-        shape = (obs.pixels[1], obs.pixels[0]) if obs.imaging else ()
+    def _from_statistics(cls, info, acc, run):
+        """The reading's quantities from the per-pixel estimates of ``acc``: spectral (P, bins) and
+        total (P,) means and errors (NaN: unknown), and the per-pixel reliability of the totals' error
+        bars (P,)."""
+        band, count, mean = info.band, acc.count, acc.mean
+        shape = (info.pixels[1], info.pixels[0]) if info.imaging else ()
         spectral = np.broadcast_to(mean, (mean.shape[0], band.bins))
-        spectral_err = np.broadcast_to(error, spectral.shape)
+        spectral_err = np.broadcast_to(acc.error, spectral.shape)
 
         def image(a, per_bin):
             # No copy: a flat scene's bins stay a broadcast (read-only) view of its single bin.
@@ -142,34 +140,33 @@ class Reading:
             return a.reshape(shape + ((band.bins,) if per_bin else ())) if shape else (
                 a[0] if per_bin else float(a[0]))
 
-        total, total_err = image(total_mean, False), image(total_error, False)
+        total, total_err = image(acc.total_mean, False), image(acc.total_error, False)
         spec, spec_err = image(spectral, True), image(spectral_err, True)
         if not shape and not np.isfinite(total_err):  # a single observer's unknown error: None
             total_err = spec_err = None
-        if obs.has_power:
-            g = obs.etendue
+        if info.has_power:
+            g = info.etendue_m2_sr
             power, power_err = total, total_err
             radiance, radiance_err = total / g, _scaled(total_err, 1.0 / g)
             spec_rad, spec_rad_err = spec / g, _scaled(spec_err, 1.0 / g)
         else:
             power = power_err = spec_power = spec_power_err = None
             radiance, radiance_err, spec_rad, spec_rad_err = total, total_err, spec, spec_err
-        if obs.has_power:
+        if info.has_power:
             spec_power, spec_power_err = spec, spec_err
-        counters = dict(session.counters)
+        counters = dict(run.counters)
         return cls(
-            kind=obs.kind, sampling=obs.sampling_name, band_nm=(band.min_nm, band.max_nm), bins=band.bins,
-            status=status, seed=session.seed, samples=int(np.min(count)) if len(count) else 0,
-            seconds=seconds, truncated_paths=int(counters.get("truncated_paths", 0)),
-            etendue_m2_sr=float(obs.etendue), wavelengths_nm=band.centres_nm,
+            kind=info.kind, sampling=info.sampling, band_nm=(band.min_nm, band.max_nm), bins=band.bins,
+            status=run.status, seed=info.seed, samples=int(np.min(count)) if len(count) else 0,
+            seconds=run.seconds, truncated_paths=int(counters.get("truncated_paths", 0)),
+            etendue_m2_sr=info.etendue_m2_sr, wavelengths_nm=band.centres_nm,
             power_W=power, power_error_W=power_err, spectral_power_W_nm=spec_power,
             spectral_power_error_W_nm=spec_power_err, radiance_W_m2_sr=radiance,
             radiance_error_W_m2_sr=radiance_err, spectral_radiance_W_m2_sr_nm=spec_rad,
-            spectral_radiance_error_W_m2_sr_nm=spec_rad_err, units="photons/s" if session.photons else "W",
-            quasi_random=session.quasi_random,
-            effects=_effects(session, counters), effects_skipped=list(session.compiled.effects.skipped),
-            counters=counters, variance_rel_error=image(variance_rel_error, False),
-            peak_share=image(peak_share, False),
+            spectral_radiance_error_W_m2_sr_nm=spec_rad_err, units=info.units, quasi_random=info.quasi_random,
+            effects=list(info.effects), effects_skipped=list(info.effects_skipped),
+            counters=counters, variance_rel_error=image(acc.total_variance_rel_error, False),
+            peak_share=image(acc.total_peak_share, False),
             pixel_samples=np.asarray(count, dtype=np.int64).reshape(shape) if shape else None,
         )
 
@@ -211,10 +208,35 @@ class Reading:
 
 
 @dataclass(frozen=True)
+class ObservationInfo:
+    """What a Reading needs to know of its observation besides the statistics, handed over by the
+    session (:meth:`Session.info <etendue.engine.run.session.Session.info>`): the observer's ``kind``
+    and ``sampling`` (strategy name); ``imaging`` and ``pixels`` (nx, ny); whether it has an étendue
+    (``has_power``: fibres, pixels, CCDs; not cameras and sight lines) and its ``etendue_m2_sr`` per
+    pixel (m^2 sr); the ``band`` (a :class:`~etendue.engine.spectral.spectrum.Band`); the ``seed``;
+    ``units`` ("W", or "photons/s" when the session counts photons); ``quasi_random``; the effects the
+    scene's analysis simulates and skips (:mod:`etendue.engine.scene.effects`)."""
+
+    kind: str
+    sampling: str
+    imaging: bool
+    pixels: tuple
+    has_power: bool
+    etendue_m2_sr: float
+    band: object
+    seed: int
+    units: str = "W"
+    quasi_random: bool = False
+    effects: tuple = ()
+    effects_skipped: tuple = ()
+
+
+@dataclass(frozen=True)
 class Run:
     """How an observation ran, for its Reading: the status, why it stopped (None while it runs), the
     samples requested per pixel (the cap with a target), seconds used, the time limit and the target
-    error asked for (None: none) and whether the target was reached."""
+    error asked for (None: none), whether the target was reached and the integrator's counters
+    (e.g. ``truncated_paths``) so far."""
 
     status: str
     stopped_by: str
@@ -223,6 +245,7 @@ class Run:
     time_limit_s: float = None
     target_rel_error: float = None
     target_reached: bool = False
+    counters: dict = field(default_factory=dict)
 
 
 def _scaled(value, factor):
@@ -238,11 +261,6 @@ def _finite_or_none(value):
     out = array.astype(object)  # whole-array: a megapixel image is one pass, not a million calls
     out[~np.isfinite(array)] = None
     return out.tolist()
-
-
-def _effects(session, counters):
-    """The effects simulated, by the scene's analysis (:mod:`etendue.engine.scene.effects`)."""
-    return list(session.compiled.effects.simulated)
 
 
 def describe(record):

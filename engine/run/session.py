@@ -3,10 +3,10 @@
 An observation of ``samples`` samples (per pixel, for imaging observers) is cut into tasks of about
 ``batch`` rays. Task ``i`` draws from the random stream (seed, i) and covers a fixed tile of pixels and
 a fixed slice of their samples, so its result depends on nothing but (seed, i). Tasks run on a thread
-pool (Embree and large numpy operations release the GIL), or on a Dask cluster when :meth:`Session.run`
-is given a client (:mod:`.cluster`), and are merged strictly in task order: a fixed sample count gives
-bit-identical readings for any number of threads or workers. A session can stop early on a cancel
-token, a time limit or a target relative error (with a trusted error bar); the reading says why
+pool (Embree and large numpy operations release the GIL), or wherever the runner :meth:`Session.run` is
+given sends them (:mod:`.runners`; a Dask cluster: :mod:`.cluster`), and are merged strictly in task
+order: a fixed sample count gives bit-identical readings for any number of threads or workers. A
+session can stop early on a cancel token, a time limit or a target relative error (with a trusted error bar); the reading says why
 (``stopped_by``), is ``partial`` unless the request was met, and keeps everything merged so far. Such a
 run is reproducible only in its task count: where it stops depends on how fast tasks finish.
 Before a run the session estimates its peak memory (:meth:`Session.memory_estimate`) and lowers the
@@ -17,7 +17,6 @@ import os
 import threading
 import time
 from collections import Counter, deque
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -30,7 +29,8 @@ from ..sampling.random import stream
 from ..spectral.spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
 from . import allocator
 from .estimators import Accumulator, RandomisedEstimate, headline
-from .readings import Reading, Run
+from .readings import ObservationInfo, Reading, Run
+from .runners import ThreadRunner
 
 DEFAULT_BAND = Band(380.0, 780.0, 40)
 
@@ -245,6 +245,16 @@ class Session:
                              "lower the bins or the pixels (resolution)")
         return batch
 
+    @cached_property
+    def info(self):
+        """What this session's readings say about the observation (:class:`~.readings.ObservationInfo`)."""
+        obs, effects = self.observer, self.compiled.effects
+        return ObservationInfo(kind=obs.kind, sampling=obs.sampling_name, imaging=bool(obs.imaging),
+                               pixels=tuple(obs.pixels), has_power=bool(obs.has_power),
+                               etendue_m2_sr=float(obs.etendue), band=self.band, seed=self.seed,
+                               units="photons/s" if self.photons else "W", quasi_random=self.quasi_random,
+                               effects=tuple(effects.simulated), effects_skipped=tuple(effects.skipped))
+
     def description(self):
         """The picklable arguments that rebuild this session elsewhere: ``Session(**description)``.
 
@@ -300,7 +310,7 @@ class Session:
         return acc, counters
 
     def run(self, samples, time_limit=None, target_rel_error=None, progress=None, cancel=None,
-            min_samples=10_000, min_nonzero=100, passes=1, client=None):
+            min_samples=10_000, min_nonzero=100, passes=1, runner=None):
         """Observe with ``samples`` samples (per pixel for imaging observers); returns a Reading.
 
         Runs until every sample ran, ``cancel`` is set, ``time_limit`` seconds (>= 0; None: no limit)
@@ -311,8 +321,9 @@ class Session:
         "complete" only if the request was met (:mod:`.readings`). The time limit is checked while tasks
         run: at most the tasks already running (one task's time) finish after it, and are kept.
         ``passes``: refinement passes for imaging observers (see :class:`Progress`).
-        ``client``: a ``distributed.Client``: run the tasks on its cluster instead of this process's
-        threads (:mod:`.cluster`); the reading of a fixed sample count is the same bit for bit.
+        ``runner``: where the tasks run, a callable session -> :class:`~.runners.Runner` (None: this
+        process's threads; ``cluster.runner(client)``: a Dask cluster, :mod:`.cluster`); the reading of
+        a fixed sample count is the same bit for bit.
         Target errors need plain Monte Carlo (``quasi_random=False``): RQMC's error bar comes from its
         randomisations only at the end of a round.
         """
@@ -337,12 +348,7 @@ class Session:
         else:
             tasks = _plan(obs.n_pixels, samples, self.batch, passes)
             acc = Accumulator(obs.n_pixels, self.compiled.bins)
-        if client is None:
-            runner = _ThreadRunner(self)
-        else:
-            from .cluster import DaskRunner
-
-            runner = DaskRunner(self, client)
+        runner = (ThreadRunner if runner is None else runner)(self)
         start = time.perf_counter()
         watch = _Watch(cancel, None if time_limit is None else start + time_limit)
         stopped_by = "samples"
@@ -356,7 +362,8 @@ class Session:
                     and acc.count.sum() >= min_samples and acc.nonzero.sum() >= min_nonzero)
 
         def snapshot(a=acc, t=0.0):
-            return Reading.from_accumulator(self, a, Run("partial", None, samples, t, time_limit, target_rel_error))
+            return Reading.from_accumulator(self.info, a, Run("partial", None, samples, t, time_limit, target_rel_error,
+                                                             counters=dict(self.counters)))
 
         try:
             while next_task is not None or pending:
@@ -374,7 +381,7 @@ class Session:
                     for task, result in runner.stop(list(pending)):
                         self._merge(acc, task, result)
                     if target_rel_error is not None:
-                        rel, trusted_now = _headline(acc)
+                        rel, trusted_now = headline(acc)
                     break
                 task, future = pending[0]
                 result = runner.result(future, watch)
@@ -383,7 +390,7 @@ class Session:
                 pending.popleft()
                 self._merge(acc, task, result)
                 if target_rel_error is not None:  # only a target needs the error after every task
-                    rel, trusted_now = _headline(acc)
+                    rel, trusted_now = headline(acc)
                 if progress is not None:
                     elapsed = time.perf_counter() - start
                     done_samples = int(acc.count.sum())
@@ -396,7 +403,7 @@ class Session:
                     known = (rel, trusted_now) if target_rel_error is not None else None
                     progress(Progress(done_samples, total_samples, elapsed, max(left, 0.0), uniform,
                                       lambda a=acc, t=elapsed: snapshot(a, t),
-                                      (lambda k=known: k) if known is not None else (lambda a=acc: _headline(a))))
+                                      (lambda k=known: k) if known is not None else (lambda a=acc: headline(a))))
         finally:
             runner.close()
         seconds = time.perf_counter() - start
@@ -404,53 +411,15 @@ class Session:
         if stopped_by == "samples" and reached:
             stopped_by = "target"
         done = reached if target_rel_error is not None else stopped_by == "samples"
-        return Reading.from_accumulator(self, acc, Run("complete" if done else "partial", stopped_by, samples,
-                                                       seconds, time_limit, target_rel_error, reached))
+        return Reading.from_accumulator(self.info, acc, Run("complete" if done else "partial", stopped_by, samples,
+                                                            seconds, time_limit, target_rel_error, reached,
+                                                            dict(self.counters)))
 
     def _merge(self, acc, task, result):
         partial, counters = result
         acc.merge_task(partial, task)
         with self._lock:
             self.counters.update(counters)
-
-
-class _ThreadRunner:
-    """Runs a session's tasks on a pool of its ``threads`` threads in this process (the default).
-
-    The protocol :meth:`Session.run` drives (shared with :class:`~etendue.engine.run.cluster.DaskRunner`): ``window``
-    tasks pending at most, ``submit(task)`` -> future, ``result(future, cancel)`` -> the task's result
-    (None if ``cancel`` was set first), ``stop(pending)`` -> the (task, result) pairs kept when a run
-    stops early (a prefix of ``pending``, the rest cancelled), ``close()``.
-    """
-
-    def __init__(self, session):
-        self.window = 2 * session.threads
-        self._run_task = session._run_task
-        self._pool = ThreadPoolExecutor(max_workers=session.threads)
-
-    def submit(self, task):
-        return self._pool.submit(self._run_task, task)
-
-    def result(self, future, cancel):
-        """The task's result, or None once ``cancel`` (any object with a ``cancelled`` flag) is set."""
-        while True:
-            try:
-                return future.result(timeout=_POLL_S)
-            except TimeoutError:
-                if cancel is not None and cancel.cancelled:
-                    return None
-
-    def stop(self, pending):
-        """Tasks not started are cancelled; those already running finish and are kept, in order."""
-        for _, future in pending:
-            future.cancel()
-        return [(task, future.result()) for task, future in pending if not future.cancelled()]
-
-    def close(self):
-        self._pool.shutdown()
-
-
-_POLL_S = 0.05  # how often a wait for a task's result looks at the cancel token and the clock
 
 
 class _Watch:
@@ -472,17 +441,11 @@ class _Watch:
         return self.reason() is not None
 
 
-def _headline(acc):
-    """The relative standard error of an accumulator's total (RMS over lit pixels for images) and
-    whether it can be trusted (:func:`~etendue.engine.run.estimators.trusted`)."""
-    return headline(acc.count, acc.nonzero, acc.total_mean, acc.total_error, acc.total_variance_rel_error,
-                    acc.total_peak_share)
-
-
 def observe(scene, observer, samples, band=DEFAULT_BAND, seed=0, time_limit=None, target_rel_error=None,
-            progress=None, cancel=None, client=None, **options):
+            progress=None, cancel=None, runner=None, **options):
     """Observe ``scene`` with ``observer``: the one-call API. ``options`` go to :class:`Session`;
-    ``client`` (a ``distributed.Client``) runs the tasks on its Dask cluster (:meth:`Session.run`)."""
+    ``runner`` says where the tasks run (:meth:`Session.run`; ``cluster.runner(client)`` for a Dask
+    cluster)."""
     session = Session(scene, observer, band=band, seed=seed, **options)
     return session.run(samples, time_limit=time_limit, target_rel_error=target_rel_error,
-                       progress=progress, cancel=cancel, client=client)
+                       progress=progress, cancel=cancel, runner=runner)

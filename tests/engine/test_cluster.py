@@ -94,7 +94,7 @@ def test_fixed_samples_are_bit_identical_on_one_and_two_workers(two_workers, one
 
     def observe(seed, client=None):
         session = et.Session(_scene(), observer, band=BAND, seed=seed, batch=BATCH, **options)
-        return _values(session.run(samples, passes=passes, client=client))
+        return _values(session.run(samples, passes=passes, runner=cluster.runner(client)))
 
     reference = observe(7)
     assert reference[0]["status"] == "complete" and np.all(np.asarray(reference[0]["radiance_W_m2_sr"]) > 0)
@@ -130,7 +130,7 @@ def test_each_worker_builds_the_session_once(two_workers):
     two_workers.run(count_sessions)
     try:
         reading = et.observe(_scene(), et.Fibre(1e-3, 0.1, sampling="targeted"), tasks * BATCH, band=BAND,
-                             seed=3, batch=BATCH, client=two_workers)
+                             seed=3, batch=BATCH, runner=cluster.runner(two_workers))
     finally:
         built = two_workers.run(read_and_restore)
     assert reading.samples == tasks * BATCH
@@ -142,13 +142,15 @@ import json, sys
 sys.path.insert(0, sys.argv[1])
 import distributed
 from renamed_etendue import engine as et
+from renamed_etendue.engine.run import cluster
 
 scene = et.Scene()
 scene.add(et.Sphere(0.1), et.emitter(1.0), et.translate(0, 0, -1))
 scene.add(et.TriangleMesh.box((2.0, 2.0, 0.1)), et.lambertian(0.5), et.translate(0, 0, -1.5))
 with distributed.Client(sys.argv[2], timeout=10) as client:
     reading = et.observe(scene, et.Fibre(1e-3, 0.1, sampling="targeted"), int(sys.argv[3]),
-                         band=et.Band(400.0, 500.0, 1), seed=6, batch=int(sys.argv[4]), client=client)
+                         band=et.Band(400.0, 500.0, 1), seed=6, batch=int(sys.argv[4]),
+                         runner=cluster.runner(client))
 record = reading.record("observer")
 del record["seconds"]
 print(json.dumps({"record": record, "plain_etendue_imported": "etendue" in sys.modules}))
@@ -226,7 +228,7 @@ def test_cancel_stops_every_task_and_keeps_the_merged_prefix(two_workers):
     start = time.monotonic()
     timer.start()
     reading = et.observe(scene, fibre, 10_000 * BATCH, band=BAND, seed=4, batch=BATCH, cancel=token,
-                         client=two_workers)
+                         runner=cluster.runner(two_workers))
     assert time.monotonic() - start < 5.0
     assert reading.status == "partial" and 0 < reading.samples < 10_000 * BATCH
     assert reading.samples % BATCH == 0
@@ -240,7 +242,7 @@ def test_target_error_run_stops_at_the_target_and_is_reproducible_in_its_task_co
     reading of the samples it merged (which depends on how fast tasks finished, not its values)."""
     scene, fibre = _scene(), et.Fibre(1e-3, 0.1, sampling="targeted")
     reading = et.observe(scene, fibre, 1000 * BATCH, band=BAND, seed=9, batch=BATCH, target_rel_error=0.01,
-                         client=two_workers)
+                         runner=cluster.runner(two_workers))
     assert reading.status == "complete" and reading.rel_error <= 0.01 and reading.target_reached
     assert reading.samples < 1000 * BATCH and reading.samples % BATCH == 0
     fixed = et.observe(scene, fibre, reading.samples, band=BAND, seed=9, batch=BATCH)
@@ -251,7 +253,7 @@ def test_progress_reports_each_merged_task(two_workers):
     """Progress and the current error update as tasks finish, in task order."""
     seen = []
     reading = et.observe(_scene(), et.Fibre(1e-3, 0.1, sampling="targeted"), 12 * BATCH, band=BAND, seed=2,
-                         batch=BATCH, client=two_workers, progress=lambda p: seen.append(p))
+                         batch=BATCH, runner=cluster.runner(two_workers), progress=lambda p: seen.append(p))
     assert [p.samples_done for p in seen] == [BATCH * (k + 1) for k in range(12)]
     assert np.isfinite(seen[-1].rel_error) and seen[-1].rel_error == pytest.approx(reading.rel_error)
 
@@ -276,8 +278,8 @@ def test_killed_worker_loses_nothing(two_workers):
             os.kill(pids[victim], signal.SIGKILL)
             killed.append(held[victim])
 
-    reading = et.observe(scene, fibre, samples, band=BAND, seed=13, batch=BATCH, client=two_workers,
-                         progress=progress)
+    reading = et.observe(scene, fibre, samples, band=BAND, seed=13, batch=BATCH,
+                         runner=cluster.runner(two_workers), progress=progress)
     assert killed and killed[0] > 0  # the victim had tasks or results in hand: they were lost with it
     assert _values(reading) == reference
 
