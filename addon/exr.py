@@ -36,19 +36,3 @@ def write_exr(path, channels):
     if not (written and closed):
         raise OSError(out.geterror() or oiio.geterror())
 
-
-def read_exr(path):
-    """Channels ({name: (ny, nx) float32 array}) of every part of an EXR file."""
-    oiio = _oiio()
-    reader = oiio.ImageInput.open(str(path))
-    if reader is None:
-        raise OSError(f"cannot read {path}: {oiio.geterror()}")
-    channels, part = {}, 0
-    while reader.seek_subimage(part, 0):
-        spec = reader.spec()
-        pixels = np.asarray(reader.read_image(part, 0, 0, spec.nchannels, "float"))
-        for k, name in enumerate(spec.channelnames):
-            channels[name] = pixels[..., k]
-        part += 1
-    reader.close()
-    return channels

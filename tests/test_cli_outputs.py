@@ -102,7 +102,7 @@ def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, num
     assert seconds < 30  # one task in flight per thread, not the hours asked for
 
 
-def test_a_signal_mid_camera_render_writes_the_partial_image(slow_blend, tmp_path):
+def test_a_signal_mid_camera_render_writes_the_partial_image(slow_blend, tmp_path, read_exr):
     """SIGINT while the camera renders (after fibre "Later", chosen by name): the camera EXR is written,
     whole, with what finished, its entry in readings.json says "partial", exit status 130. (How a partial
     image counts its samples per pixel is the readings' business, not checked here.)"""
@@ -117,9 +117,7 @@ def test_a_signal_mid_camera_render_writes_the_partial_image(slow_blend, tmp_pat
     document = json.loads((out / "readings.json").read_text())
     assert [o["status"] for o in document["observers"]] == ["complete"]
     assert document["images"] == [{"name": "Camera", "file": "slow.exr", "frame": 1, "status": "partial"}]
-    from etendue.addon.exr import read_exr  # the file is whole: every channel reads, finite
-
-    channels = read_exr(out / "slow.exr")
+    channels = read_exr(out / "slow.exr")  # the file is whole: every channel reads, finite
     assert sorted(channels) == sorted(["R", "G", "B", "A", "radiance", "rel_error", "samples"])
     assert all(c.shape == (64, 64) and np.all(np.isfinite(c)) for c in channels.values())
 

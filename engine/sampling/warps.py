@@ -317,81 +317,6 @@ class RectangleSampler:
         return np.where(inside, 1.0 / self.area, 0.0)
 
 
-class TriangleMeshSampler:
-    """Points uniform by area over a triangle mesh.
-
-    ``vertices`` (nv, 3) are finite coordinates in m, ``triangles`` (nt, 3)
-    integer vertex indices (the usual mesh layout; samples are (3, m)).
-    Triangles of zero area are never chosen.
-    """
-
-    def __init__(self, vertices, triangles):
-        vertices = np.asarray(vertices, dtype=np.float64)
-        triangles = np.asarray(triangles)
-        if vertices.ndim != 2 or vertices.shape[1] != 3 or not np.all(np.isfinite(vertices)):
-            raise ValueError(f"vertices must be a finite (nv, 3) array, got shape {vertices.shape}")
-        if (
-            triangles.ndim != 2
-            or triangles.shape[1] != 3
-            or len(triangles) == 0
-            or not np.issubdtype(triangles.dtype, np.integer)
-        ):
-            raise ValueError(
-                f"triangles must be a non-empty (nt, 3) integer array, "
-                f"got shape {triangles.shape} and dtype {triangles.dtype}"
-            )
-        if triangles.min() < 0 or triangles.max() >= len(vertices):
-            raise ValueError(f"triangles must index vertices in [0, {len(vertices)})")
-        # corners[j, k] (nt,) is component k of every triangle's j-th vertex (structure of arrays).
-        corners = np.ascontiguousarray(vertices[triangles].transpose(1, 2, 0))
-        e1 = corners[1] - corners[0]
-        e2 = corners[2] - corners[0]
-        cross_x = e1[1] * e2[2] - e1[2] * e2[1]
-        cross_y = e1[2] * e2[0] - e1[0] * e2[2]
-        cross_z = e1[0] * e2[1] - e1[1] * e2[0]
-        cdf = np.cumsum(0.5 * np.sqrt(cross_x * cross_x + cross_y * cross_y + cross_z * cross_z))
-        if not (np.isfinite(cdf[-1]) and cdf[-1] > 0.0):
-            raise ValueError(f"total area of the triangles must be positive and finite, got {cdf[-1]!r}")
-        self._corners = corners
-        self._area = cdf[-1]
-        # Dividing by the last entry makes it, and any trailing zero-area entries, exactly 1.
-        self._cdf = cdf / cdf[-1]
-
-    @property
-    def area(self):
-        """Total area of the mesh, m^2."""
-        return self._area
-
-    @property
-    def pdf_area(self):
-        """Density of every sample, 1/area per m^2."""
-        return 1.0 / self._area
-
-    def sample(self, u3):
-        """Points from uniforms ``u3`` (3, m); returns ``(points, triangle_index, barycentric)``.
-
-        ``u3[0]`` picks triangle ``triangle_index`` (m,) with probability
-        proportional to its area, ``u3[1:]`` a uniform point in it (square-
-        root mapping).  ``barycentric`` (2, m) holds rows ``(b1, b2)``, the
-        weights of the triangle's second and third vertices, so ``points``
-        (3, m) in m are ``(1 - b1 - b2) v0 + b1 v1 + b2 v2``.
-        """
-        u3 = _rows(u3, 3, "u3")
-        # The first index whose cdf exceeds u0; zero-area triangles repeat the previous cdf, so are skipped.
-        index = np.searchsorted(self._cdf, u3[0], side="right")
-        bary = np.empty((2,) + u3.shape[1:])
-        root = np.sqrt(u3[1])
-        b1 = np.subtract(1.0, u3[2], out=bary[0])
-        b1 *= root
-        b2 = np.multiply(root, u3[2], out=bary[1])
-        v = np.take(self._corners, index, axis=2)  # (3 vertices, 3 components, m)
-        np.subtract(1.0, root, out=root)
-        points = np.multiply(v[0], root)
-        points += np.multiply(v[1], b1, out=v[0])
-        points += np.multiply(v[2], b2, out=v[1])
-        return points, index, bary
-
-
 def sphere_subtended_cone(points, centres, radii):
     """Cones from ``points`` (3, m) that just contain spheres, all in m.
 
@@ -464,15 +389,6 @@ def _weight(a, b, beta):
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         w = 1.0 / (1.0 + (b / a) ** beta)
     return np.where(np.isinf(a), 1.0, np.where(a > 0.0, w, 0.0))
-
-
-def balance_heuristic(nf, f_pdf, ng, g_pdf):
-    """Veach's balance heuristic weight ``nf f / (nf f + ng g)`` of strategy f against g.
-
-    ``nf``, ``ng`` are sample counts, ``f_pdf``, ``g_pdf`` densities (arrays,
-    same measure).  0 where both densities are 0; 1 where ``f_pdf`` is +inf (a delta).
-    """
-    return _weight(nf * np.asarray(f_pdf, dtype=np.float64), ng * np.asarray(g_pdf, dtype=np.float64), 1)
 
 
 def power_heuristic(nf, f_pdf, ng, g_pdf):

@@ -27,11 +27,6 @@ _X_MAX = 700.0
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(8)
 
 
-def photon_energy_J(wavelength_nm):
-    """Energy h c / lambda in J of one photon of vacuum wavelength ``wavelength_nm`` > 0 (array-friendly)."""
-    return PLANCK_H * SPEED_OF_LIGHT / (np.asarray(wavelength_nm, dtype=np.float64) * 1e-9)
-
-
 def _finite_number(value, name):
     """``value`` as a float, or ValueError naming ``name`` if it is not a finite number."""
     try:

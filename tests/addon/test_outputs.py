@@ -55,7 +55,7 @@ def test_a_writer_error_without_reason_gets_the_operating_systems(tmp_path, monk
     assert not (tmp_path / "picture.exr").exists()
 
 
-def test_readings_json_names_exactly_this_runs_files_and_the_old_one_goes_first(tmp_path):
+def test_readings_json_names_exactly_this_runs_files_and_the_old_one_goes_first(tmp_path, read_exr):
     """A previous run's readings.json is removed when this run replaces its first file; the new one,
     written last, lists this run's files in order (not the stale file beside them)."""
     (tmp_path / "readings.json").write_text(json.dumps({"files": ["old.exr"]}))
@@ -68,8 +68,6 @@ def test_readings_json_names_exactly_this_runs_files_and_the_old_one_goes_first(
         out.finish({"observers": []})
     assert json.loads((tmp_path / "readings.json").read_text()) == {"observers": [],
                                                                     "files": ["power.exr", "notes.txt"]}
-    from etendue.addon.exr import read_exr
-
     assert np.array_equal(read_exr(tmp_path / "power.exr")["power"], np.arange(6.0).reshape(2, 3))
 
 

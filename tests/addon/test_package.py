@@ -174,7 +174,7 @@ def test_bundled_wheels_need_only_each_other_and_blenders_numpy(package):
                     f"{name} needs {requirement} on {system[1]} Python {python}, bundled: {have}"
 
 
-def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path):
+def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path, read_exr):
     """Installed with Blender's operator into an empty BLENDER_USER_RESOURCES, by a Python that sees
     only bpy and what Blender ships with it (numpy...; ``-S`` keeps this venv's site-packages out): the
     module is ``bl_ext.user_default.etendue``, the ETENDUE engine is registered, embreex, matplotlib and
@@ -198,8 +198,6 @@ def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path):
     assert all(Path(f).is_relative_to(site_packages) for f in report["files"].values()), report["files"]
     assert Path(report["plot"]).read_bytes().startswith(b"\x89PNG")
     assert Path(report["spectrum"]).read_bytes().startswith(b"\x89PNG")
-    sys.path.insert(0, str(ROOT))
-    from etendue.addon.exr import read_exr
-
+    sys.path.insert(0, str(ROOT))  # read_exr imports etendue.addon.exr
     radiance = read_exr(exr)["radiance"]
     assert radiance.shape == (8, 8) and abs(float(radiance.mean()) - 2.0) < 1e-6

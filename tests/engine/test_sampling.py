@@ -353,8 +353,7 @@ def test_to_world_to_local():
     np.testing.assert_allclose(sampling.to_local(sampling.to_world(v, single), single), v, atol=1e-13)
 
 
-@pytest.mark.parametrize("heuristic", [sampling.balance_heuristic, sampling.power_heuristic])
-def test_heuristic_weights_sum_to_one(heuristic):
+def test_heuristic_weights_sum_to_one():
     """Weights of strategies f and g sum to 1 (to 1e-14) over densities spanning 1e-300..1e300, and are 0, not NaN, where both vanish.
 
     Fails on overflow of squared densities or 0/0.
@@ -364,8 +363,8 @@ def test_heuristic_weights_sum_to_one(heuristic):
     g = 10.0 ** rng.uniform(-300, 300, 1000)
     f[:100] = 0.0
     g[50:150] = 0.0
-    wf = heuristic(3, f, 2, g)
-    wg = heuristic(2, g, 3, f)
+    wf = sampling.power_heuristic(3, f, 2, g)
+    wg = sampling.power_heuristic(2, g, 3, f)
     assert not np.isnan(wf).any() and not np.isnan(wg).any()
     np.testing.assert_array_equal(wf[50:100], 0.0)
     np.testing.assert_array_equal(wg[50:100], 0.0)
@@ -374,12 +373,11 @@ def test_heuristic_weights_sum_to_one(heuristic):
 
 
 def test_heuristic_values():
-    """Balance and power weights equal Veach's formulas, and a delta (inf) pdf gets weight 1 against any finite pdf.
+    """Power weights equal Veach's formula, and a delta (inf) pdf gets weight 1 against any finite pdf.
 
     Fails on a wrong exponent or NaN from inf/inf.
     """
     f, g = np.array([0.5, 2.0, 7.0]), np.array([1.5, 2.0, 0.1])
-    np.testing.assert_allclose(sampling.balance_heuristic(2, f, 3, g), 2 * f / (2 * f + 3 * g), rtol=1e-14)
     np.testing.assert_allclose(
         sampling.power_heuristic(2, f, 3, g), (2 * f) ** 2 / ((2 * f) ** 2 + (3 * g) ** 2), rtol=1e-14
     )
@@ -481,93 +479,6 @@ def test_rectangle_samples_follow_pdf():
     assert _chi_square_p(p[0], p[1], x_edges, y_edges, probabilities) > P_MIN
 
 
-# Unequal triangles, one of them (index 1) of zero area, one not in the z = 0 plane.
-MESH_VERTICES = np.array(
-    [[0, 0, 0], [2, 0, 0], [0, 1, 0], [4, 0, 0], [1, 1, 1], [1, 2, 1], [2, 1, 3], [6, 0, 0]], dtype=np.float64
-)
-MESH_TRIANGLES = np.array([[0, 1, 2], [0, 1, 3], [4, 5, 6], [1, 7, 2]])
-
-
-def _triangle_areas(vertices, triangles):
-    v = vertices[triangles]
-    return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
-
-
-def test_mesh_pdf_integrates_to_one():
-    """pdf_area times the area of every triangle (computed independently) sums to 1, and area is the mesh's area.
-
-    Fails if zero-area or unequal triangles are mis-weighted in the total.
-    """
-    mesh = sampling.TriangleMeshSampler(MESH_VERTICES, MESH_TRIANGLES)
-    areas = _triangle_areas(MESH_VERTICES, MESH_TRIANGLES)
-    assert areas[1] == 0.0
-    assert mesh.pdf_area * areas.sum() == pytest.approx(1.0, rel=1e-15)
-    assert mesh.area == pytest.approx(areas.sum(), rel=1e-15)
-
-
-def test_mesh_samples_follow_pdf():
-    """Chi-square of 2e5 samples in (triangle, 4 x 4 (sigma, tau)) cells has p > 1e-3, with sigma = (b1 + b2)^2, tau = b2/(b1 + b2).
-
-    Uniform-by-area points map to uniform (sigma, tau) in each triangle, cell
-    probability pdf_area * area / 16.  Also: points equal their barycentric
-    combination and the zero-area triangle is never chosen.  Fails on a wrong
-    area CDF or a non-uniform in-triangle mapping.
-    """
-    mesh = sampling.TriangleMeshSampler(MESH_VERTICES, MESH_TRIANGLES)
-    points, index, bary = mesh.sample(_rng(81).random((3, M)))
-    assert points.shape == (3, M) and index.shape == (M,) and bary.shape == (2, M)
-    assert not np.any(index == 1)
-    b1, b2 = bary
-    assert np.all((b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1))
-    v0, v1, v2 = (MESH_VERTICES.T[:, MESH_TRIANGLES[index, j]] for j in range(3))  # (3, M) corners
-    np.testing.assert_allclose(points, (1 - b1 - b2) * v0 + b1 * v1 + b2 * v2, atol=1e-12)
-    sigma, tau = (b1 + b2) ** 2, b2 / (b1 + b2)
-    cells = (index * 4 + np.minimum((sigma * 4).astype(int), 3)) * 4 + np.minimum((tau * 4).astype(int), 3)
-    counts = np.bincount(cells, minlength=16 * len(MESH_TRIANGLES)).reshape(-1, 16)
-    probabilities = mesh.pdf_area * _triangle_areas(MESH_VERTICES, MESH_TRIANGLES) / 16
-    kept = [0, 2, 3]
-    assert probabilities[kept].sum() * 16 == pytest.approx(1.0, rel=1e-12)
-    expected = np.repeat(probabilities[kept, None], 16, axis=1)
-    assert stats.chisquare(counts[kept].ravel(), (expected / expected.sum() * M).ravel()).pvalue > P_MIN
-
-
-def test_mesh_never_picks_zero_area_triangles_at_cdf_edges():
-    """With zero-area triangles first, in the middle and last, u0 at 0, at every CDF step and just below 1 picks a positive-area triangle.
-
-    Fails on the side of np.searchsorted or a CDF whose last entry is not exactly 1.
-    """
-    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [3, 0, 0], [0, 3, 0], [2, 0, 0]], dtype=np.float64)
-    triangles = np.array([[0, 1, 5], [0, 1, 2], [0, 0, 0], [0, 3, 4], [1, 5, 3]])
-    mesh = sampling.TriangleMeshSampler(vertices, triangles)
-    areas = _triangle_areas(vertices, triangles)
-    steps = np.cumsum(areas) / areas.sum()
-    u0 = np.concatenate(([0.0, np.nextafter(1.0, 0.0)], steps[steps < 1.0], np.nextafter(steps, 0.0)))
-    u3 = np.stack((u0, np.full_like(u0, 0.3), np.full_like(u0, 0.6)), axis=0)
-    _, index, _ = mesh.sample(u3)
-    assert np.all(areas[index] > 0.0)
-
-
-@pytest.mark.parametrize(
-    "vertices, triangles, name",
-    [
-        ([[0, 0, 0], [1, 1, 1], [2, 2, 2]], [[0, 1, 2]], "area"),
-        ([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]], "vertices"),
-        ([[0, 0, 0], [1, 0, np.nan], [0, 1, 0]], [[0, 1, 2]], "vertices"),
-        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0.0, 1.0, 2.0]], "triangles"),
-        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 3]], "triangles"),
-        ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.zeros((0, 3), dtype=int), "triangles"),
-    ],
-)
-def test_mesh_invalid_input_raises(vertices, triangles, name):
-    """Zero total area, malformed or non-finite vertices and bad triangle arrays raise ValueError naming the culprit.
-
-    Fails if a degenerate emitter would be sampled with an infinite pdf.
-    """
-    with pytest.raises(ValueError, match=name):
-        sampling.TriangleMeshSampler(vertices, triangles)
-
-
-MESH = sampling.TriangleMeshSampler(MESH_VERTICES, MESH_TRIANGLES)
 
 
 @pytest.mark.parametrize(
@@ -578,7 +489,6 @@ MESH = sampling.TriangleMeshSampler(MESH_VERTICES, MESH_TRIANGLES)
         (lambda a: sampling.DiskSampler(1.0).sample(a), "(2, m)"),
         (lambda a: sampling.RectangleSampler(1.0, 1.0).sample(a), "(2, m)"),
         (lambda a: sampling.sample_cone_about(a, [0.0, 0.0, 1.0], 0.5), "(2, m)"),
-        (lambda a: MESH.sample(a), "(3, m)"),
         (lambda a: sampling.UniformSphere().pdf(a), "(3, m)"),
         (lambda a: sampling.DiskSampler(1.0).pdf(a), "(3, m)"),
         (lambda a: sampling.in_cone(a, [0.0, 0.0, 1.0], 0.5), "(3, m)"),

@@ -15,8 +15,8 @@ from etendue.engine.spectral.spectrum import (
     Band,
     BlackbodySpectrum,
     ConstantSpectrum,
+    PhotonsPerJoule,
     TabulatedSpectrum,
-    photon_energy_J,
 )
 
 STEFAN_BOLTZMANN = 2 * math.pi**5 * BOLTZMANN_K**4 / (15 * PLANCK_H**3 * SPEED_OF_LIGHT**2)  # W/m^2/K^4
@@ -86,10 +86,15 @@ def test_band_rejects_bad_parameters(args, name):
         Band(*args)
 
 
-def test_photon_energy():
-    """h c / lambda: 3.9728917e-19 J at 500 nm, element-wise on arrays."""
-    assert photon_energy_J(500.0) == pytest.approx(3.9728917e-19, rel=1e-7)
-    np.testing.assert_allclose(photon_energy_J([250.0, 1000.0]), [2 * 3.9728917e-19, 0.5 * 3.9728917e-19], rtol=1e-7)
+def test_photons_per_joule():
+    """lambda / (h c): one photon at 500 nm carries h c / lambda = 3.9728917e-19 J (CODATA h, c), so a
+    joule holds 1 / 3.9728917e-19 photons there, element-wise on arrays; lambda is linear, so its
+    average over a bin is its value at the bin centre, (a + b) / 2 / (h c), exactly."""
+    per_joule = PhotonsPerJoule()
+    assert per_joule(500.0) == pytest.approx(1 / 3.9728917e-19, rel=1e-7)
+    np.testing.assert_allclose(per_joule([250.0, 1000.0]), [0.5 / 3.9728917e-19, 2 / 3.9728917e-19], rtol=1e-7)
+    band = Band(400.0, 600.0, 4)
+    np.testing.assert_allclose(per_joule.bin_average(band), band.centres_nm / 500.0 / 3.9728917e-19, rtol=1e-7)
 
 
 # --- ConstantSpectrum -----------------------------------------------------------------------------

@@ -83,10 +83,8 @@ def test_pinhole_rays_point_through_their_image_points(fit, pixels, shift):
     np.testing.assert_array_equal(weights, 1.0)
 
 
-def test_samplers_name_bad_arrays_and_take_integer_meshes():
-    """Sampling helpers refuse arrays of the wrong shape naming the argument; a triangle mesh given
-    integer vertices samples points uniformly by area like a float one (unit square of two
-    triangles: mean point (0.5, 0.5), every point inside, area 1); a cone keeps its half-angle."""
+def test_samplers_name_bad_arrays():
+    """Sampling helpers refuse arrays of the wrong shape naming the argument; a cone keeps its half-angle."""
     bad = np.zeros((2, 4))
     with pytest.raises(ValueError, match=r"^directions must have shape \(3, m\)"):
         sampling.in_cone(bad, np.array([0.0, 0.0, 1.0]), 0.1)
@@ -94,10 +92,4 @@ def test_samplers_name_bad_arrays_and_take_integer_meshes():
         sampling.to_local(bad, np.array([0.0, 0.0, 1.0]))
     with pytest.raises(ValueError, match=r"^w must have shape \(3, m\)"):
         sampling.UniformSphere().pdf(bad)
-    mesh = sampling.TriangleMeshSampler(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]),
-                                        np.array([[0, 1, 2], [0, 2, 3]]))
-    points, _, _ = mesh.sample(np.random.default_rng(1).random((3, 40000)))
-    assert mesh.area == 1.0 and points.dtype == np.float64
-    assert np.all((points[:2] >= 0) & (points[:2] <= 1)) and np.all(points[2] == 0)
-    np.testing.assert_allclose(points[:2].mean(axis=1), 0.5, atol=4 * np.sqrt(1 / 12 / 40000))
     assert sampling.UniformCone(0.3).half_angle == 0.3
