@@ -6,9 +6,10 @@ a fixed slice of their samples, so its result depends on nothing but (seed, i). 
 pool (Embree and large numpy operations release the GIL), or wherever the runner :meth:`Session.run` is
 given sends them (:mod:`.runners`; a Dask cluster: :mod:`.cluster`), and are merged strictly in task
 order: a fixed sample count gives bit-identical readings for any number of threads or workers. A
-session can stop early on a cancel token, a time limit or a target relative error (with a trusted error bar); the reading says why
-(``stopped_by``), is ``partial`` unless the request was met, and keeps everything merged so far. Such a
-run is reproducible only in its task count: where it stops depends on how fast tasks finish.
+session can stop early on a cancel token, a time limit or a target relative error (with a trusted
+error bar); the reading says why (``stopped_by``), is ``partial`` unless the request was met, and keeps
+everything merged so far. Such a run is reproducible only in its task count: where it stops depends on
+how fast tasks finish.
 Before a run the session estimates its peak memory (:meth:`Session.memory_estimate`) and lowers the
 batch, or refuses, beyond its memory budget.
 """
