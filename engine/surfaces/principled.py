@@ -1,0 +1,291 @@
+"""Blender's Principled BSDF as Cycles (Blender 4.x / 5.x, "Principled v2") layers it: coat over metal,
+and over the rest a dielectric specular layer on a Lambertian base. Opaque, reflection only, the same
+from both sides (a back-side wo is mirrored to the front, as Cycles turns the normal to the viewer).
+
+For a view direction wo of cosine mu and the light's direction wi, with layer weights that depend on
+mu only (dimensionless, per bin) and GGX lobes f_ss = D F G / (4 cos_o cos_i) of alpha = roughness^2:
+
+    f = w_c k_c f_ss(alpha_c; F_coat) + W m k_m f_ss(alpha; F82) + W (1 - m) [k_s f_ss(alpha; F_spec)
+        + clip(1 - A_s(mu), 0, 1) rho / pi],        W = clip(1 - A_c(mu), 0, 1) T_c(mu),
+
+* coat (weight w_c, index n_c, roughness r_c): F_coat the dielectric Fresnel of n_c; it takes A_c =
+  w_c k_c E_coat(mu) of the light from what lies under it, and its tint t_c filters that along the
+  refracted path, T_c = 1 - w_c + w_c t_c^(1 / cos_t) with cos_t = sqrt(1 - (1 - mu^2) / n_c^2);
+* metal (metallic m): F82 = clip(f0 + (1 - f0) x^5 - b cos x^6, 0, 1), x = 1 - cos, f0 the base colour,
+  b = F_Schlick(1/7) (1 - t) 7 / (6/7)^6 with t = min(Specular Tint, 1), so that F82(1/7) =
+  t F_Schlick(1/7) (Kutz et al., "Novel aspects of the Adobe Standard Material");
+* specular layer: eta from the IOR and Specular IOR Level l (f0 = F0(IOR) 2 l, eta = (1 + sqrt f0) /
+  (1 - sqrt f0), f0 < 0.99; no layer where eta = 1); F_spec = f0' + (1 - f0') s(cos) with f0' =
+  clip(f0 Specular Tint, 0, 1) and s Cycles' remap of the real Fresnel of eta
+  (:func:`~etendue.engine.surfaces.albedo.dielectric_remap`); it takes A_s of the light from the base;
+* the base: Lambertian, rho the base colour.
+
+Energy (Cycles' ``microfacet_ggx_preserve_energy``, after Kulla and Conty): with E(mu) the albedo of
+f_ss for F = 1, E_avg its cosine-weighted average and F_ss the cosine-weighted average of F,
+k = 1 + F_ms (1 - E) / E with F_ms = F_ss E_avg / (1 - F_ss (1 - E_avg)) restores the energy multiple
+scattering between microfacets would return, for the metal and the specular layer where
+``multiscatter`` (Blender's default "Multiscatter GGX"; k = 1 for "GGX") and for the coat always. A
+layer's albedo is what Cycles' ``bsdf_albedo`` estimates: k E_F(mu), E_F the albedo of f_ss with its
+F (E_F / E without ``multiscatter``), from tables computed here by quadrature
+(:mod:`~etendue.engine.surfaces.albedo`) rather than read from Cycles' 16^3 and 32^2 tables; F_ss of a
+dielectric is integrated (Cycles uses Kulla and Conty's fit, within 1e-3). Per bin where Cycles takes
+the largest of its RGB channels (the same wherever the layer is untinted, Specular Tint white).
+
+Estimator: one lobe picked with probability proportional to its bin-averaged albedo at wo, then the
+whole f |cos| / pdf over the mixture's pdf (Veach's balance over the lobes) for smooth samples, the
+lobe's weight over its choice probability for delta lobes (roughness 0). Not reciprocal: the layer
+weights depend on the view direction, as in Cycles.
+"""
+
+import numpy as np
+
+from ..spectral.spectrum import as_spectrum
+from . import fresnel
+from .albedo import (
+    dielectric_remap,
+    hemispherical_average,
+    lookup,
+    remapped_dielectric_tables,
+)
+from .base import BSDF, BoundModel, Lobe, ScatterSample
+from .conductor import _FRESNEL_TABLE, _ConductorModel
+from .diffuse import Lambertian
+from .local import flip_to, side
+from .parameters import albedo, positive_number
+
+_COS = np.linspace(0.0, 1.0, _FRESNEL_TABLE)  # the cos steps of the lobes' Fresnel tables
+
+
+def _fraction(value, name):
+    number = positive_number(value, name, allow_zero=True)
+    if number > 1.0:
+        raise ValueError(f"{name} must lie in [0, 1], got {value!r}")
+    return number
+
+
+def _index(value, name):
+    number = positive_number(value, name)
+    if number < 1.0:
+        raise ValueError(f"{name} must be >= 1 (an interface into a denser medium), got {value!r}")
+    return number
+
+
+def f0_from_ior(eta):
+    """Reflectance ((eta - 1) / (eta + 1))^2 of a dielectric at normal incidence."""
+    return ((eta - 1.0) / (eta + 1.0)) ** 2
+
+
+def ior_from_f0(f0):
+    """The relative index whose normal-incidence reflectance is ``f0`` (clipped to [0, 0.99], as Cycles)."""
+    root = np.sqrt(np.clip(f0, 0.0, 0.99))
+    return (1.0 + root) / (1.0 - root)
+
+
+def dielectric_average(eta, order=64):
+    """F_ss = 2 * integral of F(mu, eta) mu dmu over [0, 1] (Gauss-Legendre; F smooth for eta >= 1)."""
+    x, w = np.polynomial.legendre.leggauss(order)
+    mu = 0.5 * (x + 1.0)
+    return float(np.sum(w * fresnel.dielectric(mu, eta) * mu))
+
+
+def f82_tint(cos, f0, tint):
+    """Cycles' metal reflectance (bins, k) at cosines ``cos`` (k,): F0 ``f0`` and F82 tint ``tint`` (bins, 1)."""
+    x = 1.0 - np.clip(cos, 0.0, 1.0)
+    f = 6.0 / 7.0
+    b = (f0 + (1.0 - f0) * f ** 5) * (7.0 / f ** 6) * (1.0 - np.minimum(tint, 1.0))
+    return np.clip(f0 + (1.0 - f0) * x ** 5 - b * cos * x ** 6, 0.0, 1.0), b
+
+
+class Principled(BSDF):
+    """Blender's Principled BSDF (opaque part: no transmission, subsurface, sheen or thin film).
+
+    Spectra (dimensionless, per bin): ``base_color`` in [0, 1], ``specular_tint`` and ``coat_tint``
+    >= 0. Numbers: ``roughness``, ``metallic``, ``coat_weight``, ``coat_roughness`` in [0, 1];
+    ``ior``, ``coat_ior`` >= 1; ``specular_ior_level`` >= 0 (0.5 keeps the IOR's reflectance);
+    ``multiscatter``: Blender's "Multiscatter GGX" distribution (True) or "GGX". Defaults are Blender's.
+    """
+
+    def __init__(self, base_color=0.8, roughness=0.5, metallic=0.0, ior=1.5, specular_ior_level=0.5,
+                 specular_tint=1.0, coat_weight=0.0, coat_roughness=0.03, coat_ior=1.5, coat_tint=1.0,
+                 multiscatter=True):
+        self.base_color = as_spectrum(base_color, "base_color")
+        self.specular_tint = as_spectrum(specular_tint, "specular_tint")
+        self.coat_tint = as_spectrum(coat_tint, "coat_tint")
+        self.roughness = _fraction(roughness, "roughness")
+        self.metallic = _fraction(metallic, "metallic")
+        self.ior = _index(ior, "ior")
+        self.specular_ior_level = positive_number(specular_ior_level, "specular_ior_level", allow_zero=True)
+        self.coat_weight = _fraction(coat_weight, "coat_weight")
+        self.coat_roughness = _fraction(coat_roughness, "coat_roughness")
+        self.coat_ior = _index(coat_ior, "coat_ior")
+        self.multiscatter = bool(multiscatter)
+
+    def spectra(self):
+        return (self.base_color, self.specular_tint, self.coat_tint)
+
+    def bind(self, binning):
+        rho = albedo(binning, self.base_color, "base_color")
+        tint = np.asarray(binning(self.specular_tint), dtype=np.float64)[:, None]
+        coat_tint = np.asarray(binning(self.coat_tint), dtype=np.float64)[:, None]
+        alpha = self.roughness ** 2
+        layers = []
+        if self.coat_weight > 0:
+            eta = self.coat_ior
+            f0 = np.full((1, 1), f0_from_ior(eta))
+            layers.append(_Layer("coat", self.coat_roughness ** 2, f0 + (1.0 - f0) * dielectric_remap(_COS, eta),
+                                 eta, f0, dielectric_average(eta), True))
+        if self.metallic > 0:
+            f0 = np.minimum(rho, 1.0)
+            table, b = f82_tint(_COS, f0, tint)
+            layers.append(_Layer("metal", alpha, table, None, f0,
+                                 f0 + (1.0 - f0) / 21.0 - b / 126.0, self.multiscatter))
+        f0 = f0_from_ior(self.ior) * 2.0 * self.specular_ior_level
+        eta = self.ior if self.specular_ior_level == 0.5 else float(ior_from_f0(f0))
+        if self.metallic < 1 and eta != 1.0:
+            f0 = np.clip(f0 * tint, 0.0, 1.0)
+            real_f0 = f0_from_ior(eta)
+            s_avg = np.clip((dielectric_average(eta) - real_f0) / (1.0 - real_f0), 0.0, 1.0)
+            layers.append(_Layer("specular", alpha, f0 + (1.0 - f0) * dielectric_remap(_COS, eta), eta, f0,
+                                 f0 + (1.0 - f0) * s_avg, self.multiscatter))
+        return _PrincipledModel(rho, self.metallic, self.coat_weight, self.coat_ior, coat_tint, layers,
+                                Lambertian(1.0).bind(binning) if self.metallic < 1 else None)
+
+
+class _Layer:
+    """One GGX reflection lobe of the stack: its model (a Fresnel table over cos), the albedo tables
+    and the energy factor k(mu).
+
+    ``table`` (bins, cos steps) F over cos in [0, 1]; ``eta`` the dielectric index whose remapped
+    Fresnel F = f0 + (1 - f0) s the table holds (None for the metal: no albedo table needed beyond E);
+    ``f_ss`` the cosine-weighted average of F (bins, 1); ``preserve``: apply k.
+    """
+
+    def __init__(self, name, alpha, table, eta, f0, f_ss, preserve):
+        self.name, self.alpha, self.f0 = name, alpha, f0
+        self.model = _ConductorModel(alpha, table=table)
+        self.delta = alpha == 0
+        if self.delta:
+            return
+        E, E_s = remapped_dielectric_tables(alpha, 1.5 if eta is None else eta)
+        self.E = E
+        self.E_F = None if eta is None else f0 * (E - E_s) + E_s  # (bins, steps + 1)
+        self.preserve = preserve
+        E_avg = hemispherical_average(E)
+        self.F_ms = np.asarray(f_ss, dtype=np.float64) * E_avg / (1.0 - f_ss * (1.0 - E_avg))  # (bins, 1) or ()
+
+    def reflectance(self, mu):
+        """F (bins, k) at cosines ``mu`` (k,) (the delta lobe's weight, and its albedo)."""
+        return self.model._fresnel(mu)
+
+    def energy(self, mu):
+        """k(mu) (bins, k): 1 + F_ms (1 - E) / E, or 1 (delta lobes, or without energy preservation)."""
+        if self.delta or not self.preserve:
+            return np.ones((self.model.bins, mu.shape[0]))
+        E = lookup(self.E, mu)
+        return np.broadcast_to(1.0 + np.reshape(self.F_ms, (-1, 1)) * (1.0 - E) / E, (self.model.bins, mu.shape[0]))
+
+    def albedo(self, mu):
+        """The layer's albedo at mu as Cycles estimates it (bins, k): k E_F, or E_F / E without
+        energy preservation; F(mu) for a delta lobe."""
+        if self.delta:
+            return self.reflectance(mu)
+        E_F = lookup(self.E_F, mu)
+        return self.energy(mu) * E_F if self.preserve else E_F / lookup(self.E, mu)
+
+
+class _PrincipledModel(BoundModel):
+    def __init__(self, rho, metallic, coat_weight, coat_ior, coat_tint, layers, base):
+        super().__init__(max([rho.shape[0], coat_tint.shape[0]] + [layer.model.bins for layer in layers]))
+        self.rho, self.metallic = rho, metallic
+        self.coat_weight, self.coat_ior, self.coat_tint = coat_weight, coat_ior, coat_tint
+        self.layers = {layer.name: layer for layer in layers}
+        self.base = base
+        self.models = [layer.model for layer in layers] + ([base] if base is not None else [])
+        self.lobes = tuple(dict.fromkeys(
+            [Lobe.REFLECTION | (Lobe.SPECULAR if layer.delta else Lobe.GLOSSY) for layer in layers]
+            + ([Lobe.REFLECTION | Lobe.DIFFUSE] if base is not None else [])))
+
+    def weights(self, mu):
+        """The coefficients (bins, k) of the lobes in ``models`` at view cosines ``mu`` (k,) and their
+        choice probabilities (lobes, k), proportional to the bin-averaged albedos."""
+        k = mu.shape[0]
+        ones = np.ones((self.bins, k))
+        below = ones  # what reaches the layers under the coat
+        coefficients, albedos = [], []
+        coat = self.layers.get("coat")
+        if coat is not None:
+            coefficients.append(self.coat_weight * coat.energy(mu) * ones)
+            albedos.append(self.coat_weight * coat.albedo(mu) * ones)
+            cos_t = np.sqrt(1.0 - (1.0 - mu * mu) / self.coat_ior ** 2)
+            below = np.clip(1.0 - albedos[-1], 0.0, 1.0) * (
+                1.0 - self.coat_weight + self.coat_weight * self.coat_tint ** (1.0 / cos_t))
+        metal = self.layers.get("metal")
+        if metal is not None:
+            coefficients.append(below * self.metallic * metal.energy(mu))
+            albedos.append(coefficients[-1] * (metal.reflectance(mu) if metal.delta else lookup(metal.E, mu)))
+        below = below * (1.0 - self.metallic)
+        specular = self.layers.get("specular")
+        if specular is not None:
+            coefficients.append(below * specular.energy(mu))
+            layer_albedo = specular.albedo(mu)
+            albedos.append(below * layer_albedo)
+            below = below * np.clip(1.0 - layer_albedo, 0.0, 1.0)
+        if self.base is not None:
+            coefficients.append(below * self.rho)
+            albedos.append(coefficients[-1])
+        choice = np.array([a.mean(axis=0) for a in albedos])
+        total = choice.sum(axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            choice = np.where(total > 0, choice / total, 1.0 / len(albedos))
+        return coefficients, choice
+
+    def sample(self, wo, u):
+        k = wo.shape[1]
+        front = side(wo)
+        up = flip_to(wo, front)
+        coefficients, choice = self.weights(np.abs(wo[2]))
+        cdf = np.cumsum(choice, axis=0)
+        pick = np.minimum((u[0] >= cdf).sum(axis=0), len(self.models) - 1)
+        wi, weight = np.zeros((3, k)), np.zeros((self.bins, k))
+        pdf, delta = np.zeros(k), np.zeros(k, dtype=bool)
+        for j, model in enumerate(self.models):
+            rows = np.flatnonzero(pick == j)
+            if not rows.size:
+                continue
+            p = choice[j, rows]
+            v = u[:, rows].copy()
+            v[0] = np.clip((v[0] - (cdf[j, rows] - p)) / p, 0.0, np.nextafter(1.0, 0.0))
+            s = model.sample(up[:, rows], v)
+            wi[:, rows] = s.wi
+            delta[rows] = s.delta
+            with np.errstate(divide="ignore", invalid="ignore"):
+                weight[:, rows] = np.where(p > 0, coefficients[j][:, rows] * s.weight / p, 0.0)
+            pdf[rows] = s.pdf * p
+        smooth = np.flatnonzero(~delta)
+        if smooth.size:
+            p = self._pdf(up[:, smooth], wi[:, smooth], choice[:, smooth])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                value = self._eval(up[:, smooth], wi[:, smooth], [c[:, smooth] for c in coefficients]) / p
+            weight[:, smooth] = np.where((p > 0) & (wi[2, smooth] > 0), value, 0.0)
+            pdf[smooth] = p
+        return ScatterSample(flip_to(wi, front), weight, pdf, delta)
+
+    def _eval(self, up, ui, coefficients):
+        return sum(c * model.eval(up, ui) for c, model in zip(coefficients, self.models))
+
+    def _pdf(self, up, ui, choice):
+        return sum(p * model.pdf(up, ui) for p, model in zip(choice, self.models))
+
+    def eval(self, wo, wi):
+        front = side(wo)
+        up, ui = flip_to(wo, front), flip_to(wi, front)
+        coefficients, _ = self.weights(np.abs(wo[2]))
+        same = (up[2] > 0) & (ui[2] > 0)
+        return np.where(same, self._eval(up, ui, coefficients), 0.0)
+
+    def pdf(self, wo, wi):
+        front = side(wo)
+        up, ui = flip_to(wo, front), flip_to(wi, front)
+        _, choice = self.weights(np.abs(wo[2]))
+        same = (up[2] > 0) & (ui[2] > 0)
+        return np.where(same, self._pdf(up, ui, choice), 0.0)
