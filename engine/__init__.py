@@ -55,13 +55,14 @@ from .surfaces.conductor import Conductor
 from .surfaces.dielectric import Dielectric
 from .surfaces.diffuse import ThinLambertian
 from .surfaces.mix import Mix
+from .surfaces.principled import Principled
 from .surfaces.transparent import Transparent
 
 __all__ = [
     "BSDF", "Band", "BlackbodySpectrum", "CCDArray", "CancelToken", "Conductor", "ConstantSpectrum",
     "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Fluorescence",
     "HenyeyGreenstein", "Lambertian", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
-    "Material", "Mirror", "Mix",
+    "Material", "Mirror", "Mix", "Principled",
     "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "Reading", "Rectangle", "Scene",
     "Session", "SightLine", "SpectralFunction", "Sphere", "SpotProfile", "TabulatedSpectrum", "ThinLambertian",
     "Transform", "Transparent",

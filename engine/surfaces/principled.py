@@ -132,8 +132,8 @@ class Principled(BSDF):
         if self.coat_weight > 0:
             eta = self.coat_ior
             f0 = np.full((1, 1), f0_from_ior(eta))
-            layers.append(_Layer("coat", self.coat_roughness ** 2, f0 + (1.0 - f0) * dielectric_remap(_COS, eta),
-                                 eta, f0, dielectric_average(eta), True))
+            table = f0 + (1.0 - f0) * dielectric_remap(_COS, eta)
+            layers.append(_Layer("coat", self.coat_roughness ** 2, table, eta, f0, dielectric_average(eta), True))
         if self.metallic > 0:
             f0 = np.minimum(rho, 1.0)
             table, b = f82_tint(_COS, f0, tint)
@@ -145,8 +145,8 @@ class Principled(BSDF):
             f0 = np.clip(f0 * tint, 0.0, 1.0)
             real_f0 = f0_from_ior(eta)
             s_avg = np.clip((dielectric_average(eta) - real_f0) / (1.0 - real_f0), 0.0, 1.0)
-            layers.append(_Layer("specular", alpha, f0 + (1.0 - f0) * dielectric_remap(_COS, eta), eta, f0,
-                                 f0 + (1.0 - f0) * s_avg, self.multiscatter))
+            table = f0 + (1.0 - f0) * dielectric_remap(_COS, eta)
+            layers.append(_Layer("specular", alpha, table, eta, f0, f0 + (1.0 - f0) * s_avg, self.multiscatter))
         return _PrincipledModel(rho, self.metallic, self.coat_weight, self.coat_ior, coat_tint, layers,
                                 Lambertian(1.0).bind(binning) if self.metallic < 1 else None)
 
@@ -156,11 +156,12 @@ class _Layer:
     and the energy factor k(mu).
 
     ``table`` (bins, cos steps) F over cos in [0, 1]; ``eta`` the dielectric index whose remapped
-    Fresnel F = f0 + (1 - f0) s the table holds (None for the metal: no albedo table needed beyond E);
-    ``f_ss`` the cosine-weighted average of F (bins, 1); ``preserve``: apply k.
+    Fresnel F = f0 + (1 - f0) s the table holds (None for the metal, which needs E only: E does not
+    depend on eta, any table pair gives it); ``fresnel_average`` F_ss, the cosine-weighted average of F
+    (bins, 1) or a number; ``preserve``: apply k.
     """
 
-    def __init__(self, name, alpha, table, eta, f0, f_ss, preserve):
+    def __init__(self, name, alpha, table, eta, f0, fresnel_average, preserve):
         self.name, self.alpha, self.f0 = name, alpha, f0
         self.model = _ConductorModel(alpha, table=table)
         self.delta = alpha == 0
@@ -171,7 +172,8 @@ class _Layer:
         self.E_F = None if eta is None else f0 * (E - E_s) + E_s  # (bins, steps + 1)
         self.preserve = preserve
         E_avg = hemispherical_average(E)
-        self.F_ms = np.asarray(f_ss, dtype=np.float64) * E_avg / (1.0 - f_ss * (1.0 - E_avg))  # (bins, 1) or ()
+        F_ss = np.reshape(np.asarray(fresnel_average, dtype=np.float64), (-1, 1))
+        self.F_ms = F_ss * E_avg / (1.0 - F_ss * (1.0 - E_avg))
 
     def reflectance(self, mu):
         """F (bins, k) at cosines ``mu`` (k,) (the delta lobe's weight, and its albedo)."""
@@ -182,7 +184,7 @@ class _Layer:
         if self.delta or not self.preserve:
             return np.ones((self.model.bins, mu.shape[0]))
         E = lookup(self.E, mu)
-        return np.broadcast_to(1.0 + np.reshape(self.F_ms, (-1, 1)) * (1.0 - E) / E, (self.model.bins, mu.shape[0]))
+        return np.broadcast_to(1.0 + self.F_ms * (1.0 - E) / E, (self.model.bins, mu.shape[0]))
 
     def albedo(self, mu):
         """The layer's albedo at mu as Cycles estimates it (bins, k): k E_F, or E_F / E without
@@ -195,7 +197,7 @@ class _Layer:
 
 class _PrincipledModel(BoundModel):
     def __init__(self, rho, metallic, coat_weight, coat_ior, coat_tint, layers, base):
-        super().__init__(max([rho.shape[0], coat_tint.shape[0]] + [layer.model.bins for layer in layers]))
+        super().__init__(max([rho.shape[0], coat_tint.shape[0]] + [lay.model.bins for lay in layers]))
         self.rho, self.metallic = rho, metallic
         self.coat_weight, self.coat_ior, self.coat_tint = coat_weight, coat_ior, coat_tint
         self.layers = {layer.name: layer for layer in layers}

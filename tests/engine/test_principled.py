@@ -19,8 +19,10 @@ Oracles, all computed here independently of the code under test:
 
 import numpy as np
 import pytest
+from etendue import engine as et
 from etendue.engine.spectral.spectrum import Band, Binning, TabulatedSpectrum
 from etendue.engine.surfaces import albedo as tables
+from etendue.engine.surfaces.microfacet import GGX
 from etendue.engine.surfaces.principled import Principled
 from scipy import stats
 
@@ -103,8 +105,6 @@ def test_albedo_table_matches_hemisphere_quadrature(alpha):
     hemisphere integral of D G F / (4 mu) over wi (alpha = 0.0025, a narrow lobe: panels from 2e-4 rad
     about the mirror direction)."""
     E, E_s = tables.remapped_dielectric_tables(alpha, 1.5)
-    from etendue.engine.surfaces.microfacet import GGX
-
     ggx = GGX(alpha)
     for mu in MUS:
         wo = _wo(mu)
@@ -404,3 +404,31 @@ def test_lobes_and_effects():
     assert Principled(roughness=0.0).bind(BINS1).effects == ("specular reflection", "diffuse reflection")
     metal = Principled(metallic=1.0).bind(BINS1)
     assert metal.effects == ("glossy reflection",) and not metal.smooth_transmits and metal.has_smooth
+
+
+# ----------------------------------------------------------------------------------------------------
+# Through the integrator.
+
+
+@pytest.mark.parametrize("mu", [1.0, 0.3])
+def test_furnace_plane_reads_the_directional_albedo(mu):
+    """A Principled plane (Blender's default material: base 0.8, roughness 0.5) in a uniform background
+    L = 1, seen by a fibre at cos theta = mu, reads albedo(mu) L (the integral of eval over wi, here),
+    within 4 standard errors: the integrator's light sampling, BSDF sampling and MIS over the layers.
+
+    Derivation: the 4 km plane fills the fibre's 1 mrad view from 1 m; each of its points sees the
+    background over its upper hemisphere (to 1e-6 sr), so the radiance it returns towards wo is the
+    integral of f cos_i L dwi = albedo(mu) L. Face-on the default material returns 0.808 (not the base's
+    0.8: the layer adds its ~0.046 and takes it from the base), at mu = 0.3 0.82.
+    """
+    band = Band(500.0, 600.0, 1)
+    bsdf = et.Principled()
+    scene = et.Scene(background=1.0)
+    scene.add(et.Rectangle(4000.0, 4000.0), et.Material(bsdf=bsdf))
+    theta = np.arccos(mu)
+    position = (np.sin(theta), 0.0, mu)
+    fibre = et.Fibre(1e-5, 1e-3, transform=et.look_at(position, (0.0, 0.0, 0.0)))
+    reading = et.observe(scene, fibre, 4000, band=band, seed=7)
+    value, error = reading.radiance_W_m2_sr / 100.0, reading.radiance_error_W_m2_sr / 100.0
+    expected = _albedo(bsdf.bind(Binning(band)), mu)[0]
+    assert abs(value - expected) < 4.0 * error and error < 3e-3, (value, error, expected)
