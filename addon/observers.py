@@ -87,7 +87,7 @@ def response(settings, owner):
     """The observer's spectral response (dimensionless, 0 outside its table), or None for none."""
     if not settings.response.strip():
         return None
-    from .translate import parse_table
+    from .translate.tables import parse_table
 
     wavelengths, values = parse_table(settings.response, f"{owner}: response")
     return engine.TabulatedSpectrum(wavelengths, values)

@@ -17,7 +17,8 @@ from .. import engine
 from ..engine.spectral.colour import spectrum_to_linear_rec709
 from ..engine.run.readings import describe
 from .observers import engine_camera
-from .translate import REFERENCE_WIDTH_NM, translate
+from .translate import translate
+from .translate.units import REFERENCE_WIDTH_NM
 
 VIEWPORT_PIXELS = 320  # the viewport renders at most this many pixels across, then scales up
 PASSES = (("Radiance", "W/m^2/sr over the band"), ("RelError", "relative standard error"),

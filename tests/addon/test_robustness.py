@@ -1,5 +1,5 @@
 """One bad object, value or angle does not sink a render: it is skipped or corrected with a warning that
-names it and says why (addon/translate.py, addon/volumes.py, addon/observers.py, addon/outline.py).
+names it and says why (addon/translate/, addon/observers.py, addon/outline.py).
 
 The readings here are checked against the closed form of a fibre above a flat emitting sphere (the one
 of tests/test_cli.py's frame test): a sphere of radius r_s = 0.1 m and spectral radiance L = 1 /nm
@@ -18,6 +18,7 @@ import pytest
 
 from etendue.addon import measure as measuring
 from etendue.addon import translate as tr
+from etendue.addon.translate import units
 from etendue.addon.observers import engine_observer, observer_rotation
 from etendue.addon.outline import world_outline
 from test_translate import volume_material  # pytest puts a test's folder (no __init__.py) on sys.path
@@ -115,7 +116,7 @@ def test_a_nan_colour_channel_is_named_and_the_others_kept(blank, emission_mater
     translation = tr.translate(depsgraph())
     assert any("material 'Odd'" in w and "input 'Color'" in w and "nan" in w for w in translation.warnings)
     emitted = translation.scene.primitives[0].material.emission
-    reference = tr.spectral(1.0, np.array([0.0, 5.0, 5.0]))
+    reference = units.spectral(1.0, np.array([0.0, 5.0, 5.0]))
     wavelengths = np.linspace(400.0, 760.0, 7)
     np.testing.assert_allclose(emitted(wavelengths), reference(wavelengths), rtol=1e-12)
     assert reference(wavelengths).max() > 0
@@ -123,9 +124,9 @@ def test_a_nan_colour_channel_is_named_and_the_others_kept(blank, emission_mater
 
 def test_a_nan_voxel_is_named(blank, tmp_path):
     """A .vdb density grid with a NaN voxel: a warning names the volume, the grid and the count."""
-    from etendue.addon import volumes
+    from etendue.addon.translate import vdb as volume_files
 
-    vdb = volumes.bundled_openvdb()
+    vdb = volume_files.bundled_openvdb()
     grid = vdb.FloatGrid()
     grid.name = "density"
     grid.copyFromArray(np.ones((2, 2, 2), dtype=np.float32), ijk=(0, 0, 0))

@@ -1,4 +1,4 @@
-"""Blender scene -> engine scene translation (addon/translate.py), checked against closed forms.
+"""Blender scene -> engine scene translation (addon/translate/), checked against closed forms.
 
 Scenes are built with bpy from an empty factory scene and translated from the VIEWPORT depsgraph
 (``evaluated_depsgraph_get``) unless a test says RENDER. Engine observers are placed directly with
@@ -16,7 +16,8 @@ from scipy import integrate
 
 from etendue import engine as et
 from etendue.addon import translate as tr
-from etendue.addon import volumes
+from etendue.addon.translate import surfaces, units
+from etendue.addon.translate import vdb as volume_files
 from etendue.engine.surfaces import fresnel
 from etendue.engine.media.medium import Medium
 from etendue.engine.spectral.spectrum import Binning
@@ -153,7 +154,7 @@ def test_to_metres_scales_the_whole_affine_map():
 
     m = Matrix.LocRotScale(Vector((1.0, -2.0, 3.0)), Euler((0.3, -0.4, 1.2)), Vector((2.0, 0.5, 1.5)))
     v = np.array([0.7, -0.1, 0.25])
-    t = tr.to_metres(m, 0.01)
+    t = units.to_metres(m, 0.01)
     expected = 0.01 * (np.array(m) @ np.append(v, 1.0))[:3]
     np.testing.assert_allclose(t.point(v), expected, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(t.matrix[3], (0, 0, 0, 1))
@@ -180,7 +181,7 @@ def sphere_power():
 
 def fibre_power(translation, fibre_object, samples=100_000, seed=3):
     matrix = fibre_object.evaluated_get(depsgraph()).matrix_world
-    placed = tr.to_metres(matrix, translation.metres_per_unit)
+    placed = units.to_metres(matrix, translation.metres_per_unit)
     fibre = et.Fibre(FIBRE_R, FIBRE_THETA, sampling="targeted", transform=placed)
     return et.observe(translation.scene, fibre, samples, band=BAND, seed=seed, max_depth=1)
 
@@ -315,7 +316,7 @@ H = 2.0
 def pixel_reading(translation, samples=1000, sampling="cosine", location=(0.0, 0.0, 0.0), seed=5):
     obj = empty("Pixel", location=location, rotation=UP)
     bpy.context.view_layer.update()
-    pixel = et.Pixel(PIX, PIX, sampling=sampling, transform=tr.to_metres(obj.matrix_world, translation.metres_per_unit))
+    pixel = et.Pixel(PIX, PIX, sampling=sampling, transform=units.to_metres(obj.matrix_world, translation.metres_per_unit))
     return et.observe(translation.scene, pixel, samples, band=BAND, seed=seed, max_depth=1)
 
 
@@ -458,7 +459,7 @@ def test_area_light_on_axis_irradiance(scene, shape, normalize):
     # Seen from above (behind the light) nothing arrives: one-sided, facing -Z.
     behind = empty("Above", location=(0.0, 0.0, 2 * H / s))
     bpy.context.view_layer.update()
-    pixel = et.Pixel(PIX, PIX, sampling="targeted", transform=tr.to_metres(behind.matrix_world, s))
+    pixel = et.Pixel(PIX, PIX, sampling="targeted", transform=units.to_metres(behind.matrix_world, s))
     assert et.observe(translation.scene, pixel, 2000, band=BAND, seed=1, max_depth=1).power_W == 0.0
 
 
@@ -502,7 +503,7 @@ def test_light_colour_and_temperature(scene):
     expected = 40.0 / (4 * math.pi) * np.array([1.0, 0.5, 1.0]) * np.array(obj.data.temperature_color)
     got = rgb(light.intensity)
     np.testing.assert_allclose(got, expected, atol=0.01 * expected.max())
-    assert np.array([0.2126, 0.7152, 0.0722]) @ tr.blackbody_rgb(2800.0) == pytest.approx(1.0)
+    assert np.array([0.2126, 0.7152, 0.0722]) @ units.blackbody_rgb(2800.0) == pytest.approx(1.0)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -620,7 +621,7 @@ def test_world_background(scene):
 def convert(mat):
     """(engine Material, warnings) of a Blender material."""
     warnings = []
-    return tr.convert_material(mat, warnings.append), warnings
+    return surfaces.convert_material(mat, warnings.append), warnings
 
 
 def principled(name, **inputs):
@@ -671,14 +672,14 @@ def test_principled_glass_and_metal(scene):
     assert type(dielectric) is et.Dielectric and index_of(dielectric) == 1.5 and dielectric.alpha == 0.0
     conductor = by_name["Plate"].material.bsdf
     assert type(conductor) is et.Conductor and conductor.alpha == pytest.approx(0.09, rel=1e-6)
-    target = tr.reflectance(stored(metal, "Base Color"))  # the colour as Blender holds it (float32)
+    target = units.reflectance(stored(metal, "Base Color"))  # the colour as Blender holds it (float32)
     wavelengths = np.linspace(300.0, 900.0, 601)
     eta = (conductor.n(wavelengths) + 1j * conductor.k(wavelengths))[:, None]
     np.testing.assert_allclose(fresnel.conductor(np.ones(1), eta)[:, 0], target(wavelengths), rtol=0, atol=1e-12)
     bins = et.Band(380.0, 780.0, 40)
     np.testing.assert_allclose(normal_reflectance(conductor, Binning(bins)), target.bin_average(bins),
                                rtol=0, atol=1e-6)
-    white = et.Conductor(*tr.conductor_index((1.0, 1.0, 1.0)))
+    white = et.Conductor(*surfaces.conductor_index((1.0, 1.0, 1.0)))
     assert normal_reflectance(white, Binning(BAND)) == pytest.approx(1.0, abs=2e-9)
 
 
@@ -723,7 +724,7 @@ def _metal_plate_under_a_lamp():
     shape_object("Plate", "RECTANGLE", 0.5, (0.0, 0.0, 0.0), metal)
     shape_object("Lamp", "SPHERE", 0.125, (0.25, 0.0, 1.0), emission_material("Glow", 400.0))
     built = et.Scene()
-    conductor = et.Conductor(*tr.conductor_index(stored(metal, "Base Color")), alpha=stored(metal, "Roughness") ** 2)
+    conductor = et.Conductor(*surfaces.conductor_index(stored(metal, "Base Color")), alpha=stored(metal, "Roughness") ** 2)
     built.add_primitive(et.Primitive(et.Rectangle(1.0, 1.0), et.Material(bsdf=conductor, two_sided=True),
                                      et.translate(0.0, 0.0, 0.0)))
     built.add_primitive(et.Primitive(et.Sphere(0.125), et.Material(emission=1.0, two_sided=True),
@@ -1048,7 +1049,7 @@ def held(node, name):
 def interior_of(mat, metres_per_unit):
     """(interior medium, warnings) of a material converted at ``metres_per_unit``."""
     warnings = []
-    material = tr.convert_material(mat, warnings.append, metres_per_unit)
+    material = surfaces.convert_material(mat, warnings.append, metres_per_unit)
     assert material.is_null and material.bsdf is None and material.emission is None
     return material.interior, warnings
 
@@ -1069,7 +1070,7 @@ def test_volume_absorption_scatter_and_emission_coefficients(scene):
                                       Density=3.0)
     medium, warnings = interior_of(absorbing, S_VOL)
     assert warnings == []
-    same_spectrum(medium.absorption, tr.reflectance(1.0 - held(node, "Color")).scaled(3.0 / S_VOL))
+    same_spectrum(medium.absorption, units.reflectance(1.0 - held(node, "Color")).scaled(3.0 / S_VOL))
     assert medium.scattering.is_constant and medium.scattering.value == 0.0 and medium.emission is None
 
     scattering, node = volume_material("Scattering", "ShaderNodeVolumeScatter", Color=(0.6, 0.6, 0.6, 1.0),
@@ -1082,7 +1083,7 @@ def test_volume_absorption_scatter_and_emission_coefficients(scene):
     glowing, node = volume_material("Glowing", "ShaderNodeEmission", Color=(1.0, 0.5, 0.25, 1.0), Strength=5.0)
     medium, warnings = interior_of(glowing, S_VOL)
     assert warnings == [] and medium.emission_grid is None
-    same_spectrum(medium.emission, tr.spectral(5.0 / S_VOL, held(node, "Color")))
+    same_spectrum(medium.emission, units.spectral(5.0 / S_VOL, held(node, "Color")))
     np.testing.assert_allclose(rgb(medium.emission) * S_VOL, 5.0 * held(node, "Color"), rtol=2e-3)
 
 
@@ -1151,7 +1152,7 @@ def test_volume_coefficients_phase_functions_and_unsupported_volume_nodes(scene)
                                    "Emission Coefficients": (4.0, 4.0, 4.0), "Anisotropy": 0.2})
     node.phase = "DRAINE"
     medium, warnings = interior_of(mat, 0.5)
-    same_spectrum(medium.absorption, tr.reflectance((1 / 3, 2 / 3, 1.0)).scaled(3.0 / 0.5))
+    same_spectrum(medium.absorption, units.reflectance((1 / 3, 2 / 3, 1.0)).scaled(3.0 / 0.5))
     assert medium.scattering.value == 1.0 and medium.emission.value == pytest.approx(8.0 / 400.0)
     assert medium.g == pytest.approx(0.2, rel=1e-7)
     assert len(warnings) == 1 and "Draine phase function traced as Henyey-Greenstein of anisotropy 0.2" in warnings[0]
@@ -1270,7 +1271,7 @@ def test_absorbing_box_reading_equals_the_engine_scene_and_beer_lambert(scene):
 
 def write_vdb(path, grids, voxel_size=0.25, offset=(0.5, 0.0, -1.0)):
     """Write float grids {name: (values (nx, ny, nz), lowest index ijk)} with one linear transform."""
-    vdb = volumes.bundled_openvdb()
+    vdb = volume_files.bundled_openvdb()
     written = []
     for name, (values, lowest) in grids.items():
         grid = vdb.FloatGrid()
@@ -1306,7 +1307,7 @@ FLAME_LOW = (-1, 2, 0)
 
 def test_openvdb_is_importable_after_exposing_bundled_modules():
     """Both bpy wheels ship openvdb in bpy/<X.Y>/python/.../site-packages; importable once exposed."""
-    vdb = volumes.bundled_openvdb()
+    vdb = volume_files.bundled_openvdb()
     assert vdb is not None and vdb.LIBRARY_VERSION >= (12, 0, 0)
 
 
@@ -1427,6 +1428,6 @@ def test_volume_objects_that_cannot_be_traced_are_skipped_with_a_warning(scene, 
     assert one("volume 'Missing'", "grid 'smoke' cannot be read (no such grid")
     assert sum("reads no grid" in w for w in warnings) == 3  # Rotated and Missing are left with none either
     assert one("volume 'Generated'", "generated volumes", "not supported")
-    monkeypatch.setattr(volumes, "bundled_openvdb", lambda: None)
+    monkeypatch.setattr(volume_files, "bundled_openvdb", lambda: None)
     warnings = tr.translate(depsgraph()).warnings
     assert sum("openvdb module bundled with Blender cannot be imported" in w for w in warnings) == 3

@@ -1,4 +1,5 @@
-"""Grids of file-backed Blender Volume objects (OpenVDB) as engine voxel grids in world metres.
+"""File-backed Blender Volume objects (OpenVDB): their grids as engine voxel grids in world metres, and
+the box primitive holding the medium their material makes of them (:func:`convert_volume_object`).
 
 The float grids are read from the object's .vdb file with the ``openvdb`` module bundled with Blender
 (``bpy.utils.expose_bundled_modules()`` puts it on ``sys.path`` under bpy-as-module, where it is not
@@ -19,12 +20,34 @@ warning naming the grid.
 Not read: generated volumes (Mesh to Volume, geometry nodes: no file), the modifiers of a file-backed
 volume (its file's grids are traced, with a warning), vector grids, grids of more than
 :data:`MAX_VOXELS` cells in their active box, and ``render.clipping`` (voxels below it still count).
+
+The medium of a Volume object fills an index-matched box, the union of the voxel boxes of the grids the
+material reads (Cycles bounds a volume object by them and renders nothing if the shader reads no grid:
+skipped with a warning); the material's Surface, if any, applies to the box (Cycles shades its generated
+bounding mesh). Grids are read by geometry Attribute nodes (Fac) driving Density, Strength, Emission
+Strength or Blackbody Intensity, and by the Principled Volume's Density Attribute (when Density > 0) and
+Temperature Attribute (when Blackbody Intensity > 0); a missing grid reads 0 (a missing Density Attribute
+grid: 1), as in Cycles. The engine's absorption and scattering are homogeneous: a grid-driven density is
+traced at its mean over the grid's active box (warning). Emission driven by a grid is exact per voxel (the
+medium's ``emission_grid``); a Temperature Attribute T(x) keeps each voxel's radiance I(T(x)) (the (1 - b)
+term, 1e-6 sigma_SB / pi ~ 1.8e-14 W/m^2/sr, dropped) with the colour of the radiance-weighted mean
+temperature (warning). One emission field per medium (the first; warning). Coefficients of object-space
+volumes (``render.space`` OBJECT, the default) are divided by |L (1, 1, 1) / sqrt 3|, L the object's
+linear transform (Cycles' object_volume_density). Uniform emission fills the box of the voxels; Cycles'
+fills its bounding mesh, thicker by ~1 voxel (5.3) or ~7 (4.5) in a test.
 """
 
 import bpy
 import numpy as np
 
-from ..engine.media.voxels import VoxelGrid
+from ...engine import Primitive, TriangleMesh
+from ...engine import translate as translate_to
+from ...engine.media.voxels import VoxelGrid
+from .meshes import slot_material
+from .nodes import Notes, linked_to_output
+from .surfaces import surface_around
+from .units import to_metres
+from .volumes import convert_volume, engine_medium
 
 MAX_VOXELS = 1 << 25
 """Largest dense grid read (cells of the active-voxel box): 32 Mi cells, 256 MiB as float64."""
@@ -165,3 +188,34 @@ class FileGrids:
             return None
         grids = list(self.used.values())
         return (np.min([g.lower for g in grids], axis=0), np.max([g.upper for g in grids], axis=0))
+
+
+def convert_volume_object(obj, matrix_world, metres_per_unit, name, warn):
+    """The box primitive holding the medium of a file-backed Volume object instance, or None.
+
+    The medium is its material's Volume output reading the object's grids (:class:`FileGrids`), its
+    coefficients per BU times Cycles' object-space density factor, divided by ``metres_per_unit``. The
+    box is the union of the voxel boxes of the grids it reads: Cycles bounds a volume object by the
+    grids its shader reads, and renders nothing when it reads none. The material's Surface applies to
+    the box as to a mesh (Cycles shades its generated bounding mesh with it).
+    """
+    owner = f"volume '{name}'"
+    material = slot_material(obj, 0)
+    node = None if material is None else linked_to_output(material, "ShaderNodeOutputMaterial", "Volume")
+    if node is None:
+        warn(f"{owner}: no material with a Volume shader: skipped")
+        return None
+    fields = FileGrids.of(obj, to_metres(matrix_world, metres_per_unit), owner, warn)
+    if fields is None:
+        return None
+    notes = Notes(f"material '{material.name}' of {owner}", warn)
+    volume = convert_volume(node, notes, fields)
+    box = fields.box()
+    if box is None:
+        notes("its volume shader reads no grid of the volume (Cycles then renders nothing): skipped")
+        notes.flush()
+        return None
+    medium = engine_medium(volume, density_scale(obj.data, matrix_world) / metres_per_unit, notes)
+    lower, upper = box
+    return Primitive(TriangleMesh.box(upper - lower), surface_around(material, medium, notes),
+                     translate_to(*(0.5 * (lower + upper))), None, name)

@@ -1,0 +1,333 @@
+"""Surface shaders -> engine materials: the shader linked to a material's Surface, and the world's background.
+
+Materials (the Cycles output of the node tree; the shader linked to Surface)
+    A shader is what Cycles makes of it, a sum of weighted closures: BSDFs f = sum w_j f_j (an engine
+    ``Mix`` of constant weights; zero weights are dropped and a single BSDF of weight 1 is used as it
+    is) and an emission summed in RGB (colour x strength x weight) before it becomes a two-sided
+    emitted spectrum. Roughness r is the GGX width alpha = r^2 (r clipped to [0, 1]; 0: smooth). Every
+    microfacet distribution (GGX, Multiscatter GGX, Beckmann, Ashikhmin-Shirley) is traced as
+    single-scattering GGX, whose rough lobes lose the energy of multiple scattering between microfacets.
+
+    * Emission: radiance colour x strength.
+    * Principled BSDF, with alpha a, metallic m and transmission t (Transmission Weight), each clipped
+      to [0, 1]: f = a [m Metal + (1 - m) (t Glass + (1 - t) Diffuse)] + (1 - a) Transparent(1), as
+      Cycles layers them; Emission Color x Emission Strength x a is emitted.
+      Metal: a ``Conductor`` of normal-incidence reflectance = the base colour's reflectance spectrum
+      (:func:`conductor_index`) and width alpha. Glass: ``Dielectric(IOR, alpha)``; Cycles tints its
+      transmission by sqrt(base colour), the engine's dielectric has no tint: a non-white base colour
+      gives a warning. Diffuse: Lambertian of the base colour (clipped to [0, 1]). Cycles also puts a
+      dielectric specular layer over the diffuse base (normal reflectance ((IOR - 1)/(IOR + 1))^2 x
+      2 Specular IOR Level: 4 % at the defaults, rising to 1 at grazing): it is NOT traced, for any
+      setting, without a warning (every default material has it). Warned (one line per node listing
+      them) when not at their defaults, and ignored: Diffuse Roughness, Subsurface Weight, Specular IOR
+      Level, Specular Tint (the metal's F82 tint and the glass's reflection tint), Anisotropic,
+      Transmission Dispersion Scale, Coat Weight, Sheen Weight, Thin Film Thickness and Thin Wall.
+    * Metal colour fit (:func:`conductor_index`): Gulbrandsen's (2014) n and k, wavelength by
+      wavelength, from F0 and the edge tint F82 = Schlick's reflectance at cos = 1/7, as Cycles maps its
+      own F82 metal to n and k for thin films. Cycles' Principled metal is Schlick's F0 + (1 - F0)
+      (1 - cos)^5 with the default white Specular Tint (its F82 tint model then has no correction term);
+      the fitted conductor has the same normal reflectance, a cosine-weighted hemispherical albedo
+      within 0.03 of Schlick's for every F0 and, for F0 > 0.5, reflectances within 0.17 of it at every
+      angle. Rejected: the edge tint g = F0 (albedo up to 0.034 off, 0.24 at some angle for F0 > 0.5),
+      and k = 0 with n = (1 + sqrt F0)/(1 - sqrt F0), a dielectric whose Brewster dip puts bright
+      metals up to 0.5 below Schlick near grazing incidence. The engine's conductor averages the
+      reflectance over each bin (Gauss-Legendre, at least 16 points per bin), not n and k, so a bin's
+      normal reflectance is the bin average of the colour's spectrum (the fit is exact point by point; the
+      average within 1e-6 in 10 nm bins).
+    * Diffuse BSDF: Lambertian (a roughness > 0, Oren-Nayar in Cycles, is ignored with a warning).
+    * Glossy BSDF: Cycles' Glossy has no Fresnel term (it reflects the colour at every angle). Roughness
+      0: ``Mirror`` of the colour, as Cycles does. Roughness > 0: the engine has no GGX lobe without
+      Fresnel, so a GGX conductor fitted to the colour (:func:`conductor_index`): the same normal
+      reflectance, brighter towards grazing incidence (albedo up to 0.07 above the colour's), no
+      warning. Anisotropy is ignored (warning).
+    * Glass BSDF: ``Dielectric(IOR, alpha)``; a non-white colour is ignored with a warning.
+      Refraction BSDF: the same dielectric, with a warning: its Fresnel reflection is traced too (Cycles'
+      Refraction BSDF only refracts).
+    * Transparent BSDF: ``Transparent(colour)``; Translucent BSDF: ``ThinLambertian(0, colour)``.
+    * Mix Shader (Fac clipped to [0, 1]: weights 1 - Fac and Fac) and Add Shader (1 and 1) of any of
+      these, recursively, emission included; an unlinked shader input adds nothing.
+    * Any other shader node: Lambertian grey 0.8 with a warning naming it; nothing linked to Surface:
+      black. No material: Lambertian 0.8 (Blender's default surface); a 4.x material not using nodes:
+      Lambertian of its diffuse colour.
+    * Nodes linked into inputs (textures, Fresnel, Layer Weight, normal maps ...) are not evaluated:
+      the inputs keep their unlinked default values, with one warning per material and linked node,
+      listing the inputs it feeds. Warnings are per material: objects sharing one add none.
+    * ``Material.etendue.surface`` other than NODES replaces the BSDF (the nodes still give the
+      emission): LIBRARY_METAL ``Conductor(*optical_data.metal(name), alpha)``; LIBRARY_GLASS a
+      ``Dielectric`` of the glass's Sellmeier index (dispersive: paths that meet it are traced at one
+      wavelength, see the engine's integrator); TABULATED a ``Conductor`` of the 'nm:n:k, ...' table
+      ``index_table`` (wavelengths beyond the table raise). ``roughness`` r gives alpha = r^2.
+    * ``Material.etendue.emission_spectrum`` other than NODES replaces the emitted spectrum (FLAT,
+      BLACKBODY temperature x scale, TABULATED 'nm:value, ...'), keeping the BSDF.
+
+World
+    A Background node linked to the world output gives the uniform background colour x strength.
+"""
+
+import math
+from dataclasses import dataclass, field
+from functools import partial
+
+import numpy as np
+
+from ...engine import (BlackbodySpectrum, Conductor, ConstantSpectrum, Dielectric, Lambertian, Material, Mirror, Mix,
+                       TabulatedSpectrum, ThinLambertian, Transparent)
+from ...engine.spectral import optical_data
+from ...engine.spectral.optical_data import BoundedTable, fitted_conductor
+from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, add, etendue_settings, follow, format_value, linked_to_output,
+                    mix, nodes_in_use)
+from .tables import parse_rows, parse_table
+from .units import emitted, reflectance
+from .volumes import convert_volume, engine_medium
+
+
+def roughness_alpha(roughness):
+    """GGX width alpha = r^2 of a Blender roughness r (clipped to [0, 1] as Cycles does; 0 is smooth)."""
+    return float(np.clip(roughness, 0.0, 1.0)) ** 2
+
+
+def conductor_index(rgb):
+    """(n, k) spectral functions of a conductor whose normal-incidence reflectance is ``reflectance(rgb)``
+    (:func:`~etendue.engine.spectral.optical_data.fitted_conductor`)."""
+    return fitted_conductor(reflectance(rgb))
+
+
+@dataclass
+class _Surface:
+    """A shader as Cycles sums its closures: emitted RGB radiance and (weight, BSDF) terms, weights > 0."""
+
+    emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    terms: tuple = ()
+
+    @classmethod
+    def of(cls, *weighted):
+        """The terms of (weight, make) pairs whose weight is > 0, ``make()`` building the BSDF."""
+        return cls(terms=tuple((w, make()) for w, make in weighted if w > 0))
+
+    def scaled(self, weight):
+        return _Surface(self.emission * weight, tuple((w * weight, b) for w, b in self.terms if w * weight > 0))
+
+    def __add__(self, other):
+        return _Surface(self.emission + other.emission, self.terms + other.terms)
+
+    def bsdf(self):
+        """None (black), the BSDF itself when there is one of weight 1, else their :class:`Mix`."""
+        if not self.terms:
+            return None
+        if len(self.terms) == 1 and self.terms[0][0] == 1.0:
+            return self.terms[0][1]
+        return Mix([b for _, b in self.terms], [w for w, _ in self.terms])
+
+
+def _one(bsdf):
+    return _Surface(terms=((1.0, bsdf),))
+
+
+def _shader(socket, inputs):
+    """The :class:`_Surface` of the shader linked to ``socket`` of ``inputs``' node (empty if none is)."""
+    node = follow(socket)
+    return _Surface() if node is None else _convert_shader(node, inputs.notes)
+
+
+def _convert_shader(node, notes):
+    convert = _SHADERS.get(node.bl_idname)
+    if convert is None:
+        notes(f"shader node '{node.name}' ({node.bl_idname}) is not supported: traced as Lambertian grey "
+              f"{DEFAULT_GREY}")
+        return _one(Lambertian(DEFAULT_GREY))
+    return convert(Inputs(node, notes))
+
+
+def _emission(inputs):
+    return _Surface(np.asarray(inputs.colour("Color", WHITE)) * inputs.strength("Strength"))
+
+
+def _diffuse(inputs):
+    inputs.ignored(("Roughness", 0.0))
+    return _one(Lambertian(reflectance(inputs.colour("Color"))))
+
+
+def _glossy(inputs):
+    inputs.ignored(("Anisotropy", 0.0))
+    colour, alpha = inputs.colour("Color"), roughness_alpha(inputs.value("Roughness", 0.5))
+    return _one(Conductor(*conductor_index(colour), alpha=alpha) if alpha > 0 else Mirror(reflectance(colour)))
+
+
+def _dielectric(inputs):
+    """Dielectric of the node's IOR (at least 1e-5, as in Cycles) and roughness."""
+    return Dielectric(max(inputs.value("IOR", 1.5), 1e-5), alpha=roughness_alpha(inputs.value("Roughness")))
+
+
+def _untinted(inputs, name):
+    colour = inputs.colour(name, WHITE)
+    if not np.allclose(colour, WHITE, atol=1e-6):
+        inputs.note(f"{name} {format_value(colour)} does not tint the glass (the engine's dielectric has no tint): "
+                    "traced as clear")
+
+
+def _glass(inputs):
+    inputs.ignored(("Anisotropy", 0.0), ("Thin Film Thickness", 0.0))
+    _untinted(inputs, "Color")
+    return _one(_dielectric(inputs))
+
+
+def _refraction(inputs):
+    inputs.note("traced as a dielectric interface with its Fresnel reflection (Blender's Refraction BSDF "
+                "has none)")
+    _untinted(inputs, "Color")
+    return _one(_dielectric(inputs))
+
+
+def _transparent(inputs):
+    return _one(Transparent(reflectance(inputs.colour("Color", WHITE))))
+
+
+def _translucent(inputs):
+    return _one(ThinLambertian(0.0, reflectance(inputs.colour("Color"))))
+
+
+# Principled inputs the tracer ignores, with their defaults (a warning lists those set otherwise).
+_PRINCIPLED_IGNORED = (("Diffuse Roughness", 0.0), ("Subsurface Weight", 0.0), ("Specular IOR Level", 0.5),
+                       ("Specular Tint", WHITE), ("Anisotropic", 0.0), ("Transmission Dispersion Scale", 0.0),
+                       ("Coat Weight", 0.0), ("Sheen Weight", 0.0), ("Thin Film Thickness", 0.0),
+                       ("Thin Wall", 0.0))
+
+
+def _principled(inputs):
+    """a [m Metal + (1 - m) (t Glass + (1 - t) Diffuse)] + (1 - a) Transparent(1), emission x a."""
+    inputs.ignored(*_PRINCIPLED_IGNORED)
+    base, alpha = inputs.colour("Base Color"), roughness_alpha(inputs.value("Roughness", 0.5))
+    a, m, t = (float(np.clip(inputs.value(name, default), 0.0, 1.0))
+               for name, default in (("Alpha", 1.0), ("Metallic", 0.0), ("Transmission Weight", 0.0)))
+    glass = a * (1.0 - m) * t
+    if glass > 0:
+        _untinted(inputs, "Base Color")
+    surface = _Surface.of((a * m, lambda: Conductor(*conductor_index(base), alpha=alpha)),
+                          (glass, lambda: _dielectric(inputs)),
+                          (a * (1.0 - m) * (1.0 - t), lambda: Lambertian(reflectance(base))),
+                          (1.0 - a, lambda: Transparent(1.0)))
+    emission = inputs.colour("Emission Color", WHITE)
+    surface.emission = a * np.asarray(emission) * inputs.strength("Emission Strength", 0.0)
+    return surface
+
+
+_SHADERS = {
+    "ShaderNodeEmission": _emission,
+    "ShaderNodeBsdfPrincipled": _principled,
+    "ShaderNodeBsdfDiffuse": _diffuse,
+    "ShaderNodeBsdfGlossy": _glossy,
+    "ShaderNodeBsdfAnisotropic": _glossy,
+    "ShaderNodeBsdfGlass": _glass,
+    "ShaderNodeBsdfRefraction": _refraction,
+    "ShaderNodeBsdfTransparent": _transparent,
+    "ShaderNodeBsdfTranslucent": _translucent,
+    "ShaderNodeMixShader": partial(mix, branch=_shader),
+    "ShaderNodeAddShader": partial(add, branch=_shader),
+}
+
+
+def _override_emission(settings, owner):
+    """The emission spectrum set by ``Material.etendue`` (None for NODES)."""
+    mode = getattr(settings, "emission_spectrum", "NODES")
+    if mode == "NODES":
+        return None
+
+    def number(name, positive=False):
+        value = float(getattr(settings, name))
+        if not math.isfinite(value) or value < 0 or (positive and value == 0):
+            raise ValueError(f"{owner}: emission {name} must be finite and {'> 0' if positive else '>= 0'}, "
+                             f"got {value!r}")
+        return value
+
+    if mode == "FLAT":
+        return ConstantSpectrum(number("radiance"))
+    if mode == "BLACKBODY":
+        return BlackbodySpectrum(number("temperature", positive=True), number("scale"))
+    if mode == "TABULATED":
+        wavelengths, values = parse_table(settings.table, owner)
+        return TabulatedSpectrum(wavelengths, values, outside="zero")
+    raise ValueError(f"{owner}: unknown emission spectrum mode {mode!r}")
+
+
+def _override_surface(settings, notes):
+    """The BSDF set by ``Material.etendue.surface`` (None for NODES)."""
+    mode = getattr(settings, "surface", "NODES")
+    if mode == "NODES":
+        return None
+    alpha = roughness_alpha(settings.roughness)
+    if mode == "LIBRARY_METAL":
+        return Conductor(*optical_data.metal(settings.library_metal), alpha=alpha)
+    if mode == "LIBRARY_GLASS":
+        return Dielectric(optical_data.glass(settings.library_glass), alpha=alpha)
+    return _tabulated_conductor(settings.index_table, alpha, notes.owner)
+
+
+def _tabulated_conductor(text, alpha, owner):
+    """Conductor of an 'nm:n:k' table, refusing wavelengths outside it."""
+    source = f"{owner}: n, k table"
+    wavelengths, (n, k) = parse_rows(text, ("n", "k"), source)
+    if np.any(n <= 0):
+        raise ValueError(f"{source}: n must be > 0")
+    return Conductor(BoundedTable(wavelengths, n, source), BoundedTable(wavelengths, k, source), alpha=alpha)
+
+
+def _node_surface(material, node, notes, volume):
+    """The :class:`_Surface` of the shader ``node`` linked to a material's Surface (its diffuse colour if
+    it does not use nodes); none linked is black, or a transparent boundary if ``volume`` is linked."""
+    if not nodes_in_use(material):
+        return _one(Lambertian(reflectance(material.diffuse_color)))
+    if node is None:
+        if not volume:
+            notes("nothing is linked to the material output's Surface: black")
+        return _Surface()
+    return _convert_shader(node, notes)
+
+
+def convert_material(material, warn, metres_per_unit=1.0):
+    """Engine :class:`Material` of a Blender material (None: Blender's default grey).
+
+    Its Volume output becomes the ``interior`` medium (coefficients per BU / ``metres_per_unit``): with
+    nothing on Surface an index-matched boundary, inside a BSDF otherwise; a linked Surface without a
+    BSDF is opaque (black or emitting) and its volume is not traced.
+    """
+    if material is None:
+        return Material(bsdf=Lambertian(DEFAULT_GREY))
+    notes = Notes(f"material '{material.name}'", warn)
+    node = linked_to_output(material, "ShaderNodeOutputMaterial", "Volume")
+    interior = None if node is None else engine_medium(convert_volume(node, notes), 1.0 / metres_per_unit, notes)
+    return surface_around(material, interior, notes)
+
+
+def surface_around(material, interior, notes):
+    """The engine :class:`Material` of a material's Surface (and Étendue overrides) bounding ``interior``
+    (a Medium or None; dropped, with a note, inside an opaque surface); flushes ``notes``."""
+    settings = etendue_settings(material)
+    emission = _override_emission(settings, notes.owner)
+    bsdf = _override_surface(settings, notes)
+    surface_node = linked_to_output(material, "ShaderNodeOutputMaterial", "Surface")
+    surface = _node_surface(material, surface_node, notes, interior is not None)
+    emission = emitted(surface.emission) if emission is None else emission
+    bsdf = surface.bsdf() if bsdf is None else bsdf
+    if interior is not None and bsdf is None and (surface_node is not None or emission is not None):
+        notes("its surface has no BSDF (opaque, as in Cycles): the volume inside is not traced")
+        interior = None
+    notes.flush()
+    return Material(emission=emission, bsdf=bsdf, two_sided=True, interior=interior)
+
+
+def convert_world(world, warn):
+    """Uniform background spectral radiance of a world (None if it has none or it is black)."""
+    if world is None:
+        return None
+    notes = Notes(f"world '{world.name}'", warn)
+    if not nodes_in_use(world):
+        return emitted(np.array(tuple(world.color)[:3]))
+    node = linked_to_output(world, "ShaderNodeOutputWorld", "Surface")
+    if node is None:
+        return None
+    if node.bl_idname != "ShaderNodeBackground":
+        notes(f"node '{node.name}' ({node.bl_idname}) is not a Background: no background")
+        return None
+    inputs = Inputs(node, notes)
+    notes.flush()
+    return emitted(np.asarray(inputs.colour("Color", (0.05, 0.05, 0.05))) * inputs.strength("Strength"))
