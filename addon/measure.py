@@ -27,7 +27,8 @@ import numpy as np
 
 from .. import engine
 from ..engine.report import plots
-from .observers import band, engine_observer, response
+from .settings import session as engine_session
+from .observers import engine_observer, response
 from .translate import translate
 
 
@@ -104,11 +105,9 @@ def prepare(depsgraph, names=None):
         observer_settings = obj.original.etendue.observer
         try:
             observer = engine_observer(observer_settings, matrix, translation.metres_per_unit)
-            session = engine.Session(translation.scene, observer, band=band(observer_settings),
-                                     seed=settings.seed, max_depth=settings.max_depth,
-                                     photons=observer_settings.photons, threads=settings.threads,
-                                     batch=settings.batch or None, response=response(observer_settings, name),
-                                     quasi_random=observer_settings.quasi_random and not observer_settings.target_error)
+            session = engine_session(translation.scene, observer, settings, observer_settings,
+                                     photons=observer_settings.photons,
+                                     response=response(observer_settings, name))
         except ValueError as error:
             failed.append(Measurement(name, error=f"{name}: {error}", warnings=list(translation.warnings)))
             continue

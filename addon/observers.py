@@ -15,6 +15,7 @@ for a parent scaled (1, 1, 0.2) and a child turned 45 degrees about X).
 import numpy as np
 
 from .. import engine
+from .settings import frame_to_metres
 
 _SAMPLING = {"CONE": "cone", "COSINE": "cosine", "UNIFORM": "uniform", "TARGETED": "targeted"}
 
@@ -42,11 +43,9 @@ def observer_rotation(matrix_world):
 
 def observer_transform(matrix_world, metres_per_unit):
     """Orientation (:func:`observer_rotation`) and location (m) of a Blender ``matrix_world``, as a
-    rigid engine Transform."""
-    m = np.eye(4)
-    m[:3, :3] = observer_rotation(matrix_world)
-    m[:3, 3] = np.array(matrix_world, dtype=np.float64).reshape(4, 4)[:3, 3] * metres_per_unit
-    return engine.Transform(m)
+    rigid engine Transform (:func:`~etendue.addon.settings.frame_to_metres`)."""
+    location = np.array(matrix_world, dtype=np.float64).reshape(4, 4)[:3, 3]
+    return frame_to_metres(observer_rotation(matrix_world), location, metres_per_unit)
 
 
 def float32_bound(value, bound):
@@ -91,11 +90,6 @@ def response(settings, owner):
 
     wavelengths, values = parse_table(settings.response, f"{owner}: response")
     return engine.TabulatedSpectrum(wavelengths, values)
-
-
-def band(settings):
-    """The observation band of ``settings`` (ValueError for an empty band)."""
-    return engine.Band(settings.band_min, settings.band_max, settings.bins)
 
 
 def engine_camera(camera_object, matrix_world, metres_per_unit, resolution, warnings):

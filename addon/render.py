@@ -16,6 +16,7 @@ import numpy as np
 from .. import engine
 from ..engine.spectral.colour import spectrum_to_linear_rec709
 from ..engine.run.readings import describe
+from . import settings as run_settings
 from .observers import engine_camera
 from .translate import translate
 from .translate.units import REFERENCE_WIDTH_NM
@@ -64,15 +65,12 @@ def render_camera(depsgraph, progress=None, cancel=None, samples=None, passes=1,
     warnings = list(translation.warnings)
     camera = engine_camera(translation.camera, translation.camera.matrix_world.copy(),
                            translation.metres_per_unit, resolution(scene.render), warnings)
-    band = engine.Band(settings.band_min, settings.band_max, settings.bins)
-    session = engine.Session(translation.scene, camera, band=band, seed=settings.seed,
-                             max_depth=settings.max_depth, threads=settings.threads, batch=settings.batch or None,
-                             quasi_random=settings.quasi_random and not settings.target_error)
+    session = run_settings.session(translation.scene, camera, settings)
     spp = settings.samples if samples is None else samples
     reading = session.run(spp, progress=progress, cancel=cancel, passes=min(spp, passes),
                           target_rel_error=settings.target_error or None, time_limit=settings.time_limit or None,
                           client=client)
-    return reading, band, warnings
+    return reading, session.band, warnings
 
 
 class EtendueRenderEngine(bpy.types.RenderEngine):
@@ -114,9 +112,8 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
             settings = depsgraph.scene.etendue
             try:
                 camera = view_camera(view.view_matrix, view.window_matrix, size, self._translation.metres_per_unit)
-                self._viewport.restart(self._translation.scene, camera,
-                                       engine.Band(settings.band_min, settings.band_max, settings.bins),
-                                       settings.samples, settings.seed, settings.max_depth, settings.threads)
+                self._viewport.restart(run_settings.session(self._translation.scene, camera, settings),
+                                       settings.samples)
             except ValueError as error:
                 self.report({"ERROR"}, f"Étendue: {error}")
                 return
@@ -150,8 +147,7 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
 
     def _render(self, depsgraph):
         nx, ny = resolution(depsgraph.scene.render)
-        band = engine.Band(depsgraph.scene.etendue.band_min, depsgraph.scene.etendue.band_max,
-                           depsgraph.scene.etendue.bins)
+        band = run_settings.band(depsgraph.scene.etendue)
         cancel = engine.CancelToken()
         result = self.begin_result(0, 0, nx, ny)
 

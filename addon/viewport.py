@@ -14,6 +14,7 @@ import numpy as np
 
 from .. import engine
 from .render import images
+from .settings import frame_to_metres
 
 
 def view_camera(view_matrix, window_matrix, size, metres_per_unit):
@@ -27,8 +28,8 @@ def view_camera(view_matrix, window_matrix, size, metres_per_unit):
         raise ValueError("orthographic viewports are not supported: switch the view to perspective")
     fov_y = 2.0 * np.arctan(1.0 / window[1, 1])
     camera_to_world = np.linalg.inv(np.array(view_matrix, dtype=np.float64))
-    camera_to_world[:3, 3] *= metres_per_unit
-    return engine.PinholeCamera(size, fov_y, transform=engine.Transform(camera_to_world), sensor_fit="vertical")
+    transform = frame_to_metres(camera_to_world[:3, :3], camera_to_world[:3, 3], metres_per_unit)
+    return engine.PinholeCamera(size, fov_y, transform=transform, sensor_fit="vertical")
 
 
 class ProgressiveRender:
@@ -42,11 +43,12 @@ class ProgressiveRender:
         self._on_update = on_update
         self.status = ""
 
-    def restart(self, scene, camera, band, samples, seed=0, max_depth=1000, threads=2):
-        """Cancel any running render and start rendering ``scene`` through ``camera``."""
+    def restart(self, session, samples):
+        """Cancel any running render and start ``session`` (an engine Session of a camera, built by
+        :func:`etendue.addon.settings.session`) for ``samples`` samples per pixel."""
         self.stop()
         cancel = engine.CancelToken()
-        session = engine.Session(scene, camera, band=band, seed=seed, max_depth=max_depth, threads=threads)
+        band = session.band
 
         def progress(p):
             if p.pass_complete and not cancel.cancelled:

@@ -2,12 +2,12 @@
 
 :func:`translate` reads an evaluated depsgraph (RENDER inside a render engine, or VIEWPORT from
 ``context.evaluated_depsgraph_get()``) and returns a :class:`Translation`: the engine
-:class:`~etendue.engine.Scene` in metres, the observer objects, the scene camera and one-line warnings
-about everything that had to be approximated.
+:class:`~etendue.engine.Scene` in metres (:mod:`etendue.addon.settings`), the observer objects, the
+scene camera and one-line warnings about everything that had to be approximated.
 
 The translators, one module per kind of Blender data (each documents what it reads and how):
 
-* :mod:`.units`: Blender units -> metres, band-less Blender quantities (W, colours) -> spectra;
+* :mod:`.units`: band-less Blender quantities (W, colours) -> spectra;
 * :mod:`.meshes`: mesh-like objects and their instances, and which instances are traced;
 * :mod:`.lights`: Blender lights, one converter per light type;
 * :mod:`.surfaces`: a material's Surface shader (and Étendue's overrides), the world's background;
@@ -26,11 +26,12 @@ Bad values (one object or value never sinks the render; each is warned, naming t
 from dataclasses import dataclass, field
 
 from ...engine import Scene
+from .. import settings as run_settings
+from ..settings import to_metres
 from .lights import convert_light
 from .meshes import MESH_TYPES, hidden_in_render, instance_primitives, placeable, render_collections
 from .nodes import etendue_settings
 from .surfaces import convert_material, convert_world
-from .units import to_metres
 from .vdb import convert_volume_object
 from .volumes import convert_world_medium
 
@@ -118,7 +119,7 @@ def translate(depsgraph, warnings=None):
     warn = _Warnings(warnings)
     scene_eval = depsgraph.scene_eval
     original_scene = depsgraph.scene
-    metres_per_unit = float(scene_eval.unit_settings.scale_length) or 1.0
+    metres_per_unit = run_settings.metres_per_unit(scene_eval)
     camera = original_scene.camera
     camera = camera.evaluated_get(depsgraph) if camera is not None else None
     viewport = depsgraph.mode != "RENDER"

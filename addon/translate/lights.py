@@ -31,7 +31,8 @@ import numpy as np
 
 from ...engine import Disk, DistantLight, Material, PointLight, Primitive, Rectangle, Sphere, SpotProfile, Transform
 from ...engine import translate as translate_to
-from .units import blackbody_rgb, spectral, to_metres
+from ..settings import to_metres
+from .units import blackbody_rgb, spectral
 
 # Rotation by pi about local X: the engine's planar shapes face +Z, Blender area lights emit along -Z.
 _FLIP_Z = Transform(np.diag([1.0, -1.0, -1.0, 1.0]))

@@ -15,8 +15,8 @@ import numpy as np
 
 from ...engine import DegenerateMeshError, Disk, Primitive, Rectangle, Sphere, Transform, TriangleMesh
 from ...engine import translate as translate_to
+from ..settings import to_metres
 from .nodes import etendue_settings
-from .units import to_metres
 
 MESH_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 

@@ -1,10 +1,6 @@
-"""Blender units and band-less Blender quantities -> engine metres and spectra.
+"""Band-less Blender quantities (watts, W/m^2, colours) -> engine spectra.
 
-Units
-    Lengths are Blender units (BU) times ``unit_settings.scale_length`` (metres per BU; a stored 0 is
-    read as 1). Cycles ignores ``scale_length``; Étendue does not, so with scale_length != 1 its
-    irradiances differ from Cycles' by 1 / scale_length^2. Geometry keeps its local BU coordinates and
-    is placed by ``s M`` (:func:`to_metres`): world metres = s (M @ v_local).
+Lengths go to metres in :mod:`etendue.addon.settings` (:func:`~etendue.addon.settings.to_metres`).
 
 Band-less Blender quantities
     Blender's watts, W/m^2 and colours carry no wavelength information. A quantity Q (W, W/sr, W/m^2,
@@ -18,12 +14,11 @@ Band-less Blender quantities
     380-780 nm collects more than Q.
 """
 
-import math
 from functools import lru_cache
 
 import numpy as np
 
-from ...engine import Band, BlackbodySpectrum, Transform
+from ...engine import Band, BlackbodySpectrum
 from ...engine.spectral.colour import rgb_to_spectrum, spectrum_to_linear_rec709
 
 REFERENCE_BAND_NM = (380.0, 780.0)
@@ -32,22 +27,6 @@ REFERENCE_WIDTH_NM = REFERENCE_BAND_NM[1] - REFERENCE_BAND_NM[0]
 """400 nm: a Blender quantity Q becomes Q / 400 per nm."""
 
 _REC709_LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
-
-
-def to_metres(matrix_world, metres_per_unit):
-    """Engine :class:`Transform` of a Blender 4x4 world matrix (BU), mapping local BU to world metres.
-
-    world_m = s (M @ v_local_BU) with s = ``metres_per_unit``: both the linear part (rotation and
-    object scale) and the translation are multiplied by s. Geometry given in local BU (mesh vertices,
-    shape sizes) is thus placed and sized in metres; observers keep only the rotation and the
-    (metre) translation of it, lights their origin and axes.
-    """
-    m = np.array(matrix_world, dtype=np.float64).reshape(4, 4)
-    s = float(metres_per_unit)
-    if not (math.isfinite(s) and s > 0):
-        raise ValueError(f"metres_per_unit must be finite and > 0, got {metres_per_unit!r}")
-    m[:3, :] *= s
-    return Transform(m)
 
 
 def spectral(quantity, rgb):

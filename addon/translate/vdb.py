@@ -43,10 +43,10 @@ import numpy as np
 from ...engine import Primitive, TriangleMesh
 from ...engine import translate as translate_to
 from ...engine.media.voxels import VoxelGrid
+from ..settings import to_metres
 from .meshes import slot_material
 from .nodes import Notes, linked_to_output
 from .surfaces import surface_around
-from .units import to_metres
 from .volumes import convert_volume, engine_medium
 
 MAX_VOXELS = 1 << 25

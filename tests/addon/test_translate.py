@@ -16,6 +16,7 @@ from scipy import integrate
 
 from etendue import engine as et
 from etendue.addon import translate as tr
+from etendue.addon import settings as run_settings
 from etendue.addon.translate import surfaces, units
 from etendue.addon.translate import vdb as volume_files
 from etendue.engine.surfaces import fresnel
@@ -154,7 +155,7 @@ def test_to_metres_scales_the_whole_affine_map():
 
     m = Matrix.LocRotScale(Vector((1.0, -2.0, 3.0)), Euler((0.3, -0.4, 1.2)), Vector((2.0, 0.5, 1.5)))
     v = np.array([0.7, -0.1, 0.25])
-    t = units.to_metres(m, 0.01)
+    t = run_settings.to_metres(m, 0.01)
     expected = 0.01 * (np.array(m) @ np.append(v, 1.0))[:3]
     np.testing.assert_allclose(t.point(v), expected, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(t.matrix[3], (0, 0, 0, 1))
@@ -181,7 +182,7 @@ def sphere_power():
 
 def fibre_power(translation, fibre_object, samples=100_000, seed=3):
     matrix = fibre_object.evaluated_get(depsgraph()).matrix_world
-    placed = units.to_metres(matrix, translation.metres_per_unit)
+    placed = run_settings.to_metres(matrix, translation.metres_per_unit)
     fibre = et.Fibre(FIBRE_R, FIBRE_THETA, sampling="targeted", transform=placed)
     return et.observe(translation.scene, fibre, samples, band=BAND, seed=seed, max_depth=1)
 
@@ -316,7 +317,7 @@ H = 2.0
 def pixel_reading(translation, samples=1000, sampling="cosine", location=(0.0, 0.0, 0.0), seed=5):
     obj = empty("Pixel", location=location, rotation=UP)
     bpy.context.view_layer.update()
-    pixel = et.Pixel(PIX, PIX, sampling=sampling, transform=units.to_metres(obj.matrix_world, translation.metres_per_unit))
+    pixel = et.Pixel(PIX, PIX, sampling=sampling, transform=run_settings.to_metres(obj.matrix_world, translation.metres_per_unit))
     return et.observe(translation.scene, pixel, samples, band=BAND, seed=seed, max_depth=1)
 
 
@@ -459,7 +460,7 @@ def test_area_light_on_axis_irradiance(scene, shape, normalize):
     # Seen from above (behind the light) nothing arrives: one-sided, facing -Z.
     behind = empty("Above", location=(0.0, 0.0, 2 * H / s))
     bpy.context.view_layer.update()
-    pixel = et.Pixel(PIX, PIX, sampling="targeted", transform=units.to_metres(behind.matrix_world, s))
+    pixel = et.Pixel(PIX, PIX, sampling="targeted", transform=run_settings.to_metres(behind.matrix_world, s))
     assert et.observe(translation.scene, pixel, 2000, band=BAND, seed=1, max_depth=1).power_W == 0.0
 
 

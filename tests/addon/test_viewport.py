@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from etendue import engine
+from etendue.addon import settings as run_settings
 from etendue.addon.viewport import ProgressiveRender, view_camera
 
 
@@ -30,13 +31,13 @@ def test_progressive_render_publishes_and_restarts():
     camera = engine.PinholeCamera((8, 6), 1.0)
     updates = []
     render = ProgressiveRender(on_update=lambda: updates.append(1))
-    render.restart(_cavity(1.0 / 400.0), camera, band, samples=4)
+    render.restart(engine.Session(_cavity(1.0 / 400.0), camera, band=band), samples=4)
     _wait(render)
     first = render.latest()
     assert first.shape == (6, 8, 4) and first.dtype == np.float32
     np.testing.assert_allclose(first[..., :3], 1.0, rtol=0.01)
     assert len(updates) >= 2  # refined pass by pass
-    render.restart(_cavity(3.0 / 400.0), camera, band, samples=4)
+    render.restart(engine.Session(_cavity(3.0 / 400.0), camera, band=band), samples=4)
     _wait(render)
     np.testing.assert_allclose(render.latest()[..., :3], 3.0, rtol=0.01)
     assert render.status.startswith("done")
@@ -46,10 +47,10 @@ def test_restart_cancels_a_long_render_promptly():
     """Restarting while a huge render runs cancels it within a task and starts the new one."""
     band = engine.Band(380.0, 780.0, 1)
     render = ProgressiveRender()
-    render.restart(_cavity(1.0), engine.PinholeCamera((64, 64), 1.0), band, samples=10**6)
+    render.restart(engine.Session(_cavity(1.0), engine.PinholeCamera((64, 64), 1.0), band=band), samples=10**6)
     time.sleep(0.3)
     start = time.perf_counter()
-    render.restart(_cavity(2.0), engine.PinholeCamera((4, 4), 1.0), band, samples=1)
+    render.restart(engine.Session(_cavity(2.0), engine.PinholeCamera((4, 4), 1.0), band=band), samples=1)
     assert time.perf_counter() - start < 2.0
     _wait(render)
     assert render.latest().shape == (4, 4, 4)
@@ -75,3 +76,28 @@ def test_view_camera_from_view_matrices(blank):
     ortho[3] = (0, 0, 0, 1)
     with pytest.raises(ValueError, match="orthographic"):
         view_camera(cam.matrix_world.inverted(), ortho, (80, 60), 1.0)
+
+
+def test_every_session_reads_the_same_scene_settings(blank):
+    """F12, the viewport and Measure build their sessions in one place (addon/settings.py): the scene's
+    seed, depth, threads and rays per task, the band and quasi-random sampling of what observes (the
+    scene's for a camera, an observer's for Measure), quasi-random off under a target error."""
+    settings = blank.etendue
+    settings.seed, settings.max_depth, settings.threads, settings.batch = 7, 12, 3, 4096
+    settings.band_min, settings.band_max, settings.bins = 400.0, 700.0, 6
+    settings.quasi_random = True
+    camera = engine.PinholeCamera((4, 4), 1.0)
+    session = run_settings.session(_cavity(1.0), camera, settings)
+    assert (session.seed, session.max_depth, session.threads, session.batch) == (7, 12, 3, 4096)
+    assert session.quasi_random is True
+    assert (session.band.min_nm, session.band.max_nm, session.band.bins) == (400.0, 700.0, 6)
+    settings.target_error, settings.batch = 0.01, 0
+    session = run_settings.session(_cavity(1.0), camera, settings)
+    assert session.quasi_random is False and session.batch != 4096  # automatic batch
+    obj = bpy.data.objects.new("Fibre", None)
+    observer = obj.etendue.observer
+    observer.kind, observer.band_min, observer.band_max, observer.bins = "FIBRE", 500.0, 600.0, 2
+    observer.quasi_random = True
+    session = run_settings.session(_cavity(1.0), engine.Fibre(1e-3, 0.1), settings, observer, photons=True)
+    assert (session.band.min_nm, session.band.max_nm, session.band.bins) == (500.0, 600.0, 2)
+    assert session.quasi_random is True and session.photons is True and session.seed == 7
