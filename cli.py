@@ -144,7 +144,8 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
     if ``interrupt`` (an :class:`_Interrupt`) caught SIGINT or SIGTERM.
     """
     from .addon.measure import measure
-    from .addon.render import images, render_camera
+    from .addon.passes import camera_channels
+    from .addon.render import render_camera
 
     scene = bpy.context.scene
     cancel = interrupt.token
@@ -196,12 +197,8 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
         ticker = _Ticker()
         reading, band, camera_warnings = render_camera(depsgraph, lambda p: ticker(scene.camera.name, p),
                                                        cancel, samples=args.pixel_samples, client=client)
-        planes = images(reading, band)
         name = f"{scene_name}{suffix}.exr"
-        rgba = planes["Combined"]
-        written = _write(out, name, {"R": rgba[..., 0], "G": rgba[..., 1], "B": rgba[..., 2], "A": rgba[..., 3],
-                                     "radiance": planes["Radiance"][..., 0], "rel_error": planes["RelError"][..., 0],
-                                     "samples": planes["Samples"][..., 0]}, failures)
+        written = _write(out, name, camera_channels(reading, band), failures)
         if written is not None:
             files.append({"name": scene.camera.name, "file": name, "frame": frame, "status": reading.status})
         print(f"{_camera_summary(scene.camera.name, reading)} -> {written or 'not written'}")

@@ -1,9 +1,7 @@
 """The ``ETENDUE`` render engine: the active camera as a pinhole observer, rendered into passes.
 
-Passes (float32): Combined = linear Rec.709 of the spectral estimate (a band-less radiance S renders
-as S, see :mod:`.translate`), ``Radiance`` = radiance over the observation band (W/m^2/sr),
-``RelError`` = its relative standard error (NaN where unknown: a pixel with fewer than 2 samples),
-``Samples`` = samples each pixel got. The image refines pass by pass (``update_result``), progress and
+Passes (float32; :mod:`.passes`): Combined = linear Rec.709 of the spectral estimate, ``Radiance``,
+``RelError`` and ``Samples``. The image refines pass by pass (``update_result``), progress and
 statistics are reported (the final stats say how the render ended: complete, partial and why, the
 target error reached or not with the forecast, an error bar not trusted), ``Scene.etendue.time_limit``
 stops it, ``test_break`` cancels within one task (the partial image is kept), and engine errors reach the user through
@@ -11,43 +9,20 @@ stops it, ``test_break`` cancels within one task (the partial image is kept), an
 """
 
 import bpy
-import numpy as np
 
 from .. import engine
-from ..engine.spectral.colour import spectrum_to_linear_rec709
 from ..engine.run.readings import describe
 from . import settings as run_settings
 from .observers import engine_camera
+from .passes import PASSES, float32_rows_bottom_up, images
 from .translate import translate
-from .translate.units import REFERENCE_WIDTH_NM
+from .viewport import ProgressiveRender, view_camera
 
 VIEWPORT_PIXELS = 320  # the viewport renders at most this many pixels across, then scales up
-PASSES = (("Radiance", "W/m^2/sr over the band"), ("RelError", "relative standard error"),
-          ("Samples", "samples per pixel"))
-
-
 def resolution(render):
     """Rendered image size (nx, ny) with the resolution percentage applied."""
     scale = render.resolution_percentage / 100.0
     return max(1, int(render.resolution_x * scale)), max(1, int(render.resolution_y * scale))
-
-
-def images(reading, band):
-    """Pass images (ny, nx, channels), row 0 at the top: combined RGBA and the named passes."""
-    radiance = np.asarray(reading.radiance_W_m2_sr, dtype=np.float64)
-    error = np.asarray(reading.radiance_error_W_m2_sr, dtype=np.float64)
-    rgb = spectrum_to_linear_rec709(reading.spectral_radiance_W_m2_sr_nm, band) * REFERENCE_WIDTH_NM
-    combined = np.concatenate([rgb, np.ones(radiance.shape + (1,))], axis=2)
-    rel = np.divide(error, radiance, out=np.zeros_like(error), where=radiance != 0)  # NaN: unknown
-    samples = reading.pixel_samples.astype(np.float64)
-    return {"Combined": combined, "Radiance": radiance[..., None], "RelError": rel[..., None],
-            "Samples": samples[..., None]}
-
-
-def _float32_rows_bottom_up(image):
-    """Blender's pass layout: float32, rows bottom to top, values clipped to float32's range."""
-    finite_max = np.finfo(np.float32).max
-    return np.clip(image[::-1], -finite_max, finite_max).astype(np.float32).ravel()
 
 
 def render_camera(depsgraph, progress=None, cancel=None, samples=None, passes=1, client=None):
@@ -97,8 +72,6 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
         self._view_key = None
 
     def view_draw(self, context, depsgraph):
-        from .viewport import ProgressiveRender, view_camera
-
         region, view = context.region, context.region_data
         scale = min(1.0, VIEWPORT_PIXELS / max(region.width, region.height))
         size = (max(1, int(region.width * scale)), max(1, int(region.height * scale)))
@@ -181,7 +154,7 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
     def _fill(result, reading, band):
         layer = result.layers[0]
         for name, image in images(reading, band).items():
-            layer.passes[name].rect.foreach_set(_float32_rows_bottom_up(image))
+            layer.passes[name].rect.foreach_set(float32_rows_bottom_up(image))
 
 
 def register():

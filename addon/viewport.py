@@ -13,7 +13,7 @@ import threading
 import numpy as np
 
 from .. import engine
-from .render import images
+from .passes import images
 from .settings import frame_to_metres
 
 

@@ -98,7 +98,8 @@ def test_render_stops_at_its_target_error(blank, emission_material):
 def test_render_honours_its_time_limit_and_passes_count_samples_per_pixel(blank, emission_material):
     """Scene.etendue.time_limit stops a camera render asked for 10^6 samples per pixel: partial, stopped by
     the time, within the limit plus a task; the Samples pass holds each pixel's own count."""
-    from etendue.addon.render import images, render_camera
+    from etendue.addon.passes import images
+    from etendue.addon.render import render_camera
 
     _lit_floor_in_view(blank, emission_material)
     blank.etendue.samples, blank.etendue.time_limit, blank.etendue.bins = 10**6, 0.5, 1

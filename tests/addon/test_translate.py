@@ -317,7 +317,8 @@ H = 2.0
 def pixel_reading(translation, samples=1000, sampling="cosine", location=(0.0, 0.0, 0.0), seed=5):
     obj = empty("Pixel", location=location, rotation=UP)
     bpy.context.view_layer.update()
-    pixel = et.Pixel(PIX, PIX, sampling=sampling, transform=run_settings.to_metres(obj.matrix_world, translation.metres_per_unit))
+    pixel = et.Pixel(PIX, PIX, sampling=sampling,
+                     transform=run_settings.to_metres(obj.matrix_world, translation.metres_per_unit))
     return et.observe(translation.scene, pixel, samples, band=BAND, seed=seed, max_depth=1)
 
 
@@ -725,7 +726,8 @@ def _metal_plate_under_a_lamp():
     shape_object("Plate", "RECTANGLE", 0.5, (0.0, 0.0, 0.0), metal)
     shape_object("Lamp", "SPHERE", 0.125, (0.25, 0.0, 1.0), emission_material("Glow", 400.0))
     built = et.Scene()
-    conductor = et.Conductor(*surfaces.conductor_index(stored(metal, "Base Color")), alpha=stored(metal, "Roughness") ** 2)
+    conductor = et.Conductor(*surfaces.conductor_index(stored(metal, "Base Color")),
+                             alpha=stored(metal, "Roughness") ** 2)
     built.add_primitive(et.Primitive(et.Rectangle(1.0, 1.0), et.Material(bsdf=conductor, two_sided=True),
                                      et.translate(0.0, 0.0, 0.0)))
     built.add_primitive(et.Primitive(et.Sphere(0.125), et.Material(emission=1.0, two_sided=True),
