@@ -111,6 +111,8 @@ def _frames(text, current):
 
 
 def _apply_overrides(bpy, args):
+    from .addon.kinds import KINDS
+
     scene = bpy.context.scene
     if args.seed is not None:
         scene.etendue.seed = args.seed
@@ -122,12 +124,13 @@ def _apply_overrides(bpy, args):
         scene.etendue.time_limit = args.time_limit
     for obj in bpy.data.objects:
         settings = obj.etendue.observer
-        if settings.kind == "NONE":
+        kind = KINDS.get(settings.kind)
+        if kind is None:
             continue
-        imaging = settings.kind == "CCD"
+        imaging = kind.imaging
         if args.target_error is not None:  # the sample count becomes the cap
             settings.target_error = args.target_error
-            settings.samples = max(1, TARGET_CAP // (settings.pixels_x * settings.pixels_y if imaging else 1))
+            settings.samples = max(1, TARGET_CAP // kind.pixels(settings))
         if args.samples is not None and not imaging:
             settings.samples = args.samples
         if args.pixel_samples is not None and imaging:
@@ -143,6 +146,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
     Returns the exit status: 0, 1 if anything failed (an observer, a file), 128 + the signal's number
     if ``interrupt`` (an :class:`_Interrupt`) caught SIGINT or SIGTERM.
     """
+    from .addon.kinds import KINDS
     from .addon.measure import measure
     from .addon.passes import camera_channels
     from .addon.render import render_camera
@@ -205,8 +209,9 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
         warnings.show(camera_warnings)
     if not observers and not files and not failures and interrupt.signal is None:
         camera = " (and --no-camera was given)" if args.no_camera else " and no camera"
+        entries = " / ".join(kind.menu for kind in KINDS.values())
         raise ValueError(f"nothing to measure: the scene has no Étendue observer{camera} "
-                         "(add one with Add > Étendue Fibre / Pixel / CCD Array)")
+                         f"(add one with Add > {entries})")
     document = {"scene": scene_name, "version": __version__, "interrupted": interrupt.name,
                 "observers": observers, "images": files}
     try:

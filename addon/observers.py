@@ -15,6 +15,7 @@ for a parent scaled (1, 1, 0.2) and a child turned 45 degrees about X).
 import numpy as np
 
 from .. import engine
+from .kinds import KINDS
 from .settings import frame_to_metres
 
 _SAMPLING = {"CONE": "cone", "COSINE": "cosine", "UNIFORM": "uniform", "TARGETED": "targeted"}
@@ -48,38 +49,20 @@ def observer_transform(matrix_world, metres_per_unit):
     return frame_to_metres(observer_rotation(matrix_world), location, metres_per_unit)
 
 
-def float32_bound(value, bound):
-    """A float property read back: ``bound`` itself where ``value`` is ``bound`` rounded to float32.
-
-    Blender stores properties as float32: the acceptance's own maximum, 90 degrees, reads back as
-    1.5707963705062866, just above pi/2, which the engine (exact) refuses. Only that one float32 value
-    maps to the bound; every other value passes unchanged.
-    """
-    return float(bound) if value == float(np.float32(bound)) else value
-
-
 def engine_observer(settings, matrix_world, metres_per_unit):
-    """The engine observer described by ``settings`` (an ``EtendueObserverSettings``).
+    """The engine observer described by ``settings`` (an ``EtendueObserverSettings``; its kind's entry in
+    :data:`~etendue.addon.kinds.KINDS` builds it).
 
     Raises ValueError with the engine's message (naming the parameter) for invalid sizes or angles.
     """
     transform = observer_transform(matrix_world, metres_per_unit)
-    s = metres_per_unit
-    sampling = settings.sampling
-    if settings.kind == "FIBRE":
-        if sampling not in ("AUTO", "CONE", "TARGETED"):
-            raise ValueError(f"a fibre samples 'Uniform cone' or 'Targeted', not {sampling.title()}")
-        return engine.Fibre(settings.radius * s, float32_bound(settings.acceptance_angle, np.pi / 2),
-                            sampling=_SAMPLING.get(sampling, "cone"), transform=transform)
-    if sampling == "CONE":
-        raise ValueError("pixels and CCD arrays sample 'Cosine', 'Uniform hemisphere' or 'Targeted'")
-    name = _SAMPLING.get(sampling, "cosine")
-    if settings.kind == "PIXEL":
-        return engine.Pixel(settings.width * s, settings.height * s, sampling=name, transform=transform)
-    if settings.kind == "CCD":
-        return engine.CCDArray((settings.pixels_x, settings.pixels_y), settings.width * s, settings.height * s,
-                               sampling=name, transform=transform)
-    raise ValueError(f"object is not an observer (kind {settings.kind!r})")
+    kind = KINDS.get(settings.kind)
+    if kind is None:
+        raise ValueError(f"object is not an observer (kind {settings.kind!r})")
+    sampling = kind.default_sampling if settings.sampling == "AUTO" else settings.sampling
+    if sampling not in kind.samplings:
+        raise ValueError(kind.refusal.format(sampling=sampling.title()))
+    return kind.build(settings, metres_per_unit, _SAMPLING[sampling], transform)
 
 
 def response(settings, owner):

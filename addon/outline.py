@@ -1,19 +1,18 @@
 """What the viewport draws for an observer, to scale: its aperture and its acceptance.
 
-Line segments in the object's local frame (scene units): the aperture outline in the local XY plane
-(a fibre's circle of radius r, a pixel's or CCD's rectangle) and the acceptance drawn along the view
-direction -Z: a fibre's cone of half-angle theta_max, a pixel's hemisphere as a 90-degree fan.
-:func:`world_outline` places them as the measurement places the observer (its orientation from
-:func:`~etendue.addon.observers.observer_rotation`, its location; sizes the observer's own, not the
+Line segments in the object's local frame (scene units): the aperture outline in the local XY plane (its
+kind's, :mod:`.kinds`: a fibre's circle of radius r, a pixel's or CCD's rectangle) and the acceptance
+drawn along the view direction -Z: a fibre's cone of half-angle theta_max, a pixel's hemisphere as a
+90-degree fan. :func:`world_outline` places them as the measurement places the observer (its orientation
+from :func:`~etendue.addon.observers.observer_rotation`, its location; sizes the observer's own, not the
 object's scale). The overlay (panels/overlay.py) draws them; this module only computes them, so it is
 testable without a display.
 """
 
 import numpy as np
 
+from .kinds import KINDS, circle
 from .observers import observer_rotation
-
-_SEGMENTS = 48
 
 
 def _loop(points):
@@ -25,24 +24,13 @@ def outline(settings, length=None):
 
     ``length`` defaults to 20 aperture sizes. Lengths in scene units, local frame, view along -Z.
     """
-    phi = np.linspace(0.0, 2.0 * np.pi, _SEGMENTS, endpoint=False)
-    if settings.kind == "FIBRE":
-        r = settings.radius
-        aperture = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)], axis=1)
-        half = settings.acceptance_angle
-        size = r
-    else:
-        w, h = 0.5 * settings.width, 0.5 * settings.height
-        aperture = np.array([[-w, -h, 0.0], [w, -h, 0.0], [w, h, 0.0], [-w, h, 0.0]])
-        half = 0.5 * np.pi
-        size = max(w, h)
+    aperture, half, size = KINDS[settings.kind].aperture(settings)
     length = 20.0 * size if length is None else length
     segments = [_loop(aperture)]
     # Acceptance: the cone's rim circle at distance `length` along -Z, and four generators.
-    rim_radius, rim_depth = length * np.sin(half), -length * np.cos(half)
-    rim = np.stack([rim_radius * np.cos(phi), rim_radius * np.sin(phi), np.full_like(phi, rim_depth)], axis=1)
+    rim = circle(length * np.sin(half), -length * np.cos(half))
     segments.append(_loop(rim))
-    for k in range(0, _SEGMENTS, _SEGMENTS // 4):
+    for k in range(0, len(rim), len(rim) // 4):
         segments.append(np.array([[[0.0, 0.0, 0.0], rim[k]]]))
     return np.concatenate(segments, axis=0)
 

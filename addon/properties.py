@@ -12,14 +12,11 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, P
 
 from ..engine.spectral.optical_data import GLASSES, METALS
 from ..engine.report.plots import PlotsUnavailable
+from .kinds import KINDS
 from .measure import replot_power_map
 
-OBSERVER_KINDS = [
-    ("NONE", "None", "Not an observer"),
-    ("FIBRE", "Fibre", "Optical fibre: a disk of radius r accepting a cone of half-angle theta_max"),
-    ("PIXEL", "Pixel", "Rectangular detector pixel accepting the hemisphere in front of it"),
-    ("CCD", "CCD array", "Grid of pixels giving a power image"),
-]
+OBSERVER_KINDS = [("NONE", "None", "Not an observer")] + [(name, kind.label, kind.description)
+                                                            for name, kind in KINDS.items()]
 
 SAMPLING = [
     ("AUTO", "Automatic", "Cone for fibres, cosine for pixels and CCD arrays"),

@@ -19,11 +19,12 @@ from bpy_extras.io_utils import ExportHelper
 
 from .. import engine
 from ..addon import preferences
+from ..addon.kinds import KINDS
 from ..addon.measure import convergence_report, measure, prepare, run_jobs, store
 from ..engine.run import cluster
 from ..engine.report.convergence import recommendation
 
-_KINDS = [("FIBRE", "Fibre", "Optical fibre"), ("PIXEL", "Pixel", "Detector pixel"), ("CCD", "CCD array", "Pixel grid")]
+_KINDS = [(name, kind.label, kind.description) for name, kind in KINDS.items()]
 
 
 class ETENDUE_OT_add_observer(bpy.types.Operator):
@@ -36,12 +37,12 @@ class ETENDUE_OT_add_observer(bpy.types.Operator):
     kind: EnumProperty(name="Kind", items=_KINDS, default="FIBRE")
 
     def execute(self, context):
-        label = dict((k, n) for k, n, _ in _KINDS)[self.kind]
-        obj = bpy.data.objects.new(label, None)
+        kind = KINDS[self.kind]
+        obj = bpy.data.objects.new(kind.label, None)
         obj.empty_display_type = "SINGLE_ARROW"
         obj.location = context.scene.cursor.location
         obj.etendue.observer.kind = self.kind
-        size = obj.etendue.observer.radius if self.kind == "FIBRE" else obj.etendue.observer.width
+        _, _, size = kind.aperture(obj.etendue.observer)
         obj.empty_display_size = max(size * 20, 0.05)
         context.collection.objects.link(obj)
         for other in context.selected_objects:

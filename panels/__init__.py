@@ -6,6 +6,7 @@ import json
 
 import bpy
 
+from ..addon.kinds import KINDS
 from ..addon.measure import history, plot_image_name
 from ..engine.report import comparison
 from ..engine.report.convergence import TARGETS, interval, recommendation
@@ -22,23 +23,22 @@ class ETENDUE_PT_observer(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return context.object is not None and context.object.etendue.observer.kind != "NONE"
+        return context.object is not None and context.object.etendue.observer.kind in KINDS
 
     def draw(self, context):
         layout = self.layout
         settings = context.object.etendue.observer
+        kind = KINDS[settings.kind]
         _props(layout, settings, "kind")
-        if settings.kind == "FIBRE":
-            _props(layout, settings, "radius", "acceptance_angle")
-        else:
-            _props(layout, settings, "width", "height")
-            if settings.kind == "CCD":
-                _props(layout.row(), settings, "pixels_x", "pixels_y")
+        for item in kind.shape:
+            if isinstance(item, tuple):  # one row
+                _props(layout.row(), settings, *item)
+            else:
+                _props(layout, settings, item)
         _props(layout, settings, "sampling", "samples", "quasi_random", "target_error", "time_limit")
         _props(layout.row(), settings, "band_min", "band_max")
         _props(layout, settings, "bins", "photons", "response")
-        if settings.kind == "CCD":
-            _props(layout, settings, "map_scale")
+        _props(layout, settings, *kind.extra)
         row = layout.row()
         row.operator("etendue.measure")
         row.operator("etendue.export_reading")
@@ -49,7 +49,7 @@ class ETENDUE_PT_observer(bpy.types.Panel):
                 layout.label(text=line)
             for message in record.get("warnings", ()):
                 layout.label(text=message, icon="ERROR")
-            _plot_button(layout, name, "power" if settings.kind == "CCD" else "spectrum")
+            _plot_button(layout, name, "power" if kind.imaging else "spectrum")
         for line in history_summary(history(settings)):
             layout.label(text=line)
         _props(layout.row(), settings, "report_replicates", "report_max_samples", "report_points")
@@ -178,8 +178,8 @@ def convergence_summary(rows):
 def draw_add_menu(self, context):
     layout = self.layout
     layout.separator()
-    for kind, label in (("FIBRE", "Étendue Fibre"), ("PIXEL", "Étendue Pixel"), ("CCD", "Étendue CCD Array")):
-        layout.operator("etendue.add_observer", text=label).kind = kind
+    for name, kind in KINDS.items():
+        layout.operator("etendue.add_observer", text=kind.menu).kind = name
 
 
 CLASSES = (ETENDUE_PT_observer, ETENDUE_PT_render, ETENDUE_PT_material)

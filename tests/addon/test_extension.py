@@ -295,6 +295,9 @@ class _Layout:
     def row(self):
         return self
 
+    def separator(self):
+        pass
+
     def operator(self, idname, text=None, icon="NONE"):
         module, name = idname.split(".")
         assert name in dir(getattr(bpy.ops, module)), idname
@@ -475,3 +478,37 @@ def test_show_plot_opens_the_image_in_an_image_editor(blank, emission_material):
     log = []
     ETENDUE_PT_observer.draw(SimpleNamespace(layout=_Layout(log)), SimpleNamespace(object=fibre))
     assert log[log.index("etendue.show_plot") + 1] == ("image", name)
+
+
+def test_observer_kinds_come_from_one_table(blank):
+    """Each kind of addon/kinds.py reaches every place that shows or builds observers: its Kind menu item,
+    its Add menu entry (adding an Empty of that kind), its panel's aperture properties, its outline and
+    its engine observer (the classes and properties written out here, not read from the table)."""
+    from types import SimpleNamespace
+
+    from etendue import engine as et
+    from etendue.addon.kinds import KINDS
+    from etendue.addon.observers import engine_observer
+    from etendue.addon.outline import outline
+    from etendue.addon.properties import EtendueObserverSettings
+    from etendue.panels import ETENDUE_PT_observer, draw_add_menu
+
+    expected = {"FIBRE": (et.Fibre, ["radius", "acceptance_angle"], 48), "PIXEL": (et.Pixel, ["width", "height"], 4),
+                "CCD": (et.CCDArray, ["width", "height", "pixels_x", "pixels_y", "map_scale"], 4)}
+    kinds = EtendueObserverSettings.bl_rna.properties["kind"].enum_items
+    assert [item.identifier for item in kinds] == ["NONE", *expected]
+    log = []
+    draw_add_menu(SimpleNamespace(layout=_Layout(log)), None)
+    assert log == [entry for name in expected for entry in ("etendue.add_observer", ("kind", name))]
+    for name, (engine_class, shown, aperture_points) in expected.items():
+        bpy.ops.etendue.add_observer(kind=name)
+        obj = bpy.context.object
+        assert obj.etendue.observer.kind == name and obj.name.startswith(KINDS[name].label)
+        log = []
+        ETENDUE_PT_observer.draw(SimpleNamespace(layout=_Layout(log)), SimpleNamespace(object=obj))
+        props = [entry for entry in log if isinstance(entry, str) and entry in
+                 ("radius", "acceptance_angle", "width", "height", "pixels_x", "pixels_y", "map_scale")]
+        assert props == shown, name
+        segments = outline(obj.etendue.observer)
+        assert len(segments) == aperture_points + 48 + 4  # aperture loop, acceptance rim, four generators
+        assert type(engine_observer(obj.etendue.observer, obj.matrix_world, 1.0)) is engine_class
