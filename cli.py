@@ -177,9 +177,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
             record = dict(m.record, frame=frame)
             if m.power_map is not None:  # a CCD array: its power map also goes to an EXR
                 name = f"{m.name}{suffix}_power.exr"
-                channels = {"power": m.power_map[0], "power_error": m.power_map[1],
-                            "samples": m.reading.pixel_samples.astype(np.float32)}
-                record["image"] = _write(out, name, channels, failures)
+                record["image"] = _write(out, name, m.power_map, failures)
                 if record["image"] is not None:
                     files.append({"name": m.name, "file": name})
             if m.plot is not None:  # drawn by addon.measure.store: DIR/<observer>_spectrum.png or _power.png

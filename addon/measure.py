@@ -27,8 +27,9 @@ import numpy as np
 
 from .. import engine
 from ..engine.report import plots
-from .settings import session as engine_session
 from .observers import engine_observer, response
+from .passes import power_map
+from .settings import session as engine_session
 from .translate import translate
 
 
@@ -43,8 +44,9 @@ class Measurement:
     """One observer's outcome: the reading's record, or the error that prevented it, or neither when it
     was not run (``not_run``: a cancel came before it started). ``warnings``: the translation's, which
     may explain an error (a negative emission strength behind "the scene has no emitter").
-    ``power_map``: a CCD array's (power, power error) maps (ny, nx, W, top row first), set by
-    :func:`store`; once stored, its plot (:class:`Plot`), or why there is none."""
+    ``power_map``: a CCD array's maps straight from its reading (:func:`etendue.addon.passes.power_map`:
+    power, power_error in W and samples, (ny, nx), top row first), set by :func:`store`; once stored, its
+    plot (:class:`Plot`), or why there is none."""
 
     name: str
     record: dict = None
@@ -54,7 +56,7 @@ class Measurement:
     plot_problem: str = None
     not_run: bool = False
     warnings: list = field(default_factory=list)
-    power_map: tuple = None
+    power_map: dict = None
 
 
 @dataclass(frozen=True)
@@ -150,9 +152,8 @@ def store(job, measurement):
         return
     maps = None
     if reading.pixel_samples is not None:
-        maps = np.asarray(reading.power_W), np.asarray(reading.power_error_W)
-        measurement.power_map = maps
-        power_map(job.object_name, *maps, reading.pixel_samples)
+        maps = measurement.power_map = power_map(reading)
+        power_map_image(job.object_name, maps)
         observer = job.session.observer
         record = dict(record, image=f"{job.object_name} power", power_W=reading.total_power_W,
                       power_error_W=reading.total_power_error_W, power_note=reading.total_power_note,
@@ -186,13 +187,14 @@ def remember(entries, record, settings):
 
 
 def reading_plot(object_name, record, maps=None, scale="auto"):
-    """Draw a stored record's plot (the spectrum; for a CCD, ``maps`` = (power, error) on the colour
+    """Draw a stored record's plot (the spectrum; for a CCD, its ``maps``' power and power_error on the colour
     ``scale``) into the packed image "<object> spectrum" or "<object> power map"; returns the
     :class:`Plot`. PlotsUnavailable without matplotlib."""
     if maps is None:
         kind, figure = "spectrum", plots.spectrum_figure(record)
     else:
-        kind, figure = "power", plots.power_map_figure(record, *maps, record["pixel_size_m"], scale)
+        kind, figure = "power", plots.power_map_figure(record, maps["power"], maps["power_error"],
+                                                       record["pixel_size_m"], scale)
     plot = Plot(kind, plots.png(figure))
     packed_image(plot_image_name(object_name, kind), plot.png)
     return plot
@@ -213,8 +215,9 @@ def replot_power_map(obj):
     nx, ny = image.size
     rgba = np.empty(nx * ny * 4, dtype=np.float32)
     image.pixels.foreach_get(rgba)
-    maps = rgba.reshape(ny, nx, 4)[::-1].astype(np.float64)  # back to row 0 at the top
-    return reading_plot(obj.name, record, (maps[..., 0], maps[..., 1]), obj.etendue.observer.map_scale.lower())
+    rgba = rgba.reshape(ny, nx, 4)[::-1].astype(np.float64)  # back to row 0 at the top
+    maps = {"power": rgba[..., 0], "power_error": rgba[..., 1]}
+    return reading_plot(obj.name, record, maps, obj.etendue.observer.map_scale.lower())
 
 
 def packed_image(name, png):
@@ -233,10 +236,10 @@ def packed_image(name, png):
     return image
 
 
-def power_map(object_name, power, error, samples):
-    """Write (ny, nx) power, error and sample-count maps into the float image "<object> power" (created
-    if needed)."""
-    ny, nx = power.shape
+def power_map_image(object_name, maps):
+    """Write a CCD's ``maps`` (:func:`etendue.addon.passes.power_map`: power, power_error, samples) into
+    the float image "<object> power" (created if needed) as R, G and B."""
+    ny, nx = maps["power"].shape
     name = f"{object_name} power"
     image = bpy.data.images.get(name)
     if image is None or tuple(image.size) != (nx, ny):
@@ -244,9 +247,8 @@ def power_map(object_name, power, error, samples):
             bpy.data.images.remove(image)
         image = bpy.data.images.new(name, nx, ny, float_buffer=True, is_data=True)
     rgba = np.zeros((ny, nx, 4), dtype=np.float32)
-    rgba[..., 0] = power[::-1]  # Blender images run bottom to top
-    rgba[..., 1] = error[::-1]
-    rgba[..., 2] = samples[::-1]
+    for channel, name in enumerate(("power", "power_error", "samples")):
+        rgba[..., channel] = maps[name][::-1]  # Blender images run bottom to top
     rgba[..., 3] = 1.0
     image.pixels.foreach_set(rgba.ravel())
     image.update()

@@ -1,4 +1,4 @@
-"""What a reading becomes as images: render passes, the viewport's picture, EXR channels.
+"""What a reading becomes as images: render passes, the viewport's picture, EXR channels, CCD power maps.
 
 Images here are float64 arrays (ny, nx[, channels]), row 0 at the top. Blender's render passes and
 images run bottom to top in float32 (:func:`float32_rows_bottom_up`).
@@ -8,6 +8,10 @@ radiance S renders as S: :mod:`etendue.addon.translate.units`), ``Radiance`` = r
 observation band (W/m^2/sr), ``RelError`` = its relative standard error (NaN where unknown: a pixel
 with fewer than 2 samples), ``Samples`` = samples each pixel got. :func:`camera_channels` names them for
 an EXR file.
+
+CCD power map (:func:`power_map`): ``power`` (W per pixel), ``power_error`` (its standard error, NaN
+where unknown) and ``samples`` per pixel, straight from the reading, for the EXR file and the Blender
+image alike.
 """
 
 import numpy as np
@@ -39,6 +43,12 @@ def camera_channels(reading, band):
     return {"R": rgba[..., 0], "G": rgba[..., 1], "B": rgba[..., 2], "A": rgba[..., 3],
             "radiance": planes["Radiance"][..., 0], "rel_error": planes["RelError"][..., 0],
             "samples": planes["Samples"][..., 0]}
+
+
+def power_map(reading):
+    """A CCD reading's maps ({name: (ny, nx)}): power (W), power_error (W), samples (float32 counts)."""
+    return {"power": np.asarray(reading.power_W), "power_error": np.asarray(reading.power_error_W),
+            "samples": reading.pixel_samples.astype(np.float32)}
 
 
 def float32_rows_bottom_up(image):

@@ -149,6 +149,25 @@ def test_ccd_power_map_goes_to_an_image_the_right_way_up(blank, emission_materia
     assert record["power_W"] == pytest.approx(power.sum(), rel=1e-5)
 
 
+def test_ccd_power_map_goes_from_the_reading_to_the_image_and_the_exr(blank, emission_material):
+    """The CCD's maps come straight from its Reading: the Measurement's power map (the channels the
+    command line writes as the EXR) and the float image's R, G, B hold the reading's power, error and
+    samples (the image to float32, its precision and the EXR's), NaN where the error is unknown."""
+    from etendue.addon.measure import measure
+
+    _half_plane_ccd(blank, emission_material, samples=200)
+    [m] = measure(bpy.context.evaluated_depsgraph_get())
+    reading = m.reading
+    wanted = {"power": reading.power_W, "power_error": reading.power_error_W, "samples": reading.pixel_samples}
+    assert list(m.power_map) == list(wanted)  # the EXR's channels, in order
+    rgba = np.asarray(bpy.data.images[m.record["image"]].pixels[:], dtype=np.float32).reshape(4, 4, 4)[::-1]
+    for channel, name in enumerate(wanted):
+        expected = np.asarray(wanted[name], dtype=np.float64)
+        np.testing.assert_array_equal(np.asarray(m.power_map[name], dtype=np.float64), expected)
+        np.testing.assert_array_equal(rgba[..., channel], expected.astype(np.float32))  # row 0 = top
+    assert np.all(reading.pixel_samples == 200) and float(np.sum(reading.power_W)) > 0
+
+
 def test_export_reading_writes_json_and_csv(blank, emission_material, tmp_path):
     """Export writes the stored record as JSON and its spectrum (one row per bin) as CSV."""
     _emitting_sphere(emission_material(400.0))
