@@ -2,7 +2,7 @@
 
 Volumes (the shader linked to Volume; Cycles' definitions, kernel/svm/closure.h)
     A volume shader is a sum of closures with RGB coefficients per BU (Cycles' densities are per unit
-    length); each becomes a spectrum (the colour spectrum of the RGB triple, :func:`reflectance`'s
+    length); each becomes a spectrum (the colour spectrum of the RGB triple, :func:`.units.reflectance`'s
     fit, times its largest component) divided by scale_length: per metre. Emission (W/m^2/sr per BU per
     channel) is spread over the reference band like any band-less quantity: ``spectral(Q, c) / s``
     W/m^3/sr/nm. Coefficients below 0 read as 0.
