@@ -1,10 +1,29 @@
-"""Compiled kernels: numba's ``njit`` with the options every kernel of the tracer is compiled with.
+"""Compiled kernels: numba's ``njit`` with the options every kernel of the tracer is compiled with, where
+their machine code is cached, and the notice a cold start gives.
 
 ``nogil=True`` lets the session's worker threads run kernels side by side; ``cache=True`` keeps the
 machine code on disk, so only the first run on a machine pays the compile time.
+
+The cache directory: ``NUMBA_CACHE_DIR`` when the user set it; otherwise the one the caller names with
+:func:`use_cache_directory` (the extension calls it at register time with Blender's user directory for
+the extension, which is writable even when the extension itself is installed read-only); otherwise
+numba's default (``__pycache__`` beside the source, or a user-wide cache when that is read-only).
+
+A cold start (a kernel compiled because the cache held no machine code for it) prints
+:data:`COLD_START_NOTICE` on stderr once per process, then each compiled kernel's name and compile time,
+and tells the functions given to :func:`watch_compiling` (the render stats, the Measure status).
 """
 
+import os
+import sys
+import time
+
 import numba
+from numba.core import config, event
+
+COLD_START_NOTICE = "compiling kernels (first run on this machine) ..."
+
+_KERNELS = set()  # every dispatcher made by kernel(): the cache directory is applied to them
 
 
 def kernel(function=None, **options):
@@ -13,6 +32,93 @@ def kernel(function=None, **options):
     Usable bare (``@kernel``) or with numba options (``@kernel(parallel=True)``).
     """
     options = {"nogil": True, "cache": True, **options}
-    if function is None:
-        return lambda f: numba.njit(**options)(f)
-    return numba.njit(**options)(function)
+
+    def compiled(f):
+        dispatcher = numba.njit(**options)(f)
+        _KERNELS.add(dispatcher)
+        return dispatcher
+
+    return compiled if function is None else compiled(function)
+
+
+def use_cache_directory(directory):
+    """Cache the kernels' machine code in ``directory`` (created if needed), unless the user set
+    ``NUMBA_CACHE_DIR``; ``None`` keeps the user's or numba's default.
+
+    Applies to the kernels defined so far (their on-disk cache is re-opened there: call it before they
+    first run) and to every kernel defined later. Returns the directory in use, ``None`` for numba's
+    default.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return os.environ["NUMBA_CACHE_DIR"]
+    if directory is None:
+        return config.CACHE_DIR or None
+    os.makedirs(directory, exist_ok=True)
+    config.CACHE_DIR = str(directory)
+    for dispatcher in _KERNELS:
+        dispatcher.enable_caching()  # a new FunctionCache, located by config.CACHE_DIR
+    return config.CACHE_DIR
+
+
+class ColdStart(event.Listener):
+    """Times the compilations of the kernels whose cache was cold (numba's ``numba:compile`` event fires
+    only when no cached machine code was found); a kernel compiled while another compiles (a kernel
+    calling a kernel) counts within the outer one.
+
+    ``seconds`` is the total compile time in this process (s), ``kernels`` the names compiled, in order,
+    ``compiling`` whether a compilation is running now.
+    """
+
+    def __init__(self):
+        self.seconds, self.kernels, self.compiling = 0.0, [], False
+        self._depth, self._started, self._noticed = 0, 0.0, False
+        self._watchers = []
+
+    def on_start(self, event):
+        if event.data["dispatcher"] not in _KERNELS:
+            return
+        self._depth += 1
+        if self._depth > 1:
+            return
+        self._started, self.compiling = time.perf_counter(), True
+        if not self._noticed:
+            self._noticed = True
+            print(f"étendue: {COLD_START_NOTICE}", file=sys.stderr, flush=True)
+        self._tell(COLD_START_NOTICE)
+
+    def on_end(self, event):
+        if event.data["dispatcher"] not in _KERNELS:
+            return
+        self._depth -= 1
+        if self._depth:
+            return
+        took = time.perf_counter() - self._started
+        self.seconds += took
+        self.kernels.append(event.data["dispatcher"].py_func.__name__)
+        self.compiling = False
+        print(f"étendue: compiled {self.kernels[-1]} in {took:.2f} s", file=sys.stderr, flush=True)
+        self._tell(self.status())
+
+    def status(self):
+        """One line for the render stats and the Measure status: ``""`` before any cold compile."""
+        if self.compiling:
+            return COLD_START_NOTICE
+        if not self.kernels:
+            return ""
+        return f"kernels compiled in {self.seconds:.1f} s (first run on this machine)"
+
+    def watch(self, callback):
+        """Call ``callback(status line)`` when a cold compile starts and ends; returns the function that
+        stops it."""
+        self._watchers.append(callback)
+        return lambda: self._watchers.remove(callback)
+
+    def _tell(self, line):
+        for callback in list(self._watchers):
+            callback(line)
+
+
+# numba compiles under its global compiler lock, so on_start/on_end never run side by side.
+COLD_START = ColdStart()
+event.register("numba:compile", COLD_START)
+watch_compiling = COLD_START.watch

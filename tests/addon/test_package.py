@@ -23,7 +23,7 @@ import build_extension  # noqa: E402
 INSTALL_AND_RENDER = r'''
 import json, sys
 import bpy
-zip_path, exr_path, plot_dir = sys.argv[1], sys.argv[2], sys.argv[3]
+zip_path, exr_path, plot_dir, kernel_dir = sys.argv[1:5]
 result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
 import bl_ext.user_default.etendue as extension
 from bl_ext.user_default.etendue.addon import exr, render
@@ -60,11 +60,18 @@ spectrum = Path(plot_dir) / "spectrum.png"
 spectrum.write_bytes(plots.png(plots.spectrum_figure(
     {"name": "F", "band_nm": [400.0, 500.0], "bins": 2, "spectral_power_W_nm": [1.0, 2.0],
      "spectral_power_error_W_nm": [0.1, None], "power_W": 150.0, "power_error_W": 5.0, "status": "complete"})))
-import embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numpy
-files = {m.__name__: m.__file__ for m in (embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numpy)}
+sys.path.insert(0, kernel_dir)
+import tiny_kernel  # a kernel made with the extension's jit.kernel, after register set the cache directory
+from bl_ext.user_default.etendue.engine import jit
+twice = tiny_kernel.twice(1.5)
+import embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numba, llvmlite, numpy
+files = {m.__name__: m.__file__ for m in (embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil,
+                                          numba, llvmlite, numpy)}
 print(json.dumps({"install": sorted(result), "module": extension.__name__,
                   "engines": [getattr(e, "bl_idname", "") for e in bpy.types.RenderEngine.__subclasses__()],
-                  "plot": str(plot), "spectrum": str(spectrum), "files": files, "numpy": numpy.__version__}))
+                  "plot": str(plot), "spectrum": str(spectrum), "files": files, "numpy": numpy.__version__,
+                  "twice": twice, "kernel_cache": tiny_kernel.twice.stats.cache_path,
+                  "jit_status": jit.COLD_START.status()}))
 extension.unregister()
 '''
 
@@ -89,105 +96,134 @@ def blender_site_packages(directory):
 
 @pytest.fixture(scope="module")
 def package(tmp_path_factory):
+    """{Blender platform: its zip}, as ``./dev build`` writes them."""
     return build_extension.build(tmp_path_factory.mktemp("dist"))
 
 
 def blender_platform(tag):
-    """``linux-x64``, ``windows-x64``, ``macos-arm64``... for a wheel's platform tag."""
+    """``linux-x64``, ``windows-x64``, ``macos-arm64``... for a wheel's platform tag (``None``: any)."""
+    if tag.platform == "any":
+        return None
     system = next(s for prefix, s in (("manylinux", "linux"), ("win", "windows"), ("macosx", "macos"))
                   if tag.platform.startswith(prefix))
     return f"{system}-{'arm64' if tag.platform.endswith('arm64') else 'x64'}"
 
 
-def test_zip_holds_the_extension_and_its_wheels(package):
-    """The zip has the manifest at its root, the engine, and exactly the wheels the manifest lists: each
-    binary one (embreex, matplotlib, ...) once per platform and Python, each pure-Python one once, no numpy."""
-    names = zipfile.ZipFile(package).namelist()
-    assert "blender_manifest.toml" in names and "engine/integrator/path.py" in names
-    assert not any(n.startswith(("tests/", "bench/", ".venv")) or "numpy" in n for n in names)
-    wheels = sorted(n for n in names if n.startswith("wheels/"))
+def installs_on(wheels_tags):
+    """[(python, platform)] the wheels of these tag sets install on, sorted."""
+    return sorted(target for tags in wheels_tags for target in {(t.interpreter, blender_platform(t)) for t in tags})
+
+
+def test_each_platform_zip_holds_the_extension_and_only_its_wheels(package):
+    """One zip per manifest platform, with the manifest at its root and the engine, and, of the wheels the
+    manifest lists, exactly those for its platform, as its generated manifest says: each binary one
+    (embreex, numba, llvmlite, matplotlib, ...) once per Python, each pure-Python one once, no numpy.
+    Together the zips hold every listed wheel, so none is listed for a platform the manifest lacks."""
     manifest = tomllib.loads((ROOT / "blender_manifest.toml").read_text())
-    assert wheels == sorted(w.removeprefix("./") for w in manifest["wheels"])
-    parsed = [(name, str(version), tags) for name, version, _, tags in
-              (parse_wheel_filename(Path(w).name) for w in wheels)]
-    targets = sorted((f"cp{python}", platform) for python in build_extension.PYTHONS
-                     for platform in manifest["platforms"])
-    assert len(targets) == 8
-
-    def installs_on(wheels_tags):  # [(python, platform)] of each wheel
-        return sorted(target for tags in wheels_tags for target in {(t.interpreter, blender_platform(t)) for t in tags})
-
-    for name, version, binary in build_extension.WHEELS:
-        mine = [tags for n, v, tags in parsed if (n, v) == (canonicalize_name(name), version)]
-        if binary:
-            assert installs_on(mine) == targets, name
-        else:
-            assert len(mine) == 1 and {t.platform for t in mine[0]} == {"any"}, name
-            assert "py3" in {t.interpreter for t in mine[0]}, name
-    assert {n for n, _, _ in parsed} == {canonicalize_name(n) for n, _, _ in build_extension.WHEELS}
-    assert installs_on(tags for n, _, tags in parsed if n == "matplotlib") == targets
+    assert sorted(package) == sorted(manifest["platforms"]) == sorted(build_extension.PLATFORMS)
+    assert not {"macos-x64", "linux-arm64"} & set(manifest["platforms"])  # numba 0.68, embreex: no wheels
+    listed = sorted(w.removeprefix("./") for w in manifest["wheels"])
+    in_zips = set()
+    for platform, path in package.items():
+        archive = zipfile.ZipFile(path)
+        names = archive.namelist()
+        assert "blender_manifest.toml" in names and "engine/integrator/path.py" in names and "engine/jit.py" in names
+        assert not any(n.startswith(("tests/", "bench/", ".venv")) or "numpy" in n for n in names)
+        wheels = sorted(n for n in names if n.startswith("wheels/"))
+        generated = tomllib.loads(archive.read("blender_manifest.toml").decode())["build"]["generated"]
+        assert generated["platforms"] == [platform]
+        assert sorted(w.removeprefix("./") for w in generated["wheels"]) == wheels
+        parsed = [(name, str(version), tags) for name, version, _, tags in
+                  (parse_wheel_filename(Path(w).name) for w in wheels)]
+        assert wheels == [w for w in listed if blender_platform(next(iter(parse_wheel_filename(Path(w).name)[3])))
+                          in (platform, None)]
+        for name, version, binary in build_extension.WHEELS:
+            mine = [tags for n, v, tags in parsed if (n, v) == (canonicalize_name(name), version)]
+            if binary:
+                assert installs_on(mine) == [(f"cp{python}", platform) for python in build_extension.PYTHONS], name
+            else:
+                assert len(mine) == 1 and {t.platform for t in mine[0]} == {"any"}, name
+                assert "py3" in {t.interpreter for t in mine[0]}, name
+        assert {n for n, _, _ in parsed} == {canonicalize_name(n) for n, _, _ in build_extension.WHEELS}
+        in_zips |= set(wheels)
+    assert sorted(in_zips) == listed
 
 
 def test_an_out_of_date_wheel_list_names_the_files(monkeypatch):
-    """When PyPI's wheels and the manifest's list differ, the build stops and says which to add/remove."""
+    """When PyPI's wheels and the manifest's list differ, the build stops and says which to add/remove;
+    when the manifest's platforms differ from those the build fetches wheels for, it says which they must be."""
     listed = sorted(Path(w).name for w in tomllib.loads((ROOT / "blender_manifest.toml").read_text())["wheels"])
     monkeypatch.setattr(build_extension, "fetch_wheels", lambda directory: listed[1:] + ["new-1.0-py3-none-any.whl"])
     with pytest.raises(RuntimeError) as error:
         build_extension.build()
     assert "add ['new-1.0-py3-none-any.whl']" in str(error.value) and f"remove ['{listed[0]}']" in str(error.value)
+    monkeypatch.setitem(build_extension.PLATFORMS, "macos-x64", ("macosx_13_0_x86_64",))
+    with pytest.raises(RuntimeError, match=r"platforms must be exactly \['linux-x64', 'macos-arm64', 'macos-x64'"):
+        build_extension.build()
 
 
 # numpy as Blender ships it: 1.26.4 with Blender 4.5 (CPython 3.11); 2.2, the oldest that bpy 5.3 accepts,
 # with Blender 5.x (CPython 3.13).
 BLENDER_NUMPY = {"3.11": "1.26.4", "3.13": "2.2.0"}
-SYSTEMS = {"manylinux": ("linux", "Linux"), "win": ("win32", "Windows"), "macosx": ("darwin", "Darwin")}
+SYSTEMS = {"linux": ("linux", "Linux"), "windows": ("win32", "Windows"), "macos": ("darwin", "Darwin")}
 
 
 def test_bundled_wheels_need_only_each_other_and_blenders_numpy(package):
-    """On every platform and Python, every requirement of every bundled wheel that applies there is met
-    by a bundled wheel at a version it accepts, or is numpy at the version Blender ships."""
-    outer = zipfile.ZipFile(package)
-    wheels = []  # (name, version, requirements, [(python, system)] it installs on)
-    for entry in (n for n in outer.namelist() if n.startswith("wheels/")):
-        name, version, _, tags = parse_wheel_filename(Path(entry).name)
-        with zipfile.ZipFile(io.BytesIO(outer.read(entry))) as inner:
-            metadata = inner.read(next(n for n in inner.namelist() if n.count("/") == 1 and
-                                       n.endswith(".dist-info/METADATA"))).decode()
-        requires = [Requirement(line.split(":", 1)[1]) for line in metadata.splitlines()
-                    if line.startswith("Requires-Dist:")]
-        tag = next(iter(tags))
-        pythons = [f"3.{tag.interpreter[3:]}"] if tag.interpreter.startswith("cp") else list(BLENDER_NUMPY)
-        systems = [s for prefix, s in SYSTEMS.items() if tag.platform.startswith(prefix)] or SYSTEMS.values()
-        wheels.append((name, version, requires, [(p, s) for p in pythons for s in systems]))
-    for python, system in ((p, s) for p in BLENDER_NUMPY for s in SYSTEMS.values()):
-        here = {name: version for name, version, _, targets in wheels if (python, system) in targets}
-        assert {"matplotlib", "embreex"} <= set(here) and "numpy" not in here, (python, system)
-        environment = {"python_version": python, "python_full_version": f"{python}.0", "extra": "",
-                       "sys_platform": system[0], "platform_system": system[1]}
-        for name, _, requires, targets in wheels:
-            for requirement in requires if (python, system) in targets else ():
-                if requirement.marker and not requirement.marker.evaluate(environment):
-                    continue
-                have = BLENDER_NUMPY[python] if requirement.name == "numpy" else here.get(
-                    canonicalize_name(requirement.name))
-                assert have and requirement.specifier.contains(have, prereleases=True), \
-                    f"{name} needs {requirement} on {system[1]} Python {python}, bundled: {have}"
+    """In each platform's zip and for each Python, every requirement of every bundled wheel that applies
+    there is met by a wheel in the same zip at a version it accepts, or is numpy at the version Blender
+    ships."""
+    for platform, path in package.items():
+        system = SYSTEMS[platform.partition("-")[0]]
+        outer = zipfile.ZipFile(path)
+        wheels = []  # (name, version, requirements, [python] it installs on)
+        for entry in (n for n in outer.namelist() if n.startswith("wheels/")):
+            name, version, _, tags = parse_wheel_filename(Path(entry).name)
+            with zipfile.ZipFile(io.BytesIO(outer.read(entry))) as inner:
+                metadata = inner.read(next(n for n in inner.namelist() if n.count("/") == 1 and
+                                           n.endswith(".dist-info/METADATA"))).decode()
+            requires = [Requirement(line.split(":", 1)[1]) for line in metadata.splitlines()
+                        if line.startswith("Requires-Dist:")]
+            tag = next(iter(tags))
+            pythons = [f"3.{tag.interpreter[3:]}"] if tag.interpreter.startswith("cp") else list(BLENDER_NUMPY)
+            wheels.append((name, version, requires, pythons))
+        for python in BLENDER_NUMPY:
+            here = {name: version for name, version, _, pythons in wheels if python in pythons}
+            assert {"matplotlib", "embreex", "numba", "llvmlite"} <= set(here) and "numpy" not in here, platform
+            environment = {"python_version": python, "python_full_version": f"{python}.0", "extra": "",
+                           "sys_platform": system[0], "platform_system": system[1]}
+            for name, _, requires, pythons in wheels:
+                for requirement in requires if python in pythons else ():
+                    if requirement.marker and not requirement.marker.evaluate(environment):
+                        continue
+                    have = BLENDER_NUMPY[python] if requirement.name == "numpy" else here.get(
+                        canonicalize_name(requirement.name))
+                    assert have and requirement.specifier.contains(have, prereleases=True), \
+                        f"{name} needs {requirement} on {platform} Python {python}, bundled: {have}"
 
 
 def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path):
-    """Installed with Blender's operator into an empty BLENDER_USER_RESOURCES, by a Python that sees
-    only bpy and what Blender ships with it (numpy...; ``-S`` keeps this venv's site-packages out): the
-    module is ``bl_ext.user_default.etendue``, the ETENDUE engine is registered, embreex, matplotlib and
-    its dependencies are unpacked for this platform and imported from the profile (numpy is Blender's),
-    the convergence report and a spectrum plot write their PNGs, and a camera inside a sphere of Emission strength 2 renders
-    radiance 2 everywhere."""
+    """This platform's zip, installed with Blender's operator into an empty BLENDER_USER_RESOURCES, by a
+    Python that sees only bpy and what Blender ships with it (numpy...; ``-S`` keeps this venv's
+    site-packages out): the module is ``bl_ext.user_default.etendue``, the ETENDUE engine is registered,
+    embreex, numba, llvmlite, matplotlib and its dependencies are unpacked for this platform and imported
+    from the profile (numpy is Blender's), the convergence report and a spectrum plot write their PNGs,
+    and a camera inside a sphere of Emission strength 2 renders radiance 2 everywhere. A kernel compiled
+    there (no NUMBA_CACHE_DIR) caches its machine code in Blender's user directory for the extension,
+    ``<user>/extensions/.user/user_default/etendue``, and its cold start says so once on stderr."""
     profile = tmp_path / "profile"
     exr = tmp_path / "inside.exr"
+    kernels = tmp_path / "kernels"
+    kernels.mkdir()
+    (kernels / "tiny_kernel.py").write_text(
+        "from bl_ext.user_default.etendue.engine.jit import kernel\n\n\n"
+        "@kernel\ndef twice(x):\n    return 2.0 * x\n")
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(profile), MPLCONFIGDIR=str(tmp_path / "mpl"),
                PYTHONPATH=str(blender_site_packages(tmp_path / "blender-site-packages")))
-    result = subprocess.run([sys.executable, "-S", "-c", INSTALL_AND_RENDER, str(package), str(exr),
-                             str(tmp_path / "report")], capture_output=True, text=True, timeout=300, env=env,
-                            cwd=tmp_path)
+    env.pop("NUMBA_CACHE_DIR", None)
+    this_platform = build_extension.blender_ext_module().platform_from_this_system()
+    result = subprocess.run([sys.executable, "-S", "-c", INSTALL_AND_RENDER, str(package[this_platform]), str(exr),
+                             str(tmp_path / "report"), str(kernels)], capture_output=True, text=True, timeout=300,
+                            env=env, cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-2000:]
     report = json.loads([line for line in result.stdout.splitlines() if line.startswith("{")][-1])
     assert report["install"] == ["FINISHED"] and report["module"] == "bl_ext.user_default.etendue"
@@ -195,7 +231,14 @@ def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path):
     site_packages = profile / f"extensions/.local/lib/python{sys.version_info[0]}.{sys.version_info[1]}/site-packages"
     numpy_file = report["files"].pop("numpy")
     assert not Path(numpy_file).is_relative_to(profile) and numpy_file.startswith(env["PYTHONPATH"])  # Blender's
+    assert {"numba", "llvmlite"} <= set(report["files"])
     assert all(Path(f).is_relative_to(site_packages) for f in report["files"].values()), report["files"]
+    assert report["twice"] == 3.0
+    user_directory = profile / "extensions/.user/user_default/etendue"
+    assert Path(report["kernel_cache"]).is_relative_to(user_directory), report["kernel_cache"]
+    assert list(Path(report["kernel_cache"]).glob("tiny_kernel.twice-*.nbi"))
+    assert result.stderr.count("compiling kernels (first run on this machine) ...") == 1, result.stderr[-2000:]
+    assert report["jit_status"].startswith("kernels compiled in ")
     assert Path(report["plot"]).read_bytes().startswith(b"\x89PNG")
     assert Path(report["spectrum"]).read_bytes().startswith(b"\x89PNG")
     sys.path.insert(0, str(ROOT))
