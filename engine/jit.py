@@ -65,8 +65,8 @@ class ColdStart(event.Listener):
     only when no cached machine code was found); a kernel compiled while another compiles (a kernel
     calling a kernel) counts within the outer one.
 
-    ``seconds`` is the total compile time in this process (s), ``kernels`` the names compiled, in order,
-    ``compiling`` whether a compilation is running now.
+    ``seconds`` is the total compile time in this process (s), ``kernels`` the names compiled, in order
+    (a compilation that fails is in neither), ``compiling`` whether a compilation is running now.
     """
 
     def __init__(self):
@@ -87,16 +87,19 @@ class ColdStart(event.Listener):
         self._tell(COLD_START_NOTICE)
 
     def on_end(self, event):
-        if event.data["dispatcher"] not in _KERNELS:
+        dispatcher = event.data["dispatcher"]
+        if dispatcher not in _KERNELS:
             return
         self._depth -= 1
         if self._depth:
             return
-        took = time.perf_counter() - self._started
-        self.seconds += took
-        self.kernels.append(event.data["dispatcher"].py_func.__name__)
         self.compiling = False
-        print(f"étendue: compiled {self.kernels[-1]} in {took:.2f} s", file=sys.stderr, flush=True)
+        # Compiled: the dispatcher holds the overload (numba 0.68's Event.is_failed reads inverted).
+        if tuple(event.data["args"]) in dispatcher.overloads:  # a failed compilation raises its own error
+            took = time.perf_counter() - self._started
+            self.seconds += took
+            self.kernels.append(dispatcher.py_func.__name__)
+            print(f"étendue: compiled {self.kernels[-1]} in {took:.2f} s", file=sys.stderr, flush=True)
         self._tell(self.status())
 
     def status(self):

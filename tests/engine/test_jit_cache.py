@@ -9,7 +9,9 @@ import sys
 from pathlib import Path
 
 import etendue
-from etendue.engine.jit import COLD_START_NOTICE
+import numba
+import pytest
+from etendue.engine.jit import COLD_START, COLD_START_NOTICE, kernel, watch_compiling
 
 KERNELS = '''from etendue.engine.jit import kernel
 
@@ -98,3 +100,22 @@ def test_the_named_cache_directory_is_used_unless_numba_cache_dir_is_set(tmp_pat
     assert report["directory"] == str(users) and Path(report["cache_path"]).is_relative_to(users)
     assert report["misses"] == 1 and not other.exists()
     assert len(list(users.rglob("tiny_kernels.quadruple-*.nbi"))) == 1
+
+
+@kernel
+def _untypable(x):
+    return x.no_such_attribute
+
+
+def test_a_failed_compilation_is_not_reported_as_compiled():
+    """A kernel that cannot be typed raises numba's error; the status does not stay on "compiling" and
+    the kernel is not counted among those compiled."""
+    heard = []
+    stop = watch_compiling(heard.append)
+    try:
+        with pytest.raises(numba.core.errors.TypingError):
+            _untypable(1.0)
+    finally:
+        stop()
+    assert heard == [COLD_START_NOTICE, COLD_START.status()] and COLD_START.status() != COLD_START_NOTICE
+    assert not COLD_START.compiling and "_untypable" not in COLD_START.kernels
