@@ -94,7 +94,9 @@ def fetch_wheels(directory):
                             "--python-version", python, "--implementation", implementation, "--dest", tmp,
                             "--quiet"], check=True)
             for wheel in Path(tmp).glob("*.whl"):
-                shutil.move(wheel, directory / wheel.name)
+                partial = directory / f"{wheel.name}.part"  # a copy cut short is never taken as a wheel
+                shutil.move(wheel, partial)
+                partial.replace(directory / wheel.name)
                 fetched.add(wheel.name)
     for stale in directory.glob("*.whl"):
         if stale.name not in fetched:

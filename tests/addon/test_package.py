@@ -162,6 +162,28 @@ def test_an_out_of_date_wheel_list_names_the_files(monkeypatch):
         build_extension.build()
 
 
+def test_wheels_already_fetched_are_kept_and_only_the_missing_one_is_asked_for(tmp_path, monkeypatch):
+    """With every listed wheel in the directory but one, and a stale one, fetch_wheels asks pip once, for
+    that one wheel's name, version, platform and Python, removes the stale wheel and returns the list."""
+    listed = sorted(Path(w).name for w in tomllib.loads((ROOT / "blender_manifest.toml").read_text())["wheels"])
+    missing = "numba-0.68.1-cp311-cp311-win_amd64.whl"
+    for name in set(listed) - {missing}:
+        (tmp_path / name).touch()
+    (tmp_path / "numba-0.67.0-cp311-cp311-win_amd64.whl").touch()
+    calls = []
+
+    def pip(arguments, check):
+        calls.append(arguments)
+        (Path(arguments[arguments.index("--dest") + 1]) / missing).touch()
+
+    monkeypatch.setattr(build_extension.subprocess, "run", pip)
+    assert build_extension.fetch_wheels(tmp_path) == listed
+    assert sorted(p.name for p in tmp_path.iterdir()) == listed
+    [call] = calls
+    assert call[call.index("download") + 1:call.index("--no-deps")] == ["numba==0.68.1"]
+    assert call[call.index("--platform") + 1] == "win_amd64" and call[call.index("--python-version") + 1] == "311"
+
+
 # numpy as Blender ships it: 1.26.4 with Blender 4.5 (CPython 3.11); 2.2, the oldest that bpy 5.3 accepts,
 # with Blender 5.x (CPython 3.13).
 BLENDER_NUMPY = {"3.11": "1.26.4", "3.13": "2.2.0"}
