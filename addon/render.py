@@ -11,6 +11,7 @@ stops it, ``test_break`` cancels within one task (the partial image is kept), an
 import bpy
 
 from .. import engine
+from ..engine.run import cluster
 from ..engine.run.readings import describe
 from . import settings as run_settings
 from .observers import engine_camera
@@ -44,7 +45,7 @@ def render_camera(depsgraph, progress=None, cancel=None, samples=None, passes=1,
     spp = settings.samples if samples is None else samples
     reading = session.run(spp, progress=progress, cancel=cancel, passes=min(spp, passes),
                           target_rel_error=settings.target_error or None, time_limit=settings.time_limit or None,
-                          client=client)
+                          runner=cluster.runner(client))
     return reading, session.band, warnings
 
 

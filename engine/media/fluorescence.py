@@ -7,10 +7,11 @@ re-emits a fraction Phi (the quantum yield) of the absorbed photons with the nor
 
 (W/m^3/sr/nm; E0 = int L dw the scalar irradiance; l' / lambda converts absorbed to emitted energy
 per photon). The excitation band need not overlap the observed one: the excitation field is traced
-in a scene compiled for the excitation band. Along a segment [0, t] of an observed path in the medium
-the tracer estimates int_0^t T(s) epsilon(x(s)) ds with one point s (pdf proportional to exp(-sigma s)
-for the mean obs-band attenuation sigma, uniform where it is 0) and one direction w uniform over the
-sphere, L(x, w, l') from a path traced at the excitation wavelengths:
+in a scene compiled for the excitation band (by the scene compiler, next to the observed band's).
+Along a segment [0, t] of an observed path in the medium the tracer estimates
+int_0^t T(s) epsilon(x(s)) ds with one point s (pdf proportional to exp(-sigma s) for the mean
+obs-band attenuation sigma, uniform where it is 0) and one direction w uniform over the sphere,
+L(x, w, l') from a path traced at the excitation wavelengths:
 
     T_b(s) / p(s) * Phi <S W / lambda>_b * sum_e <sigma_f lambda>_e dl_e L_e(x, w),
 
@@ -86,13 +87,16 @@ class Fluorescence:
 class CompiledFluorescence:
     """One fluorescent medium for one observation: the excitation scene and the two bin factors."""
 
-    excitation: object  # CompiledScene of the excitation band (fluorescence off)
+    excitation: object  # the CompiledScene of the excitation band (fluorescence off)
     observed: np.ndarray  # (bins,) Phi <S W / lambda>_b
     excited: np.ndarray  # (excitation bins,) <sigma_f lambda>_e dl_e
 
     @classmethod
-    def compile(cls, fluorescence, scene, bins_of, emission_weight, band):
-        excitation = scene.compile(fluorescence.excitation_band, fluorescence=False)
+    def bind(cls, fluorescence, excitation, bins_of, emission_weight):
+        """The factors of ``fluorescence`` observed through ``bins_of`` (the observed band's
+        :class:`~etendue.engine.spectral.spectrum.Binning`) with the observer's ``emission_weight``
+        (None: 1); ``excitation`` is the scene compiled for the excitation band, without fluorescence
+        (the scene compiler builds it: :meth:`~etendue.engine.scene.scene.Scene.compile`)."""
         weight = fluorescence.emission if emission_weight is None else ProductSpectrum(
             fluorescence.emission, emission_weight)
         observed = fluorescence.quantum_yield * np.asarray(bins_of(ProductSpectrum(weight, _Reciprocal(-1))))

@@ -4,6 +4,8 @@
 material properties become bin-average arrays, emitters become light-sampling candidates, and the
 scene decides whether it is spectrally flat (every spectral function constant), in which case the
 tracer carries one bin instead of ``band.bins`` and copies the result into every bin at the end.
+The compiler also compiles each fluorescent medium's excitation band (a scene of its own, without
+fluorescence). Lengths in m; spectra per nm (radiance W/m^2/sr/nm, intensity W/sr/nm, irradiance W/m^2/nm).
 """
 
 from dataclasses import dataclass, field
@@ -13,10 +15,11 @@ import numpy as np
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Disk, Rectangle, Sphere
 from ..geometry.transform import Transform
-from ..lights.distant import DistantLight
-from ..lights.point import PointLight
+from ..lights.base import Light
+from ..lights.surface import SurfaceEmitter
+from ..media.fluorescence import CompiledFluorescence
 from ..media.medium import Medium
-from ..spectral.spectrum import as_spectrum
+from ..spectral.spectrum import Binning, as_spectrum
 from .compiled import CompiledScene
 from .materials import Material
 
@@ -94,8 +97,9 @@ class Scene:
         self.primitives.append(primitive)
 
     def add_light(self, light):
-        if not isinstance(light, (PointLight, DistantLight)):
-            raise ValueError(f"lights must be PointLight or DistantLight, got {light!r}")
+        if not isinstance(light, Light) or isinstance(light, SurfaceEmitter):
+            raise ValueError(f"lights must be PointLight or DistantLight (emitting surfaces are primitives), "
+                             f"got {light!r}")
         self.lights.append(light)
 
     def spectral_functions(self):
@@ -108,7 +112,7 @@ class Scene:
         for medium in self.media():
             yield from medium.spectra()
         for light in self.lights:
-            yield light.intensity if isinstance(light, PointLight) else light.irradiance
+            yield from light.spectra()
         if self.background is not None:
             yield self.background
 
@@ -141,4 +145,13 @@ class Scene:
         excitation bands: no cascades).
         """
         flat = self.is_flat and (emission_weight is None or emission_weight.is_constant)
-        return CompiledScene(self, band, flat, emission_weight, fluorescence)
+        glowing = self._compile_fluorescence(Binning(band, flat), emission_weight) if fluorescence else {}
+        return CompiledScene(self, band, flat, emission_weight, glowing)
+
+    def _compile_fluorescence(self, bins_of, emission_weight):
+        """Per fluorescent medium (by its compiled id, 1 + its index in :meth:`media`) its
+        :class:`CompiledFluorescence`: the scene compiled for its excitation band and its bin factors."""
+        return {1 + i: CompiledFluorescence.bind(medium.fluorescence,
+                                                 self.compile(medium.fluorescence.excitation_band, fluorescence=False),
+                                                 bins_of, emission_weight)
+                for i, medium in enumerate(self.media()) if medium.fluorescence is not None}
