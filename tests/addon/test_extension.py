@@ -149,6 +149,25 @@ def test_ccd_power_map_goes_to_an_image_the_right_way_up(blank, emission_materia
     assert record["power_W"] == pytest.approx(power.sum(), rel=1e-5)
 
 
+def test_ccd_power_map_goes_from_the_reading_to_the_image_and_the_exr(blank, emission_material):
+    """The CCD's maps come straight from its Reading: the Measurement's power map (the channels the
+    command line writes as the EXR) and the float image's R, G, B hold the reading's power, error and
+    samples (the image to float32, its precision and the EXR's), NaN where the error is unknown."""
+    from etendue.addon.measure import measure
+
+    _half_plane_ccd(blank, emission_material, samples=200)
+    [m] = measure(bpy.context.evaluated_depsgraph_get())
+    reading = m.reading
+    wanted = {"power": reading.power_W, "power_error": reading.power_error_W, "samples": reading.pixel_samples}
+    assert list(m.power_map) == list(wanted)  # the EXR's channels, in order
+    rgba = np.asarray(bpy.data.images[m.record["image"]].pixels[:], dtype=np.float32).reshape(4, 4, 4)[::-1]
+    for channel, name in enumerate(wanted):
+        expected = np.asarray(wanted[name], dtype=np.float64)
+        np.testing.assert_array_equal(np.asarray(m.power_map[name], dtype=np.float64), expected)
+        np.testing.assert_array_equal(rgba[..., channel], expected.astype(np.float32))  # row 0 = top
+    assert np.all(reading.pixel_samples == 200) and float(np.sum(reading.power_W)) > 0
+
+
 def test_export_reading_writes_json_and_csv(blank, emission_material, tmp_path):
     """Export writes the stored record as JSON and its spectrum (one row per bin) as CSV."""
     _emitting_sphere(emission_material(400.0))
@@ -294,6 +313,9 @@ class _Layout:
 
     def row(self):
         return self
+
+    def separator(self):
+        pass
 
     def operator(self, idname, text=None, icon="NONE"):
         module, name = idname.split(".")
@@ -475,3 +497,37 @@ def test_show_plot_opens_the_image_in_an_image_editor(blank, emission_material):
     log = []
     ETENDUE_PT_observer.draw(SimpleNamespace(layout=_Layout(log)), SimpleNamespace(object=fibre))
     assert log[log.index("etendue.show_plot") + 1] == ("image", name)
+
+
+def test_observer_kinds_come_from_one_table(blank):
+    """Each kind of addon/kinds.py reaches every place that shows or builds observers: its Kind menu item,
+    its Add menu entry (adding an Empty of that kind), its panel's aperture properties, its outline and
+    its engine observer (the classes and properties written out here, not read from the table)."""
+    from types import SimpleNamespace
+
+    from etendue import engine as et
+    from etendue.addon.kinds import KINDS
+    from etendue.addon.observers import engine_observer
+    from etendue.addon.outline import outline
+    from etendue.addon.properties import EtendueObserverSettings
+    from etendue.panels import ETENDUE_PT_observer, draw_add_menu
+
+    expected = {"FIBRE": (et.Fibre, ["radius", "acceptance_angle"], 48), "PIXEL": (et.Pixel, ["width", "height"], 4),
+                "CCD": (et.CCDArray, ["width", "height", "pixels_x", "pixels_y", "map_scale"], 4)}
+    kinds = EtendueObserverSettings.bl_rna.properties["kind"].enum_items
+    assert [item.identifier for item in kinds] == ["NONE", *expected]
+    log = []
+    draw_add_menu(SimpleNamespace(layout=_Layout(log)), None)
+    assert log == [entry for name in expected for entry in ("etendue.add_observer", ("kind", name))]
+    for name, (engine_class, shown, aperture_points) in expected.items():
+        bpy.ops.etendue.add_observer(kind=name)
+        obj = bpy.context.object
+        assert obj.etendue.observer.kind == name and obj.name.startswith(KINDS[name].label)
+        log = []
+        ETENDUE_PT_observer.draw(SimpleNamespace(layout=_Layout(log)), SimpleNamespace(object=obj))
+        props = [entry for entry in log if isinstance(entry, str) and entry in
+                 ("radius", "acceptance_angle", "width", "height", "pixels_x", "pixels_y", "map_scale")]
+        assert props == shown, name
+        segments = outline(obj.etendue.observer)
+        assert len(segments) == aperture_points + 48 + 4  # aperture loop, acceptance rim, four generators
+        assert type(engine_observer(obj.etendue.observer, obj.matrix_world, 1.0)) is engine_class
