@@ -1,9 +1,7 @@
 """The ``ETENDUE`` render engine: the active camera as a pinhole observer, rendered into passes.
 
-Passes (float32): Combined = linear Rec.709 of the spectral estimate (a band-less radiance S renders
-as S, see :mod:`.translate`), ``Radiance`` = radiance over the observation band (W/m^2/sr),
-``RelError`` = its relative standard error (NaN where unknown: a pixel with fewer than 2 samples),
-``Samples`` = samples each pixel got. The image refines pass by pass (``update_result``), progress and
+Passes (float32; :mod:`.passes`): Combined = linear Rec.709 of the spectral estimate, ``Radiance``,
+``RelError`` and ``Samples``. The image refines pass by pass (``update_result``), progress and
 statistics are reported (the final stats say how the render ended: complete, partial and why, the
 target error reached or not with the forecast, an error bar not trusted), ``Scene.etendue.time_limit``
 stops it, ``test_break`` cancels within one task (the partial image is kept), and engine errors reach the user through
@@ -11,42 +9,21 @@ stops it, ``test_break`` cancels within one task (the partial image is kept), an
 """
 
 import bpy
-import numpy as np
 
 from .. import engine
-from ..engine.spectral.colour import spectrum_to_linear_rec709
 from ..engine.run import cluster
 from ..engine.run.readings import describe
+from . import settings as run_settings
 from .observers import engine_camera
-from .translate import REFERENCE_WIDTH_NM, translate
+from .passes import PASSES, float32_rows_bottom_up, images
+from .translate import translate
+from .viewport import ProgressiveRender, view_camera
 
 VIEWPORT_PIXELS = 320  # the viewport renders at most this many pixels across, then scales up
-PASSES = (("Radiance", "W/m^2/sr over the band"), ("RelError", "relative standard error"),
-          ("Samples", "samples per pixel"))
-
-
 def resolution(render):
     """Rendered image size (nx, ny) with the resolution percentage applied."""
     scale = render.resolution_percentage / 100.0
     return max(1, int(render.resolution_x * scale)), max(1, int(render.resolution_y * scale))
-
-
-def images(reading, band):
-    """Pass images (ny, nx, channels), row 0 at the top: combined RGBA and the named passes."""
-    radiance = np.asarray(reading.radiance_W_m2_sr, dtype=np.float64)
-    error = np.asarray(reading.radiance_error_W_m2_sr, dtype=np.float64)
-    rgb = spectrum_to_linear_rec709(reading.spectral_radiance_W_m2_sr_nm, band) * REFERENCE_WIDTH_NM
-    combined = np.concatenate([rgb, np.ones(radiance.shape + (1,))], axis=2)
-    rel = np.divide(error, radiance, out=np.zeros_like(error), where=radiance != 0)  # NaN: unknown
-    samples = reading.pixel_samples.astype(np.float64)
-    return {"Combined": combined, "Radiance": radiance[..., None], "RelError": rel[..., None],
-            "Samples": samples[..., None]}
-
-
-def _float32_rows_bottom_up(image):
-    """Blender's pass layout: float32, rows bottom to top, values clipped to float32's range."""
-    finite_max = np.finfo(np.float32).max
-    return np.clip(image[::-1], -finite_max, finite_max).astype(np.float32).ravel()
 
 
 def render_camera(depsgraph, progress=None, cancel=None, samples=None, passes=1, client=None):
@@ -64,15 +41,12 @@ def render_camera(depsgraph, progress=None, cancel=None, samples=None, passes=1,
     warnings = list(translation.warnings)
     camera = engine_camera(translation.camera, translation.camera.matrix_world.copy(),
                            translation.metres_per_unit, resolution(scene.render), warnings)
-    band = engine.Band(settings.band_min, settings.band_max, settings.bins)
-    session = engine.Session(translation.scene, camera, band=band, seed=settings.seed,
-                             max_depth=settings.max_depth, threads=settings.threads, batch=settings.batch or None,
-                             quasi_random=settings.quasi_random and not settings.target_error)
+    session = run_settings.session(translation.scene, camera, settings)
     spp = settings.samples if samples is None else samples
     reading = session.run(spp, progress=progress, cancel=cancel, passes=min(spp, passes),
                           target_rel_error=settings.target_error or None, time_limit=settings.time_limit or None,
                           runner=cluster.runner(client))
-    return reading, band, warnings
+    return reading, session.band, warnings
 
 
 class EtendueRenderEngine(bpy.types.RenderEngine):
@@ -99,8 +73,6 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
         self._view_key = None
 
     def view_draw(self, context, depsgraph):
-        from .viewport import ProgressiveRender, view_camera
-
         region, view = context.region, context.region_data
         scale = min(1.0, VIEWPORT_PIXELS / max(region.width, region.height))
         size = (max(1, int(region.width * scale)), max(1, int(region.height * scale)))
@@ -114,9 +86,8 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
             settings = depsgraph.scene.etendue
             try:
                 camera = view_camera(view.view_matrix, view.window_matrix, size, self._translation.metres_per_unit)
-                self._viewport.restart(self._translation.scene, camera,
-                                       engine.Band(settings.band_min, settings.band_max, settings.bins),
-                                       settings.samples, settings.seed, settings.max_depth, settings.threads)
+                self._viewport.restart(run_settings.session(self._translation.scene, camera, settings),
+                                       settings.samples)
             except ValueError as error:
                 self.report({"ERROR"}, f"Étendue: {error}")
                 return
@@ -150,8 +121,7 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
 
     def _render(self, depsgraph):
         nx, ny = resolution(depsgraph.scene.render)
-        band = engine.Band(depsgraph.scene.etendue.band_min, depsgraph.scene.etendue.band_max,
-                           depsgraph.scene.etendue.bins)
+        band = run_settings.band(depsgraph.scene.etendue)
         cancel = engine.CancelToken()
         result = self.begin_result(0, 0, nx, ny)
 
@@ -185,7 +155,7 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
     def _fill(result, reading, band):
         layer = result.layers[0]
         for name, image in images(reading, band).items():
-            layer.passes[name].rect.foreach_set(_float32_rows_bottom_up(image))
+            layer.passes[name].rect.foreach_set(float32_rows_bottom_up(image))
 
 
 def register():
