@@ -4,25 +4,28 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
     A shader is what Cycles makes of it, a sum of weighted closures: BSDFs f = sum w_j f_j (an engine
     ``Mix`` of constant weights; zero weights are dropped and a single BSDF of weight 1 is used as it
     is) and an emission summed in RGB (colour x strength x weight) before it becomes a two-sided
-    emitted spectrum. Roughness r is the GGX width alpha = r^2 (r clipped to [0, 1]; 0: smooth). Every
-    microfacet distribution (GGX, Multiscatter GGX, Beckmann, Ashikhmin-Shirley) is traced as
-    single-scattering GGX, whose rough lobes lose the energy of multiple scattering between microfacets.
+    emitted spectrum. Roughness r is the GGX width alpha = r^2 (r clipped to [0, 1]; 0: smooth). Outside
+    the Principled BSDF every microfacet distribution (GGX, Multiscatter GGX, Beckmann,
+    Ashikhmin-Shirley) is traced as single-scattering GGX, whose rough lobes lose the energy of
+    multiple scattering between microfacets.
 
     * Emission: radiance colour x strength.
     * Principled BSDF, with alpha a, metallic m and transmission t (Transmission Weight), each clipped
-      to [0, 1]: f = a [m Metal + (1 - m) (t Glass + (1 - t) Diffuse)] + (1 - a) Transparent(1), as
-      Cycles layers them; Emission Color x Emission Strength x a is emitted.
-      Metal: a ``Conductor`` of normal-incidence reflectance = the base colour's reflectance spectrum
-      (:func:`conductor_index`) and width alpha. Glass: ``Dielectric(IOR, alpha)``; Cycles tints its
-      transmission by sqrt(base colour), the engine's dielectric has no tint: a non-white base colour
-      gives a warning. Diffuse: Lambertian of the base colour (clipped to [0, 1]). Cycles also puts a
-      dielectric specular layer over the diffuse base (normal reflectance ((IOR - 1)/(IOR + 1))^2 x
-      2 Specular IOR Level: 4 % at the defaults, rising to 1 at grazing): it is NOT traced, for any
-      setting, without a warning (every default material has it). Warned (one line per node listing
-      them) when not at their defaults, and ignored: Diffuse Roughness, Subsurface Weight, Specular IOR
-      Level, Specular Tint (the metal's F82 tint and the glass's reflection tint), Anisotropic,
-      Transmission Dispersion Scale, Coat Weight, Sheen Weight, Thin Film Thickness and Thin Wall.
-    * Metal colour fit (:func:`conductor_index`): Gulbrandsen's (2014) n and k, wavelength by
+      to [0, 1]: f = a [(m + (1 - m)(1 - t)) Principled + (1 - m) t Glass] + (1 - a) Transparent(1),
+      as Cycles layers them; Emission Color x Emission Strength x a is emitted. Principled: the engine's
+      ``Principled`` (Cycles' Principled v2 stack: coat over an F82-tint metal of metallic m / (m + (1 -
+      m)(1 - t)) and the dielectric specular layer on a Lambert base weighted by 1 - the layer's
+      albedo, Cycles' energy preservation where the distribution is Multiscatter GGX) from Base Color,
+      Roughness, IOR (at least 1), Specular IOR Level, Specular Tint, Coat Weight, Coat Roughness, Coat
+      IOR (at least 1) and Coat Tint. Against Cycles (bpy, tests/addon/test_principled_parity.py) it
+      agrees per image region within noise (4 sigma). Glass: ``Dielectric(IOR, alpha)``, not under the
+      coat (a coat over transmission gives a warning); Cycles tints its transmission by sqrt(base
+      colour), the engine's dielectric has no tint: a non-white base colour gives a warning. Sheen is
+      not traced: one warning (Cycles' Sheen Weight 1 changes a default material's image regions by
+      -12 % to +16 %, measured). Warned (one line per node listing them) when not at their defaults,
+      and ignored: Diffuse Roughness, Subsurface Weight, Anisotropic, Transmission Dispersion Scale,
+      Thin Film Thickness and Thin Wall.
+    * Metal colour fit (:func:`conductor_index`, for the Glossy BSDF): Gulbrandsen's (2014) n and k, wavelength by
       wavelength, from F0 and the edge tint F82 = Schlick's reflectance at cos = 1/7, as Cycles maps its
       own F82 metal to n and k for thin films. Cycles' Principled metal is Schlick's F0 + (1 - F0)
       (1 - cos)^5 with the default white Specular Tint (its F82 tint model then has no correction term);
@@ -71,13 +74,13 @@ from functools import partial
 import numpy as np
 
 from ...engine import (BlackbodySpectrum, Conductor, ConstantSpectrum, Dielectric, Lambertian, Material, Mirror, Mix,
-                       TabulatedSpectrum, ThinLambertian, Transparent)
+                       Principled, TabulatedSpectrum, ThinLambertian, Transparent)
 from ...engine.spectral import optical_data
 from ...engine.spectral.optical_data import BoundedTable, fitted_conductor
 from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, add, etendue_settings, follow, format_value, linked_to_output,
                     mix, nodes_in_use)
 from .tables import parse_rows, parse_table
-from .units import emitted, reflectance
+from .units import colour_spectrum, emitted, reflectance, rgb_key
 from .volumes import convert_volume, engine_medium
 
 
@@ -187,24 +190,46 @@ def _translucent(inputs):
 
 
 # Principled inputs the tracer ignores, with their defaults (a warning lists those set otherwise).
-_PRINCIPLED_IGNORED = (("Diffuse Roughness", 0.0), ("Subsurface Weight", 0.0), ("Specular IOR Level", 0.5),
-                       ("Specular Tint", WHITE), ("Anisotropic", 0.0), ("Transmission Dispersion Scale", 0.0),
-                       ("Coat Weight", 0.0), ("Sheen Weight", 0.0), ("Thin Film Thickness", 0.0),
-                       ("Thin Wall", 0.0))
+_PRINCIPLED_IGNORED = (("Diffuse Roughness", 0.0), ("Subsurface Weight", 0.0), ("Anisotropic", 0.0),
+                       ("Transmission Dispersion Scale", 0.0), ("Thin Film Thickness", 0.0), ("Thin Wall", 0.0))
+_SHEEN_SIZE = "Cycles' Sheen Weight 1 changes a default material's image regions by -12 % to +16 %"
+
+
+def _fraction(inputs, name, default):
+    return float(np.clip(inputs.value(name, default), 0.0, 1.0))
+
+
+def _principled_layers(inputs, metallic):
+    """The engine's :class:`Principled` of the node's inputs (opaque part), with ``metallic``."""
+    tint = partial(_tint, inputs)
+    return Principled(reflectance(inputs.colour("Base Color")), roughness=_fraction(inputs, "Roughness", 0.5),
+                      metallic=metallic, ior=max(inputs.value("IOR", 1.5), 1.0),
+                      specular_ior_level=max(inputs.value("Specular IOR Level", 0.5), 0.0),
+                      specular_tint=tint("Specular Tint"), coat_weight=_fraction(inputs, "Coat Weight", 0.0),
+                      coat_roughness=_fraction(inputs, "Coat Roughness", 0.03),
+                      coat_ior=max(inputs.value("Coat IOR", 1.5), 1.0), coat_tint=tint("Coat Tint"),
+                      multiscatter=inputs.node.distribution == "MULTI_GGX")
+
+
+def _tint(inputs, name):
+    """A tint colour as a spectrum, not clipped at 1 (Cycles clips where it uses it)."""
+    return colour_spectrum(rgb_key(inputs.colour(name, WHITE)))
 
 
 def _principled(inputs):
-    """a [m Metal + (1 - m) (t Glass + (1 - t) Diffuse)] + (1 - a) Transparent(1), emission x a."""
+    """a [(m + (1 - m)(1 - t)) Principled + (1 - m) t Glass] + (1 - a) Transparent(1), emission x a."""
     inputs.ignored(*_PRINCIPLED_IGNORED)
-    base, alpha = inputs.colour("Base Color"), roughness_alpha(inputs.value("Roughness", 0.5))
-    a, m, t = (float(np.clip(inputs.value(name, default), 0.0, 1.0))
+    a, m, t = (_fraction(inputs, name, default)
                for name, default in (("Alpha", 1.0), ("Metallic", 0.0), ("Transmission Weight", 0.0)))
-    glass = a * (1.0 - m) * t
+    if inputs.value("Sheen Weight", 0.0) > 0:
+        inputs.note(f"Sheen Weight {format_value(inputs.value('Sheen Weight', 0.0))} not traced ({_SHEEN_SIZE})")
+    opaque, glass = m + (1.0 - m) * (1.0 - t), (1.0 - m) * t
     if glass > 0:
         _untinted(inputs, "Base Color")
-    surface = _Surface.of((a * m, lambda: Conductor(*conductor_index(base), alpha=alpha)),
-                          (glass, lambda: _dielectric(inputs)),
-                          (a * (1.0 - m) * (1.0 - t), lambda: Lambertian(reflectance(base))),
+        if _fraction(inputs, "Coat Weight", 0.0) > 0:
+            inputs.note("the coat is traced over the opaque layers only, not over the transmission")
+    surface = _Surface.of((a * opaque, lambda: _principled_layers(inputs, m / opaque)),
+                          (a * glass, lambda: _dielectric(inputs)),
                           (1.0 - a, lambda: Transparent(1.0)))
     emission = inputs.colour("Emission Color", WHITE)
     surface.emission = a * np.asarray(emission) * inputs.strength("Emission Strength", 0.0)

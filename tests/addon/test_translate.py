@@ -524,21 +524,25 @@ def test_white_emission_is_flat_and_renders_back(scene):
 
 
 def test_principled_base_colour_and_emission(scene):
-    """Principled base colour (0.8, 0.2, 0.1) -> a Lambertian whose reflectance renders back to that RGB
-    within 2 %; Emission Color (0.2, 0.4, 1) x Strength 5 -> an emission of RGB (1, 2, 5) within 2 %."""
+    """Principled base colour (0.8, 0.2, 0.1) -> the engine's Principled whose base colour renders back to
+    that RGB within 2 %, the other inputs at Blender's defaults (roughness 0.5, IOR 1.5, Specular IOR
+    Level 0.5, Multiscatter GGX); Emission Color (0.2, 0.4, 1) x Strength 5 -> an emission of RGB (1, 2,
+    5) within 2 %."""
     mat = shader_material("Paint", "ShaderNodeBsdfPrincipled", **{
         "Base Color": (0.8, 0.2, 0.1, 1.0), "Emission Color": (0.2, 0.4, 1.0, 1.0), "Emission Strength": 5.0})
     mesh_object("Panel", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1, 2)], material=mat)
     [prim] = tr.translate(depsgraph()).scene.primitives
-    assert isinstance(prim.material.bsdf, et.Lambertian)
-    got = spectrum_to_linear_rec709(prim.material.bsdf.reflectance.bin_average(RGB_BAND), RGB_BAND)
+    bsdf = prim.material.bsdf
+    assert type(bsdf) is et.Principled and bsdf.multiscatter and bsdf.metallic == 0.0 and bsdf.coat_weight == 0.0
+    assert (bsdf.roughness, bsdf.ior, bsdf.specular_ior_level) == (0.5, 1.5, 0.5)
+    got = spectrum_to_linear_rec709(bsdf.base_color.bin_average(RGB_BAND), RGB_BAND)
     np.testing.assert_allclose(got, (0.8, 0.2, 0.1), atol=0.02 * 0.8)
     np.testing.assert_allclose(rgb(prim.material.emission), (1.0, 2.0, 5.0), atol=0.02 * 5)
 
 
 def test_material_kinds_and_their_warnings(scene):
-    """Metallic Principled (roughness 0.3) -> one Conductor of alpha 0.09 shared by the three objects using
-    it; Diffuse -> Lambertian; sharp Glossy -> Mirror; default Glass -> Dielectric(1.5); no material ->
+    """Metallic Principled (roughness 0.3) -> one Principled of metallic 1 shared by the three objects
+    using it; Diffuse -> Lambertian; sharp Glossy -> Mirror; default Glass -> Dielectric(1.5); no material ->
     Lambertian 0.8; a texture linked to an input -> the input's unlinked value. The only warning is the
     texture's."""
     metal = shader_material("Metal", "ShaderNodeBsdfPrincipled", **{"Base Color": (0.9, 0.6, 0.3, 1.0),
@@ -555,8 +559,9 @@ def test_material_kinds_and_their_warnings(scene):
     mesh_object("Textured", *TRI, material=textured)
     translation = tr.translate(depsgraph())
     by_name = {p.name: p.material.bsdf for p in translation.scene.primitives}
-    assert all(isinstance(by_name[f"Metal{i}"], et.Conductor) for i in range(3))
-    assert by_name["Metal0"] is by_name["Metal2"] and by_name["Metal0"].alpha == pytest.approx(0.09)
+    assert all(isinstance(by_name[f"Metal{i}"], et.Principled) for i in range(3))
+    assert by_name["Metal0"] is by_name["Metal2"] and by_name["Metal0"].metallic == 1.0
+    assert by_name["Metal0"].roughness == pytest.approx(0.3)
     assert isinstance(by_name["Matte"], et.Lambertian) and by_name["Matte"].reflectance.value == pytest.approx(0.5)
     assert isinstance(by_name["Chrome"], et.Mirror)
     assert isinstance(by_name["Glass"], et.Dielectric) and index_of(by_name["Glass"]) == pytest.approx(1.5)
@@ -655,11 +660,13 @@ def normal_reflectance(conductor, binning):
 
 def test_principled_glass_and_metal(scene):
     """Principled transmission 1, IOR 1.5, roughness 0 (white base colour) on a sphere -> Dielectric(1.5)
-    of alpha 0, no warning. Principled metallic 1, roughness 0.3, base colour c -> a Conductor of alpha
-    0.3^2 = 0.09 whose normal reflectance ((n-1)^2 + k^2) / ((n+1)^2 + k^2) (engine Fresnel at cos 1) is
-    reflectance(c): point values over 300-900 nm to 1e-12; the bound model's normal reflectance per
-    10 nm bin (the engine averages the reflectance itself over each bin) equals the bin averages of
-    reflectance(c) to 1e-6. A white metal reflects 1 - 1e-9."""
+    of alpha 0, no warning. Principled metallic 1, roughness 0.3, base colour c -> the engine's
+    Principled of metallic 1 (Cycles' F82 metal, F0 = the base colour) and base colour reflectance(c).
+    The colour-fitted conductor (:func:`conductor_index`, the Glossy BSDF's) of colour c has the normal
+    reflectance ((n-1)^2 + k^2) / ((n+1)^2 + k^2) (engine Fresnel at cos 1) of reflectance(c): point
+    values over 300-900 nm to 1e-12; the bound model's normal reflectance per 10 nm bin (the engine
+    averages the reflectance itself over each bin) equals the bin averages of reflectance(c) to 1e-6. A
+    white metal reflects 1 - 1e-9."""
     glass = principled("Glass", **{"Transmission Weight": 1.0, "IOR": 1.5, "Roughness": 0.0,
                                    "Base Color": (1.0, 1.0, 1.0, 1.0)})
     shape_object("Ball", "SPHERE", 0.25, (0.0, 0.0, 0.5), glass)
@@ -672,9 +679,11 @@ def test_principled_glass_and_metal(scene):
     assert isinstance(by_name["Ball"].shape, et.Sphere)
     dielectric = by_name["Ball"].material.bsdf
     assert type(dielectric) is et.Dielectric and index_of(dielectric) == 1.5 and dielectric.alpha == 0.0
-    conductor = by_name["Plate"].material.bsdf
-    assert type(conductor) is et.Conductor and conductor.alpha == pytest.approx(0.09, rel=1e-6)
+    plate = by_name["Plate"].material.bsdf
+    assert type(plate) is et.Principled and plate.metallic == 1.0 and plate.roughness == pytest.approx(0.3)
     target = units.reflectance(stored(metal, "Base Color"))  # the colour as Blender holds it (float32)
+    assert plate.base_color is target
+    conductor = et.Conductor(*surfaces.conductor_index(stored(metal, "Base Color")))
     wavelengths = np.linspace(300.0, 900.0, 601)
     eta = (conductor.n(wavelengths) + 1j * conductor.k(wavelengths))[:, None]
     np.testing.assert_allclose(fresnel.conductor(np.ones(1), eta)[:, 0], target(wavelengths), rtol=0, atol=1e-12)
@@ -721,14 +730,14 @@ def _glass_sphere_over_a_lamp():
 def _metal_plate_under_a_lamp():
     """A 1 m square Principled metal plate (metallic 1, roughness 0.3, base colour (0.9, 0.6, 0.3)) at
     z = 0 under an emitting sphere (radius 0.125 m, strength 400) at (0.25, 0, 1); the engine scene built
-    directly with the colour-fitted conductor of alpha 0.09. Spectral: 6 bins over 400-700 nm."""
+    directly with the engine's Principled of metallic 1. Spectral: 6 bins over 400-700 nm."""
     metal = principled("Metal", **{"Metallic": 1.0, "Roughness": 0.3, "Base Color": (0.9, 0.6, 0.3, 1.0)})
     shape_object("Plate", "RECTANGLE", 0.5, (0.0, 0.0, 0.0), metal)
     shape_object("Lamp", "SPHERE", 0.125, (0.25, 0.0, 1.0), emission_material("Glow", 400.0))
     built = et.Scene()
-    conductor = et.Conductor(*surfaces.conductor_index(stored(metal, "Base Color")),
-                             alpha=stored(metal, "Roughness") ** 2)
-    built.add_primitive(et.Primitive(et.Rectangle(1.0, 1.0), et.Material(bsdf=conductor, two_sided=True),
+    plate = et.Principled(units.reflectance(stored(metal, "Base Color")), roughness=stored(metal, "Roughness"),
+                          metallic=1.0)
+    built.add_primitive(et.Primitive(et.Rectangle(1.0, 1.0), et.Material(bsdf=plate, two_sided=True),
                                      et.translate(0.0, 0.0, 0.0)))
     built.add_primitive(et.Primitive(et.Sphere(0.125), et.Material(emission=1.0, two_sided=True),
                                      et.translate(0.25, 0.0, 1.0)))
@@ -815,16 +824,17 @@ def test_mix_add_and_simple_shaders(scene):
 
 
 def test_principled_layers(scene):
-    """Alpha a = 0.5, metallic m = 0.5, transmission t = 0.5: weights a m = 0.25 (Conductor), a (1-m) t =
-    0.125 (Dielectric), a (1-m)(1-t) = 0.125 (Lambertian), 1 - a = 0.5 (Transparent(1)); the emission
-    (strength 4) is weighted by a. The default base colour (0.8) tints Cycles' glass: one warning."""
+    """Alpha a = 0.5, metallic m = 0.5, transmission t = 0.5: weights a (m + (1-m)(1-t)) = 0.375 (a
+    Principled of metallic m / (m + (1-m)(1-t)) = 2/3: metal a m = 0.25, specular and base a (1-m)(1-t) =
+    0.125), a (1-m) t = 0.125 (Dielectric), 1 - a = 0.5 (Transparent(1)); the emission (strength 4) is
+    weighted by a. The default base colour (0.8) tints Cycles' glass: one warning."""
     mat = principled("Layered", **{"Alpha": 0.5, "Metallic": 0.5, "Transmission Weight": 0.5,
                                    "Emission Strength": 4.0})
     material, warnings = convert(mat)
     bsdf = material.bsdf
-    assert [type(c) for c in bsdf.components] == [et.Conductor, et.Dielectric, et.Lambertian, et.Transparent]
-    assert bsdf.weights == (0.25, 0.125, 0.125, 0.5)
-    assert bsdf.components[3].transmittance.value == 1.0
+    assert [type(c) for c in bsdf.components] == [et.Principled, et.Dielectric, et.Transparent]
+    assert bsdf.weights == (0.375, 0.125, 0.5) and bsdf.components[0].metallic == pytest.approx(2.0 / 3.0)
+    assert bsdf.components[2].transmittance.value == 1.0
     assert material.emission.value == pytest.approx(0.5 * 4.0 / 400)
     [warning] = warnings
     assert "'Layered'" in warning and "Base Color (0.8, 0.8, 0.8)" in warning and "tint" in warning
@@ -883,8 +893,8 @@ def test_bad_index_tables_raise_naming_the_material(scene, table):
 def test_one_warning_per_material_and_unsupported_node(scene):
     """A Principled material shared by three objects, one Noise Texture feeding its Base Color and
     Roughness, a Color Ramp its Metallic, Coat and Sheen set: three warnings (the noise listing both
-    inputs, the ramp, the untraced layers). A second material mixing a Diffuse (its colour fed by its
-    own Noise Texture) with an Add of one Toon BSDF twice, the Fac fed by a Fresnel node: three more
+    inputs, the ramp, the untraced sheen with its measured size; the coat is traced). A second material
+    mixing a Diffuse (its colour fed by its own Noise Texture) with an Add of one Toon BSDF twice, the Fac fed by a Fresnel node: three more
     (noise, Toon once, Fresnel). Nothing is repeated."""
     painted, tree = bare_material("Painted")
     shader = add_node(tree, "ShaderNodeBsdfPrincipled", **{"Coat Weight": 0.3, "Sheen Weight": 0.2})
@@ -915,7 +925,7 @@ def test_one_warning_per_material_and_unsupported_node(scene):
 
     assert one("'Painted'", "'Noise Texture'", "'Base Color'", "'Roughness'")
     assert one("'Painted'", "'Color Ramp'", "'Metallic'")
-    assert one("'Painted'", "Coat Weight 0.3", "Sheen Weight 0.2", "not traced")
+    assert one("'Painted'", "Sheen Weight 0.2", "not traced", "-12 % to +16 %")  # the coat is traced
     assert one("'Mixed'", "'Noise Texture'", "input 'Color' of 'Diffuse BSDF'")
     assert one("'Mixed'", "'Toon BSDF'", "Lambertian grey")
     assert one("'Mixed'", "'Fresnel'", "of 'Mix Shader'")  # the Fac input is named 'Factor' in 5.x
