@@ -80,7 +80,8 @@ def hemispherical_average(table):
     """2 * integral of table(mu) mu dmu over [0, 1] = 4 * integral of table t^3 dt (the cosine-weighted
     average, e.g. E_avg), by the trapezoid rule on the table's steps in t."""
     t = np.linspace(0.0, 1.0, table.shape[-1])
-    return 4.0 * np.trapezoid(table * t ** 3, t, axis=-1)
+    y = table * t ** 3
+    return 4.0 * (t[1] - t[0]) * (y[..., 1:] + y[..., :-1]).sum(axis=-1) / 2.0  # numpy 1.26 has no trapezoid
 
 
 def dielectric_remap(cos, eta):
