@@ -7,10 +7,11 @@ with seeds 1 and 2. The image is cut into 4 x 3 regions of 8 x 8 pixels; each en
 the mean of its two renders, its standard error sqrt(sum over pixels (a - b)^2 / 4) / 64 from the
 pixel-by-pixel difference of the two seeds (64 degrees of freedom per region). Étendue's Principled is
 an exact mapping of Cycles' (up to its albedo tables, computed here by quadrature where Cycles reads
-16^3 and 32^2 tables: < 1e-3 in a layer's albedo), so every region of every channel must agree within
-4 combined standard errors. Measured (bpy 5.3): the default material's regions within 2.8 sigma (0.3-
-1.3 %, noise 0.2-1.3 %); with the old diffuse-only mapping they were 0.7-11 % too bright, up to 40
-sigma. The flat-shaded sphere: Étendue has no smooth shading normals.
+16^3 and 32^2 tables, and the fit Cycles uses for a dielectric's average Fresnel), so every region of
+every channel must agree within
+4 combined standard errors. Measured (bpy 5.3, a 48 x 24 sphere): the default material's regions
+within 2.2 sigma (ratios 0.988-1.013); with the old mapping (Lambert base, no specular layer) they
+were up to 11 % too bright. The flat-shaded sphere: Étendue has no smooth shading normals.
 """
 
 import bpy
