@@ -3,18 +3,21 @@
 For a reflection lobe f = D F G / (4 cos_o cos_i) of width ``alpha``
 (:mod:`~etendue.engine.surfaces.microfacet`), the directional albedo seen from a direction of cosine
 mu = cos_o is E_F(mu) = integral of f cos_i over the hemisphere of wi (dimensionless, <= 1; below 1
-for F = 1 by the energy single scattering loses). Changing variables from wi to the microfacet
-normal wm (dwi = 4 |wo.wm| dwm) and sampling wm by D cos_m (tan^2 theta_m = alpha^2 u / (1 - u),
-phi uniform) turns it into
+for F = 1 by the energy single scattering loses; it rises back to 1 at grazing view, where G / G1 ->
+1). Changing variables from wi to the microfacet normal wm (dwi = 4 |wo.wm| dwm) gives
 
-    E_F(mu) = integral over u in [0, 1], phi in [0, 2 pi) / (2 pi) of F(wo.wm) G(wo, wi) |wo.wm| / (mu cos_m),
+    E_F(mu) = integral over wm of D(wm) F(wo.wm) G(wo, wi) (wo.wm) / mu,   wi = 2 (wo.wm) wm - wo,
 
-an integrand bounded for every alpha (no peak to resolve as alpha -> 0) and continuous (G -> 0 as
-wi reaches the horizon), with kinks along the horizon: Gauss-Legendre in u (``ORDER`` nodes) and in
-phi over [0, pi] (the lobe is symmetric about the plane of wo; ``ORDER`` nodes). Tables are over
-mu = j / ``STEPS`` (j = 1 .. STEPS, with mu = 0 taken as mu = 1 / (8 STEPS)) and interpolated
-linearly. Accuracy (tests/engine/test_principled.py): against twice the nodes and steps the tables
-move by < 2e-4 anywhere and < 2e-5 for mu >= 0.1; memory 2 (STEPS + 1) floats per table (~4 kB).
+over the normals whose reflection stays above the horizon: for each azimuth phi of wm, theta_m below
+theta_max(phi) = atan2(sin_o cos phi, mu) / 2 + pi / 4 (wi.z = 0 there, so the integrand, which
+vanishes with G, has no kink inside the domain). Gauss-Legendre in phi over [0, pi] (the lobe is
+symmetric about the plane of wo; ``ORDER`` nodes) and in theta_m on panels halving from theta_max
+down to below alpha / 2 (``ORDER`` / 4 nodes each), so D's peak is resolved for any alpha. Tables
+are over t = sqrt(mu) in ``STEPS`` equal steps (finer near grazing view, where E changes fastest;
+t = 0 taken as 1 / (8 STEPS)) and interpolated linearly. Accuracy (tests/engine/test_principled.py):
+within 3e-5 of the test's own hemisphere integrals; against twice the nodes and steps < 5e-5 for
+mu >= 0.1 and < 3e-3 below. Memory: (STEPS + 1) floats per table, two per (alpha, eta) (~2 kB),
+cached for 64 pairs; 0.1-0.3 s per pair to compute.
 """
 
 import functools

@@ -28,8 +28,14 @@ scattering between microfacets would return, for the metal and the specular laye
 layer's albedo is what Cycles' ``bsdf_albedo`` estimates: k E_F(mu), E_F the albedo of f_ss with its
 F (E_F / E without ``multiscatter``), from tables computed here by quadrature
 (:mod:`~etendue.engine.surfaces.albedo`) rather than read from Cycles' 16^3 and 32^2 tables; F_ss of a
-dielectric is integrated (Cycles uses Kulla and Conty's fit, within 1e-3). Per bin where Cycles takes
-the largest of its RGB channels (the same wherever the layer is untinted, Specular Tint white).
+dielectric is integrated (Gauss-Legendre; Cycles uses Kulla and Conty's fit, 2.3e-3 below it at eta 1.5
+and within 6.5e-3 for eta in [1, 3], entering only F_ms). The base's weight 1 - A is taken bin by bin
+where Cycles takes the largest of its RGB channels (the same wherever the layer is untinted, Specular
+Tint white).
+
+Memory: each GGX lobe holds its Fresnel as a table over cos (4097 steps, linear interpolation, error
+~1e-7, as :class:`~etendue.engine.surfaces.conductor.Conductor`): 32 kB per bin for the metal and the
+specular layer (one bin for the untinted coat), plus the albedo tables (2 kB per roughness and index).
 
 Estimator: one lobe picked with probability proportional to its bin-averaged albedo at wo, then the
 whole f |cos| / pdf over the mixture's pdf (Veach's balance over the lobes) for smooth samples, the
@@ -278,16 +284,18 @@ class _PrincipledModel(BoundModel):
     def _pdf(self, up, ui, choice):
         return sum(p * model.pdf(up, ui) for p, model in zip(choice, self.models))
 
-    def eval(self, wo, wi):
+    def _front(self, wo, wi):
+        """(wo, wi) mirrored so that wo is in front, the layer weights and choice probabilities at wo, and
+        where both directions are in front (reflection: the model transmits nothing)."""
         front = side(wo)
         up, ui = flip_to(wo, front), flip_to(wi, front)
-        coefficients, _ = self.weights(np.abs(wo[2]))
-        same = (up[2] > 0) & (ui[2] > 0)
+        coefficients, choice = self.weights(np.abs(wo[2]))
+        return up, ui, coefficients, choice, (up[2] > 0) & (ui[2] > 0)
+
+    def eval(self, wo, wi):
+        up, ui, coefficients, _, same = self._front(wo, wi)
         return np.where(same, self._eval(up, ui, coefficients), 0.0)
 
     def pdf(self, wo, wi):
-        front = side(wo)
-        up, ui = flip_to(wo, front), flip_to(wi, front)
-        _, choice = self.weights(np.abs(wo[2]))
-        same = (up[2] > 0) & (ui[2] > 0)
+        up, ui, _, choice, same = self._front(wo, wi)
         return np.where(same, self._pdf(up, ui, choice), 0.0)

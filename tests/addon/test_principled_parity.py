@@ -8,10 +8,9 @@ the mean of its two renders, its standard error sqrt(sum over pixels (a - b)^2 /
 pixel-by-pixel difference of the two seeds (64 degrees of freedom per region). Étendue's Principled is
 an exact mapping of Cycles' (up to its albedo tables, computed here by quadrature where Cycles reads
 16^3 and 32^2 tables, and the fit Cycles uses for a dielectric's average Fresnel), so every region of
-every channel must agree within
-4 combined standard errors. Measured (bpy 5.3, a 48 x 24 sphere): the default material's regions
-within 2.2 sigma (ratios 0.988-1.013); with the old mapping (Lambert base, no specular layer) they
-were up to 11 % too bright. The flat-shaded sphere: Étendue has no smooth shading normals.
+every channel must agree within 4 combined standard errors. Measured (bpy 5.3, a 48 x 24 sphere): the
+default material's regions within 2.2 sigma (ratios 0.988-1.013); with the old mapping (Lambert base,
+no specular layer) they were up to 11 % too bright. The flat-shaded sphere: Étendue has no smooth shading normals.
 """
 
 import bpy
