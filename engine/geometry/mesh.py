@@ -1,40 +1,26 @@
-"""Triangle meshes intersected by Embree 4 (``embreex``) and refined in float64.
+"""Triangle meshes intersected by Embree 4 (:mod:`.embree`) and refined in float64.
 
-embreex works in float32 and has no ray ``tnear``. A mesh therefore stores its vertices recentred on
-their bounding-box centre (so float32 keeps precision relative to the mesh's own size, wherever the mesh
-sits), rays reach Embree already transformed into that frame in float64, and every Embree hit is
-refined in float64 on the hit triangle: the ray parameter is recomputed from the triangle's plane, and
-the geometric normal comes from the float64 vertices. Spawned rays are offset by a length that scales
-with the hit point's magnitude in the mesh frame (:meth:`TriangleMesh.offset_length`).
+Embree works in float32. A mesh therefore stores its vertices recentred on their bounding-box centre
+(so float32 keeps precision relative to the mesh's own size, wherever the mesh sits), rays reach Embree
+already shifted into that frame in float64, and every Embree hit is refined in float64 on the hit
+triangle: the ray parameter is recomputed from the triangle's plane, and the geometric normal comes from
+the float64 vertices. Spawned rays are offset by a length that scales with the hit point's magnitude in
+the mesh frame (:meth:`TriangleMesh.offset_length`).
 
-One Embree scene is built per mesh and shared by every primitive that instances it. A mesh pickles
-without it (each process that unpickles one, e.g. a cluster worker, builds its own on first use).
+One Embree scene is built per mesh and shared by every placement of it (the scene-wide
+:class:`~etendue.engine.geometry.accelerator.Accelerator` instances it). A mesh pickles without it (each
+process that unpickles one, e.g. a cluster worker, builds its own on first use).
 """
 
 import threading
 
 import numpy as np
 
+from . import embree
+
 # float32 relative rounding is 2**-24; Embree's watertight test and the float32 cast of origins and
 # directions stay within a few ulps of that. 16 ulps of the hit point's magnitude is a safe offset.
 _FLOAT32_RELATIVE_ERROR = 16 * 2.0**-24
-
-
-_DEVICE = None
-_DEVICE_LOCK = threading.Lock()
-
-
-def _device():
-    """The process's one Embree device, shared by every mesh's scene. An ``EmbreeScene`` made without
-    one makes a device of its own, and a process with a few thousand devices crashes (a segfault
-    between 3,000 and 3,500 meshes, measured with embreex 4.4)."""
-    global _DEVICE
-    with _DEVICE_LOCK:
-        if _DEVICE is None:
-            from embreex import rtcore
-
-            _DEVICE = rtcore.EmbreeDevice()
-        return _DEVICE
 
 
 class DegenerateMeshError(ValueError):
@@ -124,38 +110,26 @@ class TriangleMesh:
     def __setstate__(self, state):
         self.__dict__.update(state, _embree=None, _lock=threading.Lock())
 
-    def _scene(self):
+    def embree_scene(self):
+        """This mesh's Embree scene (recentred vertices), built on first use in each process."""
         with self._lock:
             if self._embree is None:
-                from embreex import mesh_construction, rtcore_scene
-
-                scene = rtcore_scene.EmbreeScene(_device())
-                mesh_construction.TriangleMesh(scene, self.vertices.astype(np.float32), self.triangles)
-                self._embree = scene
+                self._embree = embree.mesh_scene(self.vertices, self.triangles)
             return self._embree
 
     def intersect(self, o, d):
         """Closest hit for local rays (o, d (3, m) in the mesh's original frame, float64).
 
-        Embree finds the triangle in float32; ``t`` is then recomputed in float64 from the triangle's
-        plane, t = ((v0 - o) . n) / (d . n).
+        Embree finds the triangle in float32 from rays shifted into the recentred frame; ``t`` is then
+        recomputed in float64 from the triangle's plane, t = ((v0 - o) . n) / (d . n).
         """
-        oc = o - self.centre[:, None]
-        result = self._scene().run(oc.T.astype(np.float32), d.T.astype(np.float32), output=1)
-        tri = result["primID"].astype(np.int64)
-        t = np.full(o.shape[1], np.inf)
-        hit = np.flatnonzero(tri >= 0)
-        if hit.size:
-            k = tri[hit]
-            n = self._normals[:, k]
-            dh, oh = (d, oc) if hit.size == len(tri) else (d[:, hit], oc[:, hit])
-            denom = dh[0] * n[0] + dh[1] * n[1] + dh[2] * n[2]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                th = (self._plane[k] - (oh[0] * n[0] + oh[1] * n[1] + oh[2] * n[2])) / denom
-            # A ray parallel to the plane (denom 0) keeps Embree's own distance.
-            th = np.where(np.isfinite(th) & (th > 0), th, result["tfar"][hit].astype(np.float64))
-            t[hit] = th
-        return t, np.where(tri >= 0, tri, 0)
+        m = o.shape[1]
+        t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+        embree.trace(self.embree_scene().handle, self.centre, self.bounding_sphere[1] * (1 + 1e-6),
+                     np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(m, np.inf), np.ones(1, dtype=np.bool_),
+                     np.zeros((1, 3, 3)), np.zeros((1, 3)), self.centre[None, :], np.zeros(1, dtype=np.int64),
+                     self._normals, self._plane, t, entry, part)
+        return t, part
 
     def normal(self, p, part):
         return self._normals[:, part]

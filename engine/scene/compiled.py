@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.accelerator import Accelerator
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Disk, Rectangle, Sphere
 from ..lights.distant import DistantLight
@@ -90,6 +91,7 @@ class CompiledScene:
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler(self._scene_lights)
         self._placed = [_placed(p) for p in self.primitives]
+        self._tracers = {}
         self.effects = analyse(self)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
         self.scale = max(scales) if scales else 1.0
@@ -194,24 +196,41 @@ class CompiledScene:
             planes,
         )
 
+    def _tracer(self, among):
+        """(accelerator, primitive index of each of its placements, primitives intersected one by one in
+        float64) for the primitives ``among`` (None: all), built once per subset."""
+        key = None if among is None else tuple(int(i) for i in among)
+        if key not in self._tracers:
+            chosen = range(len(self.primitives)) if key is None else key
+            meshes = [i for i in chosen if isinstance(self.primitives[i].shape, TriangleMesh)]
+            accelerator = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
+            exact = sorted({i for i in chosen if i not in set(meshes)} | {meshes[k] for k in accelerator.exact})
+            self._tracers[key] = accelerator, np.array(meshes, dtype=np.int64), exact
+        return self._tracers[key]
+
     def intersect(self, origins, directions, t_max=None, among=None):
         """Closest hits of world rays (origins and unit directions (3, m)) with t < t_max (default inf).
 
-        ``among``: indices of the primitives to test (default all).
+        ``among``: indices of the primitives to test (default all). Meshes are traced together through
+        the scene-wide :class:`~etendue.engine.geometry.accelerator.Accelerator`; analytic shapes, and
+        meshes too small for its shared float32 frame, one by one in float64. A tie goes to the primitive
+        added first.
         """
         m = origins.shape[1]
-        t_best = np.full(m, np.inf) if t_max is None else np.array(t_max, dtype=np.float64, copy=True)
-        prim = np.full(m, -1, dtype=np.int64)
-        part = np.zeros(m, dtype=np.int64)
-        for i in range(len(self._placed)) if among is None else among:
+        t_limit = np.full(m, np.inf) if t_max is None else np.asarray(t_max, dtype=np.float64)
+        accelerator, mesh_prims, exact = self._tracer(among)
+        t_best, index, part = accelerator.intersect(origins, directions, t_limit)
+        prim = np.where(index >= 0, mesh_prims[np.maximum(index, 0)] if len(mesh_prims) else -1, -1)
+        t_best = np.where(index >= 0, t_best, t_limit)
+        for i in exact:
             rows, t, pt = self._placed[i].intersect(origins, directions, t_best)
             if rows.size == m:  # every ray was tested: dense updates, no gathers
-                closer = t < t_best
+                closer = (t < t_best) | ((t == t_best) & (prim > i))
                 t_best = np.where(closer, t, t_best)
                 prim = np.where(closer, i, prim)
                 part = np.where(closer, pt, part)
                 continue
-            closer = t < t_best[rows]
+            closer = (t < t_best[rows]) | ((t == t_best[rows]) & (prim[rows] > i))
             rows = rows[closer]
             t_best[rows] = t[closer]
             prim[rows] = i
@@ -303,8 +322,9 @@ class _WorldSphere:
 class _Transformed:
     """Any shape in its local frame.
 
-    Analytic shapes only see the rays that pass within their world bounding sphere; meshes see every
-    ray (Embree's own BVH culls faster). An identity transform is skipped.
+    Analytic shapes only see the rays that pass within their world bounding sphere; meshes (those the
+    scene-wide accelerator leaves to the float64 path) see every ray and cull by their own bounding
+    sphere in :meth:`TriangleMesh.intersect`. An identity transform is skipped.
     """
 
     def __init__(self, primitive):

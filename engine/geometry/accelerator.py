@@ -1,0 +1,117 @@
+"""One Embree scene over every mesh placement of a scene: cost per ray O(log objects).
+
+Each :class:`~etendue.engine.geometry.mesh.TriangleMesh` datablock has one Embree scene of its own (its
+recentred float32 vertices), and each placement is an Embree *instance* of it: a 3x4 float32 transform,
+no copy of the triangles. Ten thousand placements of one mesh cost ten thousand transforms.
+
+Precision. Embree transforms the ray into each instance in float32, from the *Embree frame*: the world
+shifted by the centre of the traced placements. A ray origin is first moved (in float64) to where the ray
+enters the bounding sphere of those placements, so every float32 coordinate Embree sees is at most
+``S`` (that sphere's radius) in magnitude, and its rounding error a few 2**-24 S. Hits are then refined
+in float64 on the hit triangle (:func:`~etendue.engine.geometry.embree.trace`), so only the choice of
+triangle near edges and silhouettes carries that error. A placement is traced by Embree only if that
+error stays below ``2**-24 * MAX_SPREAD`` of its own size (its mesh's bounding radius times the
+placement's smallest stretch): ``S <= MAX_SPREAD * r``. The others, e.g. a 1 mm object 10 km from the
+rest of the scene, are listed in :attr:`Accelerator.exact`: the caller intersects them one by one, each
+ray shifted into the mesh's own frame in float64 first (:meth:`TriangleMesh.intersect`), as precise as a
+mesh alone. Nothing is dropped.
+"""
+
+import threading
+
+import numpy as np
+
+from . import embree
+
+# Largest ratio of the Embree frame's radius to a traced placement's size: float32 errors of the shared
+# frame then stay within 2**-24 * 1024 ~ 6e-5 of each placement's size (edge and silhouette choices only).
+MAX_SPREAD = 1024.0
+
+
+class Accelerator:
+    """The scene-wide structure over ``placements``, a list of (mesh, transform) (local -> world).
+
+    :attr:`traced` lists the placements in the Embree scene, :attr:`exact` those left to their own
+    float64-shifted frames (see the module docstring). The Embree scene is built on the first
+    :meth:`intersect` in each process and is not pickled.
+    """
+
+    def __init__(self, placements):
+        placements = list(placements)
+        centres, radii, sizes = [], [], []
+        for mesh, transform in placements:
+            centre, radius = mesh.bounding_sphere
+            centres.append(transform.point(centre))
+            radii.append(radius * transform.max_scale)
+            sizes.append(radius * np.linalg.svd(transform.linear, compute_uv=False).min())
+        centres, radii, sizes = np.array(centres).reshape(-1, 3), np.array(radii), np.array(sizes)
+        traced = np.ones(len(placements), dtype=bool)
+        while traced.any():
+            lo = (centres - radii[:, None])[traced].min(axis=0)
+            hi = (centres + radii[:, None])[traced].max(axis=0)
+            shift = 0.5 * (lo + hi)
+            spread = (np.linalg.norm(centres - shift, axis=1) + radii)[traced].max()
+            keep = traced & (spread <= MAX_SPREAD * sizes)
+            if np.array_equal(keep, traced):
+                break
+            traced = keep
+        self.traced = np.flatnonzero(traced)
+        self.exact = np.flatnonzero(~traced)
+        self._placements = [placements[k] for k in self.traced]
+        if len(self.traced):
+            self.shift, self.radius = shift, spread * (1 + 1e-6)
+        meshes = {}
+        for mesh, _ in self._placements:
+            meshes.setdefault(id(mesh), (len(meshes), mesh))
+        self._meshes = [mesh for _, mesh in meshes.values()]
+        counts = np.array([len(mesh.triangles) for mesh in self._meshes], dtype=np.int64)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        self._normals = np.ascontiguousarray(np.hstack([m._normals for m in self._meshes])) if self._meshes \
+            else np.zeros((3, 0))
+        self._plane = np.concatenate([m._plane for m in self._meshes]) if self._meshes else np.zeros(0)
+        self._first = np.array([starts[meshes[id(mesh)][0]] for mesh, _ in self._placements], dtype=np.int64)
+        self._identity = np.array([t.is_identity for _, t in self._placements], dtype=np.bool_)
+        self._inverse = np.array([t.inverse_linear for _, t in self._placements]).reshape(-1, 3, 3)
+        self._offset = np.array([t.offset for _, t in self._placements]).reshape(-1, 3)
+        self._centre = np.array([mesh.centre for mesh, _ in self._placements]).reshape(-1, 3)
+        self._scene = None
+        self._lock = threading.Lock()
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        del state["_scene"], state["_lock"]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state, _scene=None, _lock=threading.Lock())
+
+    def _embree_scene(self):
+        with self._lock:
+            if self._scene is None:
+                transforms = []
+                for mesh, transform in self._placements:
+                    # Recentred mesh frame -> Embree frame: x = L (x_rc + c) + b - shift.
+                    placed = np.empty((3, 4))
+                    placed[:, :3] = transform.linear
+                    placed[:, 3] = transform.point(mesh.centre) - self.shift
+                    transforms.append(placed)
+                self._scene = embree.instance_scene([mesh.embree_scene() for mesh, _ in self._placements],
+                                                    transforms)
+            return self._scene
+
+    def intersect(self, origins, directions, t_max):
+        """Closest hits among the traced placements of world rays (3, m) with t < ``t_max`` (m,).
+
+        Returns t (inf where none), the placement's index into the constructor's list (-1 where none)
+        and the hit triangle (0 where none).
+        """
+        m = origins.shape[1]
+        t, entry, part = np.full(m, np.inf), np.full(m, -1, dtype=np.int64), np.zeros(m, dtype=np.int64)
+        if not len(self.traced):
+            return t, entry, part
+        embree.trace(self._embree_scene().handle, self.shift, self.radius, np.ascontiguousarray(origins),
+                     np.ascontiguousarray(directions), np.ascontiguousarray(t_max, dtype=np.float64),
+                     self._identity, self._inverse, self._offset, self._centre, self._first, self._normals,
+                     self._plane, t, entry, part)
+        index = np.where(entry >= 0, self.traced[np.maximum(entry, 0)], -1)
+        return t, index, part

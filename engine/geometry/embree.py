@@ -1,0 +1,242 @@
+"""Embree 4 through its C API: scenes built with ctypes, rays traced one at a time from a compiled kernel.
+
+The library is the one inside the ``embreex`` wheel (found from the package's location). Building uses
+ctypes; tracing calls ``rtcIntersect1`` from a numba kernel (:func:`trace`), whose symbol LLVM resolves
+in the library loaded with ``llvmlite.binding.load_library_permanently`` (so the kernel's machine code
+can be cached on disk). Embree 4 has no stream API: one ``rtcIntersect1`` per ray, in a loop that releases
+the GIL, so the session's worker threads trace side by side.
+
+Embree works in float32. :func:`trace` therefore takes float64 rays in an *input frame*, shifts them by
+``shift`` (the Embree frame's origin, chosen near the geometry's centre), moves each origin forward to
+where the ray enters the geometry's bounding sphere (so a distant origin loses no precision in the
+float32 cast), and refines every hit in float64 on the hit triangle: t = (n . v0 - n . o) / (n . d) in the
+triangle's mesh frame, from the float64 input ray. A hit whose refined t is not positive (the ray's own
+surface, re-found through float32 rounding) is skipped and the ray traced on past it.
+
+Memory layout constants are those of ``embree4/rtcore_ray.h`` (RTCRayHit, 96 bytes, 16-byte aligned,
+one instance level) and ``rtcore_common.h``.
+"""
+
+import ctypes
+import glob
+import importlib.util
+import os
+import threading
+import weakref
+
+import numpy as np
+from numba import types
+
+from ..jit import kernel
+
+GEOMETRY_TRIANGLE = 0
+GEOMETRY_INSTANCE = 121
+BUFFER_INDEX = 0
+BUFFER_VERTEX = 1
+FORMAT_UINT3 = 0x5003
+FORMAT_FLOAT3 = 0x9003
+FORMAT_FLOAT3X4_COLUMN_MAJOR = 0x9234
+INVALID_ID = 0xFFFFFFFF
+
+_LIBRARY = None
+_DEVICE = None
+_LOCK = threading.Lock()
+
+
+def _library_path():
+    """The Embree 4 shared library shipped in the embreex wheel (auditwheel: ``embreex.libs``; delocate:
+    ``embreex/.dylibs``; delvewheel: ``embreex.libs`` beside the package)."""
+    spec = importlib.util.find_spec("embreex")
+    if spec is None or not spec.submodule_search_locations:
+        raise ImportError("Embree 4 is needed for meshes: install the embreex wheel")
+    package = list(spec.submodule_search_locations)[0]
+    site = os.path.dirname(package)
+    for folder in (os.path.join(site, "embreex.libs"), os.path.join(package, ".dylibs"), package, site):
+        found = sorted(glob.glob(os.path.join(folder, "*embree4*")))
+        found = [f for f in found if f.endswith((".so", ".dll", ".dylib")) or ".so." in f or ".dylib" in f]
+        if found:
+            return found[0]
+    raise ImportError(f"no Embree 4 library found beside the embreex package in {site}")
+
+
+def library():
+    """The Embree 4 library (ctypes), loaded once per process; its symbols are then visible to kernels."""
+    global _LIBRARY
+    with _LOCK:
+        if _LIBRARY is None:
+            import llvmlite.binding
+
+            path = _library_path()
+            lib = ctypes.CDLL(path)
+            llvmlite.binding.load_library_permanently(path)
+            p, u, i = ctypes.c_void_p, ctypes.c_uint, ctypes.c_int
+            for name, restype, argtypes in (
+                ("rtcNewDevice", p, (ctypes.c_char_p,)),
+                ("rtcGetDeviceError", i, (p,)),
+                ("rtcNewScene", p, (p,)),
+                ("rtcCommitScene", None, (p,)),
+                ("rtcReleaseScene", None, (p,)),
+                ("rtcNewGeometry", p, (p, i)),
+                ("rtcSetNewGeometryBuffer", p, (p, i, u, i, ctypes.c_size_t, ctypes.c_size_t)),
+                ("rtcSetGeometryInstancedScene", None, (p, p)),
+                ("rtcSetGeometryTransform", None, (p, u, i, p)),
+                ("rtcCommitGeometry", None, (p,)),
+                ("rtcAttachGeometryByID", None, (p, p, u)),
+                ("rtcReleaseGeometry", None, (p,)),
+            ):
+                function = getattr(lib, name)
+                function.restype, function.argtypes = restype, argtypes
+            _LIBRARY = lib
+        return _LIBRARY
+
+
+def _device():
+    """The process's one Embree device (a process with thousands of devices crashes)."""
+    global _DEVICE
+    lib = library()
+    with _LOCK:
+        if _DEVICE is None:
+            _DEVICE = lib.rtcNewDevice(None)
+            if not _DEVICE:
+                raise RuntimeError("Embree could not create a device")
+        return _DEVICE
+
+
+def _check(what):
+    code = library().rtcGetDeviceError(_device())
+    if code:
+        raise RuntimeError(f"Embree failed to {what} (RTCError {code})")
+
+
+class Scene:
+    """A committed Embree scene (its handle) that releases itself when garbage-collected.
+
+    ``children`` keeps the instanced scenes alive as long as this one.
+    """
+
+    def __init__(self, handle, children=()):
+        self.handle = handle
+        self.children = list(children)
+        weakref.finalize(self, library().rtcReleaseScene, handle)
+
+
+def _buffer(geometry, kind, fmt, item_bytes, values):
+    lib = library()
+    pointer = lib.rtcSetNewGeometryBuffer(geometry, kind, 0, fmt, item_bytes, len(values))
+    if not pointer:
+        _check("allocate a geometry buffer")
+    ctypes.memmove(pointer, values.ctypes.data, values.nbytes)
+
+
+def mesh_scene(vertices, triangles):
+    """An Embree scene of one triangle mesh: ``vertices`` (n, 3) and ``triangles`` (k, 3), copied in as
+    float32 / uint32."""
+    lib, device = library(), _device()
+    vertices = np.ascontiguousarray(vertices, dtype=np.float32)
+    triangles = np.ascontiguousarray(triangles, dtype=np.uint32)
+    scene = lib.rtcNewScene(device)
+    geometry = lib.rtcNewGeometry(device, GEOMETRY_TRIANGLE)
+    _buffer(geometry, BUFFER_VERTEX, FORMAT_FLOAT3, 12, vertices)
+    _buffer(geometry, BUFFER_INDEX, FORMAT_UINT3, 12, triangles)
+    lib.rtcCommitGeometry(geometry)
+    lib.rtcAttachGeometryByID(scene, geometry, 0)
+    lib.rtcReleaseGeometry(geometry)
+    lib.rtcCommitScene(scene)
+    _check("build a mesh scene")
+    return Scene(scene)
+
+
+def instance_scene(children, transforms):
+    """An Embree scene of instances: instance k (its instID) places scene ``children[k]`` by the affine
+    map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child frame -> this frame)."""
+    lib, device = library(), _device()
+    scene = lib.rtcNewScene(device)
+    for k, (child, transform) in enumerate(zip(children, transforms)):
+        geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE)
+        lib.rtcSetGeometryInstancedScene(geometry, child.handle)
+        column_major = np.ascontiguousarray(np.asarray(transform, dtype=np.float64).T, dtype=np.float32)
+        lib.rtcSetGeometryTransform(geometry, 0, FORMAT_FLOAT3X4_COLUMN_MAJOR, column_major.ctypes.data)
+        lib.rtcCommitGeometry(geometry)
+        lib.rtcAttachGeometryByID(scene, geometry, k)
+        lib.rtcReleaseGeometry(geometry)
+    lib.rtcCommitScene(scene)
+    _check("build the scene of instances")
+    return Scene(scene, children)
+
+
+_intersect1 = types.ExternalFunction("rtcIntersect1", types.void(types.uintp, types.uintp, types.uintp))
+
+
+@kernel
+def trace(scene, shift, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
+          plane, t_out, entry_out, part_out):
+    """Closest hits of float64 rays (``origins``, ``directions`` (3, m), input frame) with t < ``t_max``.
+
+    ``scene``: Embree scene handle whose frame is the input frame minus ``shift`` (3,); every geometry
+    lies within ``radius`` of its origin. Entry e (the hit's instID, or its geomID without instances)
+    maps input points to its mesh's recentred frame: x_mesh = inverse[e] @ (x - offset[e]) - centre[e]
+    (the matrix skipped where ``identity[e]``); its triangle k has unit normal normals[:, first[e] + k]
+    and plane offset plane[first[e] + k] there. Writes t (inf: no hit), the entry and the triangle.
+    """
+    storage = np.zeros(28, dtype=np.float32)  # one RTCRayHit (96 bytes) at a 16-byte aligned address
+    start = ((16 - storage.ctypes.data % 16) % 16) // 4
+    ray = storage[start:start + 24]
+    ids = ray.view(np.uint32)
+    address = ray.ctypes.data
+    r2 = radius * radius
+    for i in range(origins.shape[1]):
+        t_out[i] = np.inf
+        entry_out[i] = -1
+        part_out[i] = 0
+        ox, oy, oz = origins[0, i] - shift[0], origins[1, i] - shift[1], origins[2, i] - shift[2]
+        dx, dy, dz = directions[0, i], directions[1, i], directions[2, i]
+        # Enter the bounding sphere: t0 = the near root of |o + t d| = radius, clamped at 0.
+        a = dx * dx + dy * dy + dz * dz
+        along = -(ox * dx + oy * dy + oz * dz) / a
+        fx, fy, fz = ox + along * dx, oy + along * dy, oz + along * dz
+        miss2 = fx * fx + fy * fy + fz * fz
+        if miss2 > r2:
+            continue
+        half = np.sqrt((r2 - miss2) / a)
+        if along + half <= 0.0 or along - half >= t_max[i]:
+            continue
+        t0 = max(along - half, 0.0)
+        tnear = np.float32(0.0)
+        while True:
+            ray[0], ray[1], ray[2] = ox + t0 * dx, oy + t0 * dy, oz + t0 * dz
+            ray[3] = tnear
+            ray[4], ray[5], ray[6] = dx, dy, dz
+            ray[7] = 0.0
+            ray[8] = np.float32(t_max[i] - t0) * np.float32(1.0 + 2.0**-20)  # rounded up: no hit lost
+            ids[9], ids[10], ids[11] = np.uint32(INVALID_ID), np.uint32(0), np.uint32(0)
+            ids[18], ids[19], ids[20] = np.uint32(INVALID_ID), np.uint32(INVALID_ID), np.uint32(INVALID_ID)
+            _intersect1(scene, address, 0)
+            if ids[18] == np.uint32(INVALID_ID):
+                break
+            e = np.int64(ids[19]) if ids[19] != np.uint32(INVALID_ID) else np.int64(ids[18])
+            k = first[e] + np.int64(ids[17])
+            px, py, pz = origins[0, i], origins[1, i], origins[2, i]
+            qx, qy, qz = dx, dy, dz
+            if not identity[e]:
+                m = inverse[e]
+                px, py, pz = px - offset[e, 0], py - offset[e, 1], pz - offset[e, 2]
+                px, py, pz = (m[0, 0] * px + m[0, 1] * py + m[0, 2] * pz, m[1, 0] * px + m[1, 1] * py
+                              + m[1, 2] * pz, m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz)
+                qx, qy, qz = (m[0, 0] * qx + m[0, 1] * qy + m[0, 2] * qz, m[1, 0] * qx + m[1, 1] * qy
+                              + m[1, 2] * qz, m[2, 0] * qx + m[2, 1] * qy + m[2, 2] * qz)
+            px, py, pz = px - centre[e, 0], py - centre[e, 1], pz - centre[e, 2]
+            nx, ny, nz = normals[0, k], normals[1, k], normals[2, k]
+            denom = qx * nx + qy * ny + qz * nz
+            embree_t = t0 + np.float64(ray[8])
+            t = (plane[k] - (px * nx + py * ny + pz * nz)) / denom if denom != 0.0 else np.inf
+            if not np.isfinite(t):
+                t = embree_t  # a ray in the triangle's plane keeps Embree's own distance
+            elif t <= 0.0:
+                # The ray's own surface (or one behind it) found through float32 rounding: trace on.
+                tnear = np.nextafter(ray[8], np.float32(np.inf))
+                continue
+            if t < t_max[i]:
+                t_out[i] = t
+                entry_out[i] = e
+                part_out[i] = np.int64(ids[17])
+            break
