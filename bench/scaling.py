@@ -4,7 +4,7 @@ instances of one mesh, in Étendue and Raysect: ``python -m bench.scaling [--qui
 Each (tool, count, flat | instanced) case runs in a fresh process of its own, so that its memory is
 its own: the resident set grown by building the scene and a warm-up observation (Embree's or the
 kd-tree's memory included) is the scene's memory. The timed observation then runs for about
-``seconds`` (its sample count from the warm-up's rate). Targets (issue 10): samples/s at 10,000
+``seconds`` (its sample count from a second, warm pilot's rate). Targets (issue 10): samples/s at 10,000
 objects >= 1/3 of one object's; instances < 1/10 of the flat copies' memory.
 """
 
@@ -48,7 +48,9 @@ def _case(tool, count, instanced, seconds):
     build = time.perf_counter() - t
     pilot = observe(2000)
     memory = _rss_bytes() - rss0
-    n = int(min(2_000_000, max(4000, pilot["samples_per_s"] * seconds)))
+    # The warm-up's rate includes one-off costs (kernels loaded from the JIT cache, Embree scenes built):
+    # a second pilot sizes the timed run.
+    n = int(min(4_000_000, max(4000, observe(20_000)["samples_per_s"] * seconds)))
     m = observe(n)
     keep = ("samples", "seconds", "samples_per_s", "rel_error", "efficiency", "value", "value_error")
     return {"tool": tool, "count": count, "instanced": instanced, "build_seconds": build,

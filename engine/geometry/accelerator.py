@@ -22,6 +22,7 @@ import threading
 import numpy as np
 
 from . import embree
+from .mesh import float32_offset
 
 # Largest ratio of the Embree frame's radius to a traced placement's size: float32 errors of the shared
 # frame then stay within 2**-24 * 1024 ~ 6e-5 of each placement's size (edge and silhouette choices only).
@@ -38,13 +39,17 @@ class Accelerator:
 
     def __init__(self, placements):
         placements = list(placements)
-        centres, radii, sizes = [], [], []
-        for mesh, transform in placements:
-            centre, radius = mesh.bounding_sphere
-            centres.append(transform.point(centre))
-            radii.append(radius * transform.max_scale)
-            sizes.append(radius * np.linalg.svd(transform.linear, compute_uv=False).min())
-        centres, radii, sizes = np.array(centres).reshape(-1, 3), np.array(radii), np.array(sizes)
+        linear = np.array([t.linear for _, t in placements]).reshape(-1, 3, 3)
+        self._offset = np.array([t.offset for _, t in placements]).reshape(-1, 3)
+        self._centre = np.array([mesh.centre for mesh, _ in placements]).reshape(-1, 3)
+        self._inverse = np.array([t.inverse_linear for _, t in placements]).reshape(-1, 3, 3)
+        # World centres of the meshes' bounding spheres (their bounding-box centres), radius mesh_r times
+        # the largest stretch. A placement's size is mesh_r times its smallest stretch, bounded below by
+        # 1 / |L^-1|_F (the Frobenius norm bounds the spectral one).
+        centres = self._placed_centre = np.einsum("kij,kj->ki", linear, self._centre) + self._offset
+        mesh_r = np.array([mesh.bounding_sphere[1] for mesh, _ in placements])
+        radii = mesh_r * np.array([t.max_scale for _, t in placements])
+        sizes = mesh_r / np.linalg.norm(self._inverse, axis=(1, 2))
         traced = np.ones(len(placements), dtype=bool)
         while traced.any():
             lo = (centres - radii[:, None])[traced].min(axis=0)
@@ -57,23 +62,23 @@ class Accelerator:
             traced = keep
         self.traced = np.flatnonzero(traced)
         self.exact = np.flatnonzero(~traced)
-        self._placements = [placements[k] for k in self.traced]
+        self._placements = placements
         if len(self.traced):
             self.shift, self.radius = shift, spread * (1 + 1e-6)
+        # Tables over every placement (traced or not), indexed by its position in ``placements``: the
+        # instance IDs of the Embree scene, and the rows :meth:`normal` and :meth:`offset_length` gather.
         meshes = {}
-        for mesh, _ in self._placements:
+        for mesh, _ in placements:
             meshes.setdefault(id(mesh), (len(meshes), mesh))
-        self._meshes = [mesh for _, mesh in meshes.values()]
-        counts = np.array([len(mesh.triangles) for mesh in self._meshes], dtype=np.int64)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        self._normals = np.ascontiguousarray(np.hstack([m._normals for m in self._meshes])) if self._meshes \
-            else np.zeros((3, 0))
-        self._plane = np.concatenate([m._plane for m in self._meshes]) if self._meshes else np.zeros(0)
-        self._first = np.array([starts[meshes[id(mesh)][0]] for mesh, _ in self._placements], dtype=np.int64)
-        self._identity = np.array([t.is_identity for _, t in self._placements], dtype=np.bool_)
-        self._inverse = np.array([t.inverse_linear for _, t in self._placements]).reshape(-1, 3, 3)
-        self._offset = np.array([t.offset for _, t in self._placements]).reshape(-1, 3)
-        self._centre = np.array([mesh.centre for mesh, _ in self._placements]).reshape(-1, 3)
+        unique = [mesh for _, mesh in meshes.values()]
+        starts = np.cumsum([0] + [len(mesh.triangles) for mesh in unique])
+        self._normals = np.ascontiguousarray(np.hstack([m._normals for m in unique])) if unique else np.zeros((3, 0))
+        self._plane = np.concatenate([m._plane for m in unique]) if unique else np.zeros(0)
+        self._first = np.array([starts[meshes[id(mesh)][0]] for mesh, _ in placements], dtype=np.int64)
+        self._identity = np.array([t.is_identity for _, t in placements], dtype=np.bool_)
+        self._normal_matrix = np.array([t.normal_matrix for _, t in placements]).reshape(-1, 3, 3)
+        self._max_scale = np.array([t.max_scale for _, t in placements])
+        self._extent = np.array([mesh.extent for mesh, _ in placements])
         self._scene = None
         self._lock = threading.Lock()
 
@@ -88,22 +93,18 @@ class Accelerator:
     def _embree_scene(self):
         with self._lock:
             if self._scene is None:
-                transforms = []
-                for mesh, transform in self._placements:
-                    # Recentred mesh frame -> Embree frame: x = L (x_rc + c) + b - shift.
-                    placed = np.empty((3, 4))
-                    placed[:, :3] = transform.linear
-                    placed[:, 3] = transform.point(mesh.centre) - self.shift
-                    transforms.append(placed)
-                self._scene = embree.instance_scene([mesh.embree_scene() for mesh, _ in self._placements],
-                                                    transforms)
+                # Recentred mesh frame -> Embree frame: x = L (x_rc + c) + b - shift.
+                transforms = [np.column_stack([self._placements[k][1].linear, self._placed_centre[k] - self.shift])
+                              for k in self.traced]
+                self._scene = embree.instance_scene(
+                    self.traced, [self._placements[k][0].embree_scene() for k in self.traced], transforms)
             return self._scene
 
     def intersect(self, origins, directions, t_max):
         """Closest hits among the traced placements of world rays (3, m) with t < ``t_max`` (m,).
 
         Returns t (inf where none), the placement's index into the constructor's list (-1 where none)
-        and the hit triangle (0 where none).
+        and the hit triangle (0 where none). Only :attr:`traced` placements are tested.
         """
         m = origins.shape[1]
         t, entry, part = np.full(m, np.inf), np.full(m, -1, dtype=np.int64), np.zeros(m, dtype=np.int64)
@@ -113,5 +114,32 @@ class Accelerator:
                      np.ascontiguousarray(directions), np.ascontiguousarray(t_max, dtype=np.float64),
                      self._identity, self._inverse, self._offset, self._centre, self._first, self._normals,
                      self._plane, t, entry, part)
-        index = np.where(entry >= 0, self.traced[np.maximum(entry, 0)], -1)
-        return t, index, part
+        return t, entry, part
+
+    def _local(self, index, point):
+        """World points (3, k) of hits on placements ``index`` -> their meshes' original frames."""
+        local = point.copy()
+        moved = np.flatnonzero(~self._identity[index])
+        if moved.size:
+            rows = index[moved]
+            local[:, moved] = np.einsum("kij,jk->ik", self._inverse[rows], point[:, moved] - self._offset[rows].T)
+        return local, moved
+
+    def normal(self, index, part):
+        """Unit world geometric normals (3, k) of hits on placements ``index`` (k,), triangles ``part``
+        (the float64 triangle normal, through each placement's inverse transpose)."""
+        normal = self._normals[:, self._first[index] + part]
+        moved = np.flatnonzero(~self._identity[index])
+        if moved.size:
+            w = np.einsum("kij,jk->ik", self._normal_matrix[index[moved]], normal[:, moved])
+            normal[:, moved] = w / np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        return normal
+
+    def offset_length(self, index, point):
+        """Spawn offsets (m, (k,)) of hits ``point`` (3, k) on placements ``index``:
+        :meth:`TriangleMesh.offset_length` in each mesh's frame, times the placement's largest stretch."""
+        local, moved = self._local(index, point)
+        magnitude = np.abs(local - self._centre[index].T).max(axis=0)
+        offset = float32_offset(magnitude, self._extent[index])
+        offset[moved] *= self._max_scale[index[moved]]
+        return offset

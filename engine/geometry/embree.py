@@ -146,18 +146,18 @@ def mesh_scene(vertices, triangles):
     return Scene(scene)
 
 
-def instance_scene(children, transforms):
-    """An Embree scene of instances: instance k (its instID) places scene ``children[k]`` by the affine
-    map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child frame -> this frame)."""
+def instance_scene(ids, children, transforms):
+    """An Embree scene of instances: instance ``ids[k]`` (its instID) places scene ``children[k]`` by the
+    affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child -> this frame)."""
     lib, device = library(), _device()
     scene = lib.rtcNewScene(device)
-    for k, (child, transform) in enumerate(zip(children, transforms)):
+    for k, child, transform in zip(ids, children, transforms):
         geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE)
         lib.rtcSetGeometryInstancedScene(geometry, child.handle)
         column_major = np.ascontiguousarray(np.asarray(transform, dtype=np.float64).T, dtype=np.float32)
         lib.rtcSetGeometryTransform(geometry, 0, FORMAT_FLOAT3X4_COLUMN_MAJOR, column_major.ctypes.data)
         lib.rtcCommitGeometry(geometry)
-        lib.rtcAttachGeometryByID(scene, geometry, k)
+        lib.rtcAttachGeometryByID(scene, geometry, int(k))
         lib.rtcReleaseGeometry(geometry)
     lib.rtcCommitScene(scene)
     _check("build the scene of instances")
@@ -201,6 +201,7 @@ def trace(scene, shift, radius, origins, directions, t_max, identity, inverse, o
         if along + half <= 0.0 or along - half >= t_max[i]:
             continue
         t0 = max(along - half, 0.0)
+        step = 2.0**-24 * radius / np.sqrt(a)
         tnear = np.float32(0.0)
         while True:
             ray[0], ray[1], ray[2] = ox + t0 * dx, oy + t0 * dy, oz + t0 * dz
@@ -232,8 +233,11 @@ def trace(scene, shift, radius, origins, directions, t_max, identity, inverse, o
             if not np.isfinite(t):
                 t = embree_t  # a ray in the triangle's plane keeps Embree's own distance
             elif t <= 0.0:
-                # The ray's own surface (or one behind it) found through float32 rounding: trace on.
-                tnear = np.nextafter(ray[8], np.float32(np.inf))
+                # The ray's own surface (or one behind it) found through float32 rounding: trace on past
+                # it. Embree's own test can still accept the same hit from a tnear a few ulps beyond its
+                # reported t, so tnear steps by a relative 2**-16 and at least the frame's float32
+                # resolution (strictly increasing: the loop ends).
+                tnear = np.float32(max(np.float64(ray[8]), np.float64(tnear)) * (1.0 + 2.0**-16) + step)
                 continue
             if t < t_max[i]:
                 t_out[i] = t

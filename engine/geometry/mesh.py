@@ -23,6 +23,12 @@ from . import embree
 _FLOAT32_RELATIVE_ERROR = 16 * 2.0**-24
 
 
+def float32_offset(magnitude, extent):
+    """Spawn offset (m) off a mesh hit whose largest coordinate in the recentred mesh frame is
+    ``magnitude`` (m), on a mesh of bounding-box diagonal ``extent`` (m)."""
+    return _FLOAT32_RELATIVE_ERROR * (magnitude + 1e-3 * extent)
+
+
 class DegenerateMeshError(ValueError):
     """The mesh has no triangle of non-zero area, or malformed vertex / index arrays."""
 
@@ -136,4 +142,4 @@ class TriangleMesh:
 
     def offset_length(self, p):
         magnitude = np.abs(p - self.centre[:, None]).max(axis=0)
-        return _FLOAT32_RELATIVE_ERROR * (magnitude + 1e-3 * self.extent)
+        return float32_offset(magnitude, self.extent)

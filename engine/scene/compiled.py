@@ -91,6 +91,11 @@ class CompiledScene:
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler(self._scene_lights)
         self._placed = [_placed(p) for p in self.primitives]
+        meshes = [i for i, p in enumerate(self.primitives) if isinstance(p.shape, TriangleMesh)]
+        self._meshes = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
+        # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays.
+        self._mesh_index = np.full(len(self.primitives) + 1, -1, dtype=np.int64)
+        self._mesh_index[meshes] = np.arange(len(meshes))
         self._tracers = {}
         self.effects = analyse(self)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
@@ -202,9 +207,10 @@ class CompiledScene:
         key = None if among is None else tuple(int(i) for i in among)
         if key not in self._tracers:
             chosen = range(len(self.primitives)) if key is None else key
-            meshes = [i for i in chosen if isinstance(self.primitives[i].shape, TriangleMesh)]
-            accelerator = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
-            exact = sorted({i for i in chosen if i not in set(meshes)} | {meshes[k] for k in accelerator.exact})
+            meshes = [i for i in chosen if self._mesh_index[i] >= 0]
+            accelerator = self._meshes if key is None else Accelerator(
+                [(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
+            exact = sorted(set(chosen).difference(meshes).union(meshes[k] for k in accelerator.exact))
             self._tracers[key] = accelerator, np.array(meshes, dtype=np.int64), exact
         return self._tracers[key]
 
@@ -238,14 +244,14 @@ class CompiledScene:
         # Dense arithmetic beats gathers here: escaped rays get the point at t = 0 and a zero normal.
         is_hit = prim >= 0
         point = origins + np.where(is_hit, t_best, 0.0) * directions
-        present = np.flatnonzero(np.bincount(prim + 1, minlength=len(self._placed) + 1)[1:])
-        if len(present) == 1:
-            normal = self._placed[present[0]].normal(point, part) * is_hit
-        else:
-            normal = np.zeros((3, m))
-            for i in present:
-                rows = np.flatnonzero(prim == i)
-                normal[:, rows] = self._placed[i].normal(point[:, rows], part[rows])
+        normal = np.zeros((3, m))
+        index = self._mesh_index[prim]
+        on_mesh = np.flatnonzero(index >= 0)
+        if on_mesh.size:
+            normal[:, on_mesh] = self._meshes.normal(index[on_mesh], part[on_mesh])
+        for i in np.unique(prim[is_hit & (index < 0)]):
+            rows = np.flatnonzero(prim == i)
+            normal[:, rows] = self._placed[i].normal(point[:, rows], part[rows])
         return Hits(t_best, prim, part, point, normal)
 
     def medium_at(self, origins, directions):
@@ -270,11 +276,11 @@ class CompiledScene:
         point, prim, part = hits.point[:, rows], hits.prim[rows], hits.part[rows]
         offset = 64 * np.finfo(np.float64).eps * np.sqrt(point[0] * point[0] + point[1] * point[1]
                                                          + point[2] * point[2])
-        present = np.flatnonzero(np.bincount(prim, minlength=len(self._placed)))
-        for i in present:
-            if len(present) == 1:
-                offset += self._placed[i].offset(point, part)
-                continue
+        index = self._mesh_index[prim]
+        on_mesh = np.flatnonzero(index >= 0)
+        if on_mesh.size:
+            offset[on_mesh] += self._meshes.offset_length(index[on_mesh], point[:, on_mesh])
+        for i in np.unique(prim[index < 0]):
             sel = np.flatnonzero(prim == i)
             offset[sel] += self._placed[i].offset(point[:, sel], part[sel])
         return offset
