@@ -7,7 +7,7 @@ no copy of the triangles. Ten thousand placements of one mesh cost ten thousand 
 Precision. Embree transforms the ray into each instance in float32, from the *Embree frame*: the world
 shifted by the centre of the traced placements. A ray origin is first moved (in float64) to where the ray
 enters the bounding sphere of those placements, so every float32 coordinate Embree sees is at most
-``S`` (that sphere's radius) in magnitude, and its rounding error a few 2**-24 S. Hits are then refined
+``S`` (that sphere's radius: the half-diagonal of their bounding box) in magnitude, and its rounding error a few 2**-24 S. Hits are then refined
 in float64 on the hit triangle (:func:`~etendue.engine.geometry.embree.trace`), so only the choice of
 triangle near edges and silhouettes carries that error. A placement is traced by Embree only if that
 error stays below ``2**-24 * MAX_SPREAD`` of its own size (its mesh's bounding radius times the
@@ -39,7 +39,7 @@ class Accelerator:
 
     def __init__(self, placements):
         placements = list(placements)
-        linear = np.array([t.linear for _, t in placements]).reshape(-1, 3, 3)
+        linear = self._linear = np.array([t.linear for _, t in placements]).reshape(-1, 3, 3)
         self._offset = np.array([t.offset for _, t in placements]).reshape(-1, 3)
         self._centre = np.array([mesh.centre for mesh, _ in placements]).reshape(-1, 3)
         self._inverse = np.array([t.inverse_linear for _, t in placements]).reshape(-1, 3, 3)
@@ -50,16 +50,23 @@ class Accelerator:
         mesh_r = np.array([mesh.bounding_sphere[1] for mesh, _ in placements])
         radii = mesh_r * np.array([t.max_scale for _, t in placements])
         sizes = mesh_r / np.linalg.norm(self._inverse, axis=(1, 2))
-        traced = np.ones(len(placements), dtype=bool)
-        while traced.any():
-            lo = (centres - radii[:, None])[traced].min(axis=0)
-            hi = (centres + radii[:, None])[traced].max(axis=0)
+        # Largest placements first: the longest run whose bounding box keeps S <= MAX_SPREAD * size (S the
+        # box's half-diagonal, sizes decreasing), then any later placement lying inside that box and
+        # large enough for it. The rest stay exact.
+        order = np.argsort(-sizes, kind="stable")
+        lo = np.minimum.accumulate((centres - radii[:, None])[order], axis=0)
+        hi = np.maximum.accumulate((centres + radii[:, None])[order], axis=0)
+        spread = 0.5 * np.linalg.norm(hi - lo, axis=1)
+        run = int(np.argmin(spread <= MAX_SPREAD * sizes[order])) if len(order) else 0
+        if len(order) and spread[-1] <= MAX_SPREAD * sizes[order[-1]]:
+            run = len(order)
+        traced = np.zeros(len(placements), dtype=bool)
+        traced[order[:run]] = True
+        if run:
+            lo, hi, spread = lo[run - 1], hi[run - 1], spread[run - 1]
+            traced |= np.all(centres - radii[:, None] >= lo, axis=1) & np.all(centres + radii[:, None] <= hi, axis=1) \
+                & (spread <= MAX_SPREAD * sizes)
             shift = 0.5 * (lo + hi)
-            spread = (np.linalg.norm(centres - shift, axis=1) + radii)[traced].max()
-            keep = traced & (spread <= MAX_SPREAD * sizes)
-            if np.array_equal(keep, traced):
-                break
-            traced = keep
         self.traced = np.flatnonzero(traced)
         self.exact = np.flatnonzero(~traced)
         self._placements = placements
@@ -94,8 +101,9 @@ class Accelerator:
         with self._lock:
             if self._scene is None:
                 # Recentred mesh frame -> Embree frame: x = L (x_rc + c) + b - shift.
-                transforms = [np.column_stack([self._placements[k][1].linear, self._placed_centre[k] - self.shift])
-                              for k in self.traced]
+                transforms = np.empty((len(self.traced), 3, 4))
+                transforms[:, :, :3] = self._linear[self.traced]
+                transforms[:, :, 3] = self._placed_centre[self.traced] - self.shift
                 self._scene = embree.instance_scene(
                     self.traced, [self._placements[k][0].embree_scene() for k in self.traced], transforms)
             return self._scene

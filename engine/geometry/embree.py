@@ -154,7 +154,7 @@ def instance_scene(ids, children, transforms):
     for k, child, transform in zip(ids, children, transforms):
         geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE)
         lib.rtcSetGeometryInstancedScene(geometry, child.handle)
-        column_major = np.ascontiguousarray(np.asarray(transform, dtype=np.float64).T, dtype=np.float32)
+        column_major = np.ascontiguousarray(transform.T, dtype=np.float32)
         lib.rtcSetGeometryTransform(geometry, 0, FORMAT_FLOAT3X4_COLUMN_MAJOR, column_major.ctypes.data)
         lib.rtcCommitGeometry(geometry)
         lib.rtcAttachGeometryByID(scene, geometry, int(k))

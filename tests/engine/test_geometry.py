@@ -154,3 +154,142 @@ def test_thousands_of_meshes_share_one_embree_device():
     scene.add(et.Sphere(1.0), et.emitter(2.0), et.translate(0, 0, 100))
     reading = et.observe(scene, et.SightLine(et.rotate_x(np.pi)), 4, band=et.Band(500, 510, 1))
     assert reading.radiance_W_m2_sr == pytest.approx(2.0 * 10.0, rel=1e-12)
+
+
+def _box_grid(instanced, per_side=10, spacing=1.0, width=0.5, height=0.2):
+    """per_side^2 boxes of ``width`` x ``width`` x ``height`` m on a grid of ``spacing`` m in z in [0, height],
+    as translations of one mesh or as world-space copies; returns the scene and the boxes' (x, y) centres."""
+    scene = et.Scene()
+    box = et.TriangleMesh.box((width, width, height))
+    centres = (np.stack(np.meshgrid(np.arange(per_side), np.arange(per_side), indexing="ij"), -1).reshape(-1, 2)
+               - 0.5 * (per_side - 1)) * spacing
+    for x, y in centres:
+        if instanced:
+            scene.add(box, et.absorber(), et.translate(x, y, 0.5 * height))
+        else:
+            scene.add(et.TriangleMesh(box.vertices + np.array([x, y, 0.5 * height]), box.triangles), et.absorber())
+    return scene, centres
+
+
+@pytest.mark.parametrize("instanced", [True, False])
+def test_scene_wide_structure_finds_the_box_under_each_ray(instanced):
+    """100 boxes (0.5 x 0.5 x 0.2 m, 1 m grid), one Embree scene of instances (or of 100 one-off meshes):
+    a vertical ray from z = 3 at (x, y) hits box k's top face at t = 3 - 0.2 exactly where
+    |x - x_k|, |y - y_k| < 0.25, and nothing elsewhere (the footprints are disjoint). Rays within 1e-6 m of
+    a footprint's edge are left out (float32 may choose either side there). The expected box and t are
+    computed here from the grid, not by the engine."""
+    scene, centres = _box_grid(instanced)
+    cs = scene.compile(et.Band(400, 500, 1))
+    assert len(cs._meshes.traced) == 100 and not len(cs._meshes.exact)
+    rng = np.random.default_rng(7)
+    xy = rng.uniform(-5.0, 5.0, (4000, 2))
+    gap = np.abs(xy[:, None, :] - centres[None, :, :]) - 0.25  # (rays, boxes, 2)
+    inside = (gap < 0).all(axis=2)
+    keep = np.abs(gap).min(axis=(1, 2)) > 1e-6
+    xy, inside = xy[keep], inside[keep]
+    origins = np.column_stack([xy, np.full(len(xy), 3.0)]).T.copy()
+    hits = cs.intersect(origins, np.tile([0.0, 0.0, -1.0], (len(xy), 1)).T.copy())
+    expected = np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
+    assert 0.1 < (expected >= 0).mean() < 0.5
+    np.testing.assert_array_equal(hits.prim, expected)
+    hit = expected >= 0
+    np.testing.assert_allclose(hits.t[hit], 2.8, rtol=0, atol=1e-14)
+    assert np.all(np.isinf(hits.t[~hit]))
+    np.testing.assert_allclose(hits.normal[:, hit].T, np.tile([0.0, 0.0, 1.0], (hit.sum(), 1)), atol=1e-15)
+
+
+def test_rotated_and_scaled_instances_hit_in_float64():
+    """One box placed by a rotation about z by 0.3 rad and a non-uniform scale (2, 3, 0.5), 2 m up: a
+    ray from (0, 0, 10) down hits the top face z = 2 + 0.25 (the unit box's half-height 0.5 x 0.5) at
+    t = 7.75, with normal +z; a ray along +x from (-20, 0, 2) hits the face whose normal is the rotated
+    -x axis, at the point where the line meets the plane x' = -1 (local), i.e. t = 20 - 1 / cos(0.3) for
+    the rotated unit half-width 1 x scale 2 ... computed below from the transform's closed form."""
+    box = et.TriangleMesh.box((1.0, 1.0, 1.0))
+    angle = 0.3
+    transform = et.translate(0, 0, 2) @ et.rotate_z(angle) @ et.scale(2.0, 3.0, 0.5)
+    scene = et.Scene()
+    scene.add(box, et.absorber(), transform)
+    scene.add(box, et.absorber(), et.translate(50, 0, 0))  # a second instance: a two-level structure
+    cs = scene.compile(et.Band(400, 500, 1))
+    hits = cs.intersect(np.array([[0.0, 0.0, 10.0], [-20.0, 0.0, 2.0]]).T, np.array([[0, 0, -1.0], [1.0, 0, 0]]).T)
+    assert list(hits.prim) == [0, 0]
+    assert hits.t[0] == pytest.approx(7.75, rel=1e-15)
+    # The face x_local = -0.5 scaled by 2: world plane through -cos(a) (1, 0) ... with normal (-cos a, -sin a):
+    # points p with p . (cos a, sin a) = -1. The ray (-20 + t, 0) meets it at t = 20 - 1 / cos(a).
+    assert hits.t[1] == pytest.approx(20.0 - 1.0 / np.cos(angle), rel=1e-14)
+    np.testing.assert_allclose(hits.normal[:, 1], [-np.cos(angle), -np.sin(angle), 0.0], atol=1e-15)
+
+
+def test_tiny_distant_mesh_stays_on_the_float64_path():
+    """A 10 m ground slab near the origin and a 0.1 mm box 1e4 m away in one scene: one float32 frame
+    cannot hold both (its resolution near the box, ~5e-4 m, exceeds the box), so the box is left to its
+    own float64-shifted frame (``exact``) and the slab is traced by Embree. Vertical rays at the box's top
+    face (within 4e-5 m of its axis) all hit it, to float64 precision (plane distance ~1e-16 of 1e4 m);
+    rays at the slab hit it at t = 1."""
+    far = np.array([1e4, -1e4, 5e3])
+    scene = et.Scene()
+    scene.add(et.TriangleMesh.box((10.0, 10.0, 1.0)), et.absorber(), et.translate(0, 0, -0.5))
+    scene.add(et.TriangleMesh.box((1e-4, 1e-4, 1e-4)), et.absorber(), et.translate(*far))
+    cs = scene.compile(et.Band(400, 500, 1))
+    assert list(cs._meshes.traced) == [0] and list(cs._meshes.exact) == [1]
+    rng = np.random.default_rng(2)
+    targets = far + rng.uniform(-4e-5, 4e-5, (500, 3))
+    targets[:, 2] = far[2] + 5e-5
+    ground = np.column_stack([rng.uniform(-4, 4, (500, 2)), np.zeros(500)])
+    origins = np.vstack([targets, ground]) + np.array([0.0, 0.0, 1.0])
+    hits = cs.intersect(origins.T.copy(), np.tile([0.0, 0.0, -1.0], (1000, 1)).T.copy())
+    np.testing.assert_array_equal(hits.prim, [1] * 500 + [0] * 500)
+    assert np.abs(hits.point[2, :500] - (far[2] + 5e-5)).max() < 1e-11
+    np.testing.assert_allclose(hits.t[500:], 1.0, rtol=0, atol=1e-15)
+
+
+def test_rays_leaving_a_face_do_not_find_it_again():
+    """Boxes 0.05 m wide spread over 10 m (a shared float32 frame ~7 m in radius, resolution ~4e-7 m, above
+    the boxes' own spawn offsets of ~1e-8 m): rays leave random points of the boxes' side faces (found by
+    tracing onto them, then offset by the engine's spawn offset along the normal) into the half-space the
+    face looks at, at 70-89 deg elevation. They can hit no box: each box is convex, and such a ray rises
+    >= tan(70 deg) x 0.05 m = 0.137 m over the 0.05 m gap to the next box, above its 0.1 m top. Any hit is
+    the ray's own face re-found through float32 rounding (Embree reports it at t ~ 1e-7 m; the float64
+    plane test puts it behind the origin)."""
+    scene, centres = _box_grid(True, per_side=100, spacing=0.1, width=0.05, height=0.1)
+    cs = scene.compile(et.Band(400, 500, 1))
+    rng = np.random.default_rng(5)
+    m = 4000
+    k = rng.integers(0, len(centres), m)
+    side = rng.integers(0, 4, m)  # +x, -x, +y, -y faces
+    outward = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])[side]
+    along = np.array([[0, 1.0, 0], [0, 1.0, 0], [1.0, 0, 0], [1.0, 0, 0]])[side]
+    points = np.column_stack([centres[k], rng.uniform(0.0, 0.1, m)]) + 0.025 * outward \
+        + rng.uniform(-0.02, 0.02, (m, 1)) * along
+    elevation = rng.uniform(np.radians(70), np.radians(89), m)
+    directions = np.cos(elevation)[:, None] * outward + np.sin(elevation)[:, None] * np.array([0, 0, 1.0])
+    start = cs.intersect((points + 0.01 * outward).T.copy(), -outward.T.copy())  # onto the face, as a bounce would
+    assert np.all(start.prim == k)
+    offset = cs.spawn_offset(start, np.arange(m))
+    origins = start.point + offset * start.normal
+    hits = cs.intersect(origins, directions.T.copy())
+    assert np.all(hits.prim == -1), f"{(hits.prim >= 0).sum()} rays re-found their own face"
+
+
+def test_scene_wide_structure_pickles_and_traces_alike_on_threads():
+    """A compiled box field pickled and unpickled (as a cluster worker receives meshes) rebuilds its
+    Embree scenes and gives bit-identical hits; so does tracing the same rays from two threads at once."""
+    import pickle
+    from concurrent.futures import ThreadPoolExecutor
+
+    scene, _ = _box_grid(True)
+    cs = scene.compile(et.Band(400, 500, 1))
+    rng = np.random.default_rng(3)
+    origins = np.vstack([rng.uniform(-5, 5, (2, 20000)), np.full(20000, 3.0)])
+    directions = _unit(np.column_stack([rng.normal(0, 0.3, (20000, 2)), -np.ones(20000)])).T.copy()
+    reference = cs.intersect(origins, directions)
+    assert (reference.prim >= 0).sum() > 2000
+    clone = pickle.loads(pickle.dumps(scene)).compile(et.Band(400, 500, 1))
+    accelerator = pickle.loads(pickle.dumps(cs._meshes))
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(lambda c: c.intersect(origins, directions), [clone, cs]))
+    results.append(accelerator.intersect(origins, directions, np.full(20000, np.inf)))
+    for hits in results[:2]:
+        np.testing.assert_array_equal(hits.prim, reference.prim)
+        np.testing.assert_array_equal(hits.t, reference.t)
+    np.testing.assert_array_equal(results[2][0], reference.t)
