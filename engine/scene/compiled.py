@@ -90,12 +90,13 @@ class CompiledScene:
         )
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler(self._scene_lights)
-        self._placed = [_placed(p) for p in self.primitives]
         meshes = [i for i, p in enumerate(self.primitives) if isinstance(p.shape, TriangleMesh)]
         self._meshes = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
         # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays.
         self._mesh_index = np.full(len(self.primitives) + 1, -1, dtype=np.int64)
         self._mesh_index[meshes] = np.arange(len(meshes))
+        # The primitives intersected one by one (analytic shapes, meshes left off the shared frame), by index.
+        self._placed = {}
         self._tracers = {}
         self.effects = analyse(self)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
@@ -211,6 +212,9 @@ class CompiledScene:
             accelerator = self._meshes if key is None else Accelerator(
                 [(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
             exact = sorted(set(chosen).difference(meshes).union(meshes[k] for k in accelerator.exact))
+            for i in exact:
+                if i not in self._placed:
+                    self._placed[i] = _placed(self.primitives[i])
             self._tracers[key] = accelerator, np.array(meshes, dtype=np.int64), exact
         return self._tracers[key]
 
