@@ -111,6 +111,8 @@ def _frames(text, current):
 
 
 def _apply_overrides(bpy, args):
+    from .addon.kinds import KINDS
+
     scene = bpy.context.scene
     if args.seed is not None:
         scene.etendue.seed = args.seed
@@ -122,12 +124,13 @@ def _apply_overrides(bpy, args):
         scene.etendue.time_limit = args.time_limit
     for obj in bpy.data.objects:
         settings = obj.etendue.observer
-        if settings.kind == "NONE":
+        kind = KINDS.get(settings.kind)
+        if kind is None:
             continue
-        imaging = settings.kind == "CCD"
+        imaging = kind.imaging
         if args.target_error is not None:  # the sample count becomes the cap
             settings.target_error = args.target_error
-            settings.samples = max(1, TARGET_CAP // (settings.pixels_x * settings.pixels_y if imaging else 1))
+            settings.samples = max(1, TARGET_CAP // kind.pixels(settings))
         if args.samples is not None and not imaging:
             settings.samples = args.samples
         if args.pixel_samples is not None and imaging:
@@ -143,8 +146,10 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
     Returns the exit status: 0, 1 if anything failed (an observer, a file), 128 + the signal's number
     if ``interrupt`` (an :class:`_Interrupt`) caught SIGINT or SIGTERM.
     """
+    from .addon.kinds import KINDS
     from .addon.measure import measure
-    from .addon.render import images, render_camera
+    from .addon.passes import camera_channels
+    from .addon.render import render_camera
 
     scene = bpy.context.scene
     cancel = interrupt.token
@@ -172,9 +177,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
             record = dict(m.record, frame=frame)
             if m.power_map is not None:  # a CCD array: its power map also goes to an EXR
                 name = f"{m.name}{suffix}_power.exr"
-                channels = {"power": m.power_map[0], "power_error": m.power_map[1],
-                            "samples": m.reading.pixel_samples.astype(np.float32)}
-                record["image"] = _write(out, name, channels, failures)
+                record["image"] = _write(out, name, m.power_map, failures)
                 if record["image"] is not None:
                     files.append({"name": m.name, "file": name})
             if m.plot is not None:  # drawn by addon.measure.store: DIR/<observer>_spectrum.png or _power.png
@@ -196,20 +199,17 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
         ticker = _Ticker()
         reading, band, camera_warnings = render_camera(depsgraph, lambda p: ticker(scene.camera.name, p),
                                                        cancel, samples=args.pixel_samples, client=client)
-        planes = images(reading, band)
         name = f"{scene_name}{suffix}.exr"
-        rgba = planes["Combined"]
-        written = _write(out, name, {"R": rgba[..., 0], "G": rgba[..., 1], "B": rgba[..., 2], "A": rgba[..., 3],
-                                     "radiance": planes["Radiance"][..., 0], "rel_error": planes["RelError"][..., 0],
-                                     "samples": planes["Samples"][..., 0]}, failures)
+        written = _write(out, name, camera_channels(reading, band), failures)
         if written is not None:
             files.append({"name": scene.camera.name, "file": name, "frame": frame, "status": reading.status})
         print(f"{_camera_summary(scene.camera.name, reading)} -> {written or 'not written'}")
         warnings.show(camera_warnings)
     if not observers and not files and not failures and interrupt.signal is None:
         camera = " (and --no-camera was given)" if args.no_camera else " and no camera"
+        entries = " / ".join(kind.menu for kind in KINDS.values())
         raise ValueError(f"nothing to measure: the scene has no Étendue observer{camera} "
-                         "(add one with Add > Étendue Fibre / Pixel / CCD Array)")
+                         f"(add one with Add > {entries})")
     document = {"scene": scene_name, "version": __version__, "interrupted": interrupt.name,
                 "observers": observers, "images": files}
     try:

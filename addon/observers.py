@@ -15,6 +15,8 @@ for a parent scaled (1, 1, 0.2) and a child turned 45 degrees about X).
 import numpy as np
 
 from .. import engine
+from .kinds import KINDS
+from .settings import frame_to_metres
 
 _SAMPLING = {"CONE": "cone", "COSINE": "cosine", "UNIFORM": "uniform", "TARGETED": "targeted"}
 
@@ -42,60 +44,35 @@ def observer_rotation(matrix_world):
 
 def observer_transform(matrix_world, metres_per_unit):
     """Orientation (:func:`observer_rotation`) and location (m) of a Blender ``matrix_world``, as a
-    rigid engine Transform."""
-    m = np.eye(4)
-    m[:3, :3] = observer_rotation(matrix_world)
-    m[:3, 3] = np.array(matrix_world, dtype=np.float64).reshape(4, 4)[:3, 3] * metres_per_unit
-    return engine.Transform(m)
-
-
-def float32_bound(value, bound):
-    """A float property read back: ``bound`` itself where ``value`` is ``bound`` rounded to float32.
-
-    Blender stores properties as float32: the acceptance's own maximum, 90 degrees, reads back as
-    1.5707963705062866, just above pi/2, which the engine (exact) refuses. Only that one float32 value
-    maps to the bound; every other value passes unchanged.
-    """
-    return float(bound) if value == float(np.float32(bound)) else value
+    rigid engine Transform (:func:`~etendue.addon.settings.frame_to_metres`)."""
+    location = np.array(matrix_world, dtype=np.float64).reshape(4, 4)[:3, 3]
+    return frame_to_metres(observer_rotation(matrix_world), location, metres_per_unit)
 
 
 def engine_observer(settings, matrix_world, metres_per_unit):
-    """The engine observer described by ``settings`` (an ``EtendueObserverSettings``).
+    """The engine observer described by ``settings`` (an ``EtendueObserverSettings``; its kind's entry in
+    :data:`~etendue.addon.kinds.KINDS` builds it).
 
     Raises ValueError with the engine's message (naming the parameter) for invalid sizes or angles.
     """
     transform = observer_transform(matrix_world, metres_per_unit)
-    s = metres_per_unit
-    sampling = settings.sampling
-    if settings.kind == "FIBRE":
-        if sampling not in ("AUTO", "CONE", "TARGETED"):
-            raise ValueError(f"a fibre samples 'Uniform cone' or 'Targeted', not {sampling.title()}")
-        return engine.Fibre(settings.radius * s, float32_bound(settings.acceptance_angle, np.pi / 2),
-                            sampling=_SAMPLING.get(sampling, "cone"), transform=transform)
-    if sampling == "CONE":
-        raise ValueError("pixels and CCD arrays sample 'Cosine', 'Uniform hemisphere' or 'Targeted'")
-    name = _SAMPLING.get(sampling, "cosine")
-    if settings.kind == "PIXEL":
-        return engine.Pixel(settings.width * s, settings.height * s, sampling=name, transform=transform)
-    if settings.kind == "CCD":
-        return engine.CCDArray((settings.pixels_x, settings.pixels_y), settings.width * s, settings.height * s,
-                               sampling=name, transform=transform)
-    raise ValueError(f"object is not an observer (kind {settings.kind!r})")
+    kind = KINDS.get(settings.kind)
+    if kind is None:
+        raise ValueError(f"object is not an observer (kind {settings.kind!r})")
+    sampling = kind.default_sampling if settings.sampling == "AUTO" else settings.sampling
+    if sampling not in kind.samplings:
+        raise ValueError(kind.refusal.format(sampling=sampling.title()))
+    return kind.build(settings, metres_per_unit, _SAMPLING[sampling], transform)
 
 
 def response(settings, owner):
     """The observer's spectral response (dimensionless, 0 outside its table), or None for none."""
     if not settings.response.strip():
         return None
-    from .translate import parse_table
+    from .translate.tables import parse_table
 
     wavelengths, values = parse_table(settings.response, f"{owner}: response")
     return engine.TabulatedSpectrum(wavelengths, values)
-
-
-def band(settings):
-    """The observation band of ``settings`` (ValueError for an empty band)."""
-    return engine.Band(settings.band_min, settings.band_max, settings.bins)
 
 
 def engine_camera(camera_object, matrix_world, metres_per_unit, resolution, warnings):

@@ -1,5 +1,9 @@
 """A scene compiled for one wavelength band: the tables the integrator reads (bin-average material
 properties, light-sampling candidates, media) and ray intersection with float64 hits and spawn offsets.
+
+Lengths in m; every spectral table holds bin averages per nm (radiance W/m^2/sr/nm, intensity W/sr/nm,
+irradiance W/m^2/nm) times the observer's emission weight. The scene compiler
+(:meth:`~etendue.engine.scene.scene.Scene.compile`) builds it, fluorescent media's excitation scenes included.
 """
 
 from dataclasses import dataclass
@@ -8,18 +12,15 @@ import numpy as np
 
 from ..geometry.accelerator import Accelerator
 from ..geometry.mesh import TriangleMesh
-from ..geometry.shapes import Disk, Rectangle, Sphere
-from ..lights.distant import DistantLight
-from ..lights.planar import PlanarTarget
-from ..lights.point import PointLight
+from ..geometry.shapes import Sphere
 from ..lights.sampler import LightSampler
-from ..media.fluorescence import CompiledFluorescence
+from ..lights.surface import SurfaceEmitter
 from ..media.medium import MediaTables
 from ..media.phase import PhaseModel
 from ..sampling.warps import in_cone
 from ..spectral.spectrum import Binning, ProductSpectrum
-from .effects import analyse
-from .materials import LAMBERT, MIRROR, SCATTER, Lambertian, Mirror
+from .effects import Contents, analyse
+from .materials import SCATTER
 
 
 @dataclass
@@ -42,9 +43,12 @@ class CompiledScene:
     """A scene ready to trace for one band: intersection, material tables and the light sampler.
 
     ``bins`` is the number of spectral values carried per ray: 1 for a flat scene, else band.bins.
+    Built by :meth:`Scene.compile <etendue.engine.scene.scene.Scene.compile>`, which also compiles
+    ``fluorescence``: {medium id: :class:`~etendue.engine.media.fluorescence.CompiledFluorescence`}
+    (ids as in :attr:`media`: 1 + the medium's index in ``scene.media()``).
     """
 
-    def __init__(self, scene, band, flat, emission_weight=None, fluorescence=True):
+    def __init__(self, scene, band, flat, emission_weight=None, fluorescence=None):
         self.band = band
         self.emission_weight = emission_weight
         self.flat = bool(flat)
@@ -69,13 +73,12 @@ class CompiledScene:
             self.two_sided[k] = mat.two_sided
             if mat.bsdf is not None:
                 self.models[k] = mat.bsdf.bind(self._bins)
-                self.kind[k] = {Lambertian: LAMBERT, Mirror: MIRROR}.get(type(mat.bsdf), SCATTER)
-                if self.kind[k] != SCATTER:  # the fast paths read the reflectance from the table
-                    self.reflectance[k] = self.models[k].rho[:, 0]
+                fast = self.models[k].fast_path()
+                self.kind[k] = SCATTER if fast is None else fast[0]
+                if fast is not None:  # the fast paths read the reflectance from the table
+                    self.reflectance[k] = fast[1]
         self._compile_media(scene, materials)
-        self.fluorescence = {} if not fluorescence else {
-            1 + i: CompiledFluorescence.compile(medium.fluorescence, scene, self._bins, emission_weight, band)
-            for i, medium in enumerate(scene.media()) if medium.fluorescence is not None}
+        self.fluorescence = dict(fluorescence or {})
         self.dispersive = np.array([model is not None and model.dispersive for model in self.models])
         self.emits = self.emission.max(axis=1) > 0
         # (bins, materials) copies: columns gathered per ray give (bins, m) structure-of-arrays.
@@ -83,13 +86,9 @@ class CompiledScene:
         self.reflectance_T = np.ascontiguousarray(self.reflectance.T)
         self.prim_emits = self.emits[self.material_index] if self.primitives else np.zeros(0, dtype=bool)
         self.background = None if scene.background is None else self._emission_bins(scene.background)
-        self.suns = [l for l in scene.lights if isinstance(l, DistantLight) and l.angular_radius > 0]
-        self.has_environment = self.background is not None or bool(self.suns)
-        self.sun_radiance = np.array([self._emission_bins(s.irradiance) * s.radiance_scale() for s in self.suns]).reshape(
-            len(self.suns), self.bins
-        )
         self._scene_lights = list(scene.lights)
-        self.lights = self._light_sampler(self._scene_lights)
+        self.lights = self._light_sampler()
+        self.has_environment = self.background is not None or bool(len(self.lights.suns))
         meshes = [i for i, p in enumerate(self.primitives) if isinstance(p.shape, TriangleMesh)]
         self._meshes = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
         # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays.
@@ -98,9 +97,21 @@ class CompiledScene:
         # The primitives intersected one by one (analytic shapes, meshes left off the shared frame), by index.
         self._placed = {}
         self._tracers = {}
-        self.effects = analyse(self)
+        self.contents = self.describe()
+        self.effects = analyse(self.contents)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
         self.scale = max(scales) if scales else 1.0
+
+    def describe(self):
+        """What this scene holds, as the effect analysis reads it (:class:`~.effects.Contents`)."""
+        used = sorted(set(self.material_index.tolist())) if len(self.primitives) else []
+        models = [self.models[m] for m in used if self.models[m] is not None]
+        scattering = np.flatnonzero(self.media.present & self.media.scatters)
+        models += [self.models[self.phase_material[i]] for i in scattering]
+        return Contents(models=tuple(models), light_targets=not self.lights.empty,
+                        media=bool(self.media.present.any()),
+                        volume_emission=bool((self.media.emission.max(axis=1) > 0).any()),
+                        fluorescence=bool(self.fluorescence), bins=self.bins)
 
     def _compile_media(self, scene, materials):
         """Media tables (id 0: clear), each material's interior/exterior ids and boundary flags."""
@@ -167,40 +178,13 @@ class CompiledScene:
         unknown = set(names) - emitting
         if unknown:
             raise ValueError(f"targets {sorted(unknown)} are not emitting primitives of the scene")
-        return self._light_sampler(self._scene_lights, set(names))
+        return self._light_sampler(set(names))
 
-    def _light_sampler(self, scene_lights, names=None):
-        nb = self.bins
-        chosen = [p for p in self.primitives if p.material.emission is not None
-                  and (p.target if names is None else p.name in names)]
-        flat = [isinstance(p.shape, (Disk, Rectangle)) for p in chosen]
-        planes = [PlanarTarget(p.shape, p.transform, p.material.two_sided, self._emission_bins(p.material.emission).max())
-                  for p, f in zip(chosen, flat) if f]
-        targets = [p for p, f in zip(chosen, flat) if not f]
-        spheres = [p.world_bounding_sphere() for p in targets]
-        sphere_scale = np.array([self._emission_bins(p.material.emission).max() for p in targets])
-        centres = np.array([c for c, _ in spheres]).reshape(-1, 3)
-        radii = np.array([r for _, r in spheres])
-        sun_axes = np.array([-s.direction for s in self.suns]).reshape(-1, 3)
-        sun_sin2 = np.array([s.sin2_half for s in self.suns])
-        sun_scale = self.sun_radiance.max(axis=1) if len(self.suns) else np.zeros(0)
-        points = [l for l in scene_lights if isinstance(l, PointLight)]
-        p_intensity = np.array([self._emission_bins(l.intensity) for l in points]).reshape(-1, nb)
-        dsuns = [l for l in scene_lights if isinstance(l, DistantLight) and l.angular_radius == 0]
-        ds_irr = np.array([self._emission_bins(l.irradiance) for l in dsuns]).reshape(-1, nb)
-        return LightSampler(
-            (centres, radii, sphere_scale),
-            (sun_axes, sun_sin2, sun_scale),
-            (
-                np.array([l.transform.origin for l in points]).reshape(-1, 3),
-                np.array([-l.transform.axis_z for l in points]).reshape(-1, 3),
-                [l.spot for l in points],
-                p_intensity,
-                p_intensity.max(axis=1) if len(points) else np.zeros(0),
-            ),
-            (np.array([-l.direction for l in dsuns]).reshape(-1, 3), ds_irr, ds_irr.max(axis=1) if dsuns else np.zeros(0)),
-            planes,
-        )
+    def _light_sampler(self, names=None):
+        """The sampler of the targeted emitting primitives (or those ``names``) and every scene light."""
+        targets = [SurfaceEmitter(p) for p in self.primitives if p.material.emission is not None
+                   and (p.target if names is None else p.name in names)]
+        return LightSampler.bind(targets + self._scene_lights, self._emission_bins, self.bins)
 
     def _tracer(self, among):
         """(accelerator, primitive index of each of its placements, primitives intersected one by one in
@@ -295,9 +279,10 @@ class CompiledScene:
         value = np.zeros((self.bins, m))
         if self.background is not None:
             value += self.background[:, None]
-        for k, sun in enumerate(self.suns):
-            inside = in_cone(directions, -sun.direction, np.full(m, sun.sin2_half))
-            value[:, inside] += self.sun_radiance[k][:, None]
+        suns = self.lights.suns
+        for axis, sin2_half, radiance in zip(suns.axes, suns.sin2_half, suns.radiance):
+            inside = in_cone(directions, axis, np.full(m, sin2_half))
+            value[:, inside] += radiance[:, None]
         return value
 
 
