@@ -199,11 +199,11 @@ def test_scene_wide_structure_finds_the_box_under_each_ray(instanced):
 
 
 def test_rotated_and_scaled_instances_hit_in_float64():
-    """One box placed by a rotation about z by 0.3 rad and a non-uniform scale (2, 3, 0.5), 2 m up: a
-    ray from (0, 0, 10) down hits the top face z = 2 + 0.25 (the unit box's half-height 0.5 x 0.5) at
-    t = 7.75, with normal +z; a ray along +x from (-20, 0, 2) hits the face whose normal is the rotated
-    -x axis, at the point where the line meets the plane x' = -1 (local), i.e. t = 20 - 1 / cos(0.3) for
-    the rotated unit half-width 1 x scale 2 ... computed below from the transform's closed form."""
+    """A unit box placed by translate(0, 0, 2) @ rotate_z(a = 0.3) @ scale(2, 3, 0.5), with a second
+    instance far away (a two-level structure). A ray from (0, 0, 10) down meets the top face, local
+    z = 0.5 scaled to 0.25 above z = 2: t = 10 - 2.25 = 7.75, normal +z. The local face x = -0.5 scaled by
+    2 is the world plane p . (cos a, sin a, 0) = -1 with outward normal (-cos a, -sin a, 0); the ray
+    (-20 + t, 0, 2) meets it at t = 20 - 1 / cos a (inside the face: y_local = 0, |z| within it)."""
     box = et.TriangleMesh.box((1.0, 1.0, 1.0))
     angle = 0.3
     transform = et.translate(0, 0, 2) @ et.rotate_z(angle) @ et.scale(2.0, 3.0, 0.5)
@@ -214,8 +214,6 @@ def test_rotated_and_scaled_instances_hit_in_float64():
     hits = cs.intersect(np.array([[0.0, 0.0, 10.0], [-20.0, 0.0, 2.0]]).T, np.array([[0, 0, -1.0], [1.0, 0, 0]]).T)
     assert list(hits.prim) == [0, 0]
     assert hits.t[0] == pytest.approx(7.75, rel=1e-15)
-    # The face x_local = -0.5 scaled by 2: world plane through -cos(a) (1, 0) ... with normal (-cos a, -sin a):
-    # points p with p . (cos a, sin a) = -1. The ray (-20 + t, 0) meets it at t = 20 - 1 / cos(a).
     assert hits.t[1] == pytest.approx(20.0 - 1.0 / np.cos(angle), rel=1e-14)
     np.testing.assert_allclose(hits.normal[:, 1], [-np.cos(angle), -np.sin(angle), 0.0], atol=1e-15)
 
