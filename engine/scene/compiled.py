@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.accelerator import Accelerator
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Sphere
 from ..lights.sampler import LightSampler
@@ -88,7 +89,14 @@ class CompiledScene:
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler()
         self.has_environment = self.background is not None or bool(len(self.lights.suns))
-        self._placed = [_placed(p) for p in self.primitives]
+        meshes = [i for i, p in enumerate(self.primitives) if isinstance(p.shape, TriangleMesh)]
+        self._meshes = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
+        # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays.
+        self._mesh_index = np.full(len(self.primitives) + 1, -1, dtype=np.int64)
+        self._mesh_index[meshes] = np.arange(len(meshes))
+        # The primitives intersected one by one (analytic shapes, meshes left off the shared frame), by index.
+        self._placed = {}
+        self._tracers = {}
         self.contents = self.describe()
         self.effects = analyse(self.contents)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
@@ -178,24 +186,45 @@ class CompiledScene:
                    and (p.target if names is None else p.name in names)]
         return LightSampler.bind(targets + self._scene_lights, self._emission_bins, self.bins)
 
+    def _tracer(self, among):
+        """(accelerator, primitive index of each of its placements, primitives intersected one by one in
+        float64) for the primitives ``among`` (None: all), built once per subset."""
+        key = None if among is None else tuple(int(i) for i in among)
+        if key not in self._tracers:
+            chosen = range(len(self.primitives)) if key is None else key
+            meshes = [i for i in chosen if self._mesh_index[i] >= 0]
+            accelerator = self._meshes if key is None else Accelerator(
+                [(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
+            exact = sorted(set(chosen).difference(meshes).union(meshes[k] for k in accelerator.exact))
+            for i in exact:
+                if i not in self._placed:
+                    self._placed[i] = _placed(self.primitives[i])
+            self._tracers[key] = accelerator, np.array(meshes, dtype=np.int64), exact
+        return self._tracers[key]
+
     def intersect(self, origins, directions, t_max=None, among=None):
         """Closest hits of world rays (origins and unit directions (3, m)) with t < t_max (default inf).
 
-        ``among``: indices of the primitives to test (default all).
+        ``among``: indices of the primitives to test (default all). Meshes are traced together through
+        the scene-wide :class:`~etendue.engine.geometry.accelerator.Accelerator`; analytic shapes, and
+        meshes too small for its shared float32 frame, one by one in float64. A tie goes to the primitive
+        added first.
         """
         m = origins.shape[1]
-        t_best = np.full(m, np.inf) if t_max is None else np.array(t_max, dtype=np.float64, copy=True)
-        prim = np.full(m, -1, dtype=np.int64)
-        part = np.zeros(m, dtype=np.int64)
-        for i in range(len(self._placed)) if among is None else among:
+        t_limit = np.full(m, np.inf) if t_max is None else np.asarray(t_max, dtype=np.float64)
+        accelerator, mesh_prims, exact = self._tracer(among)
+        t_best, index, part = accelerator.intersect(origins, directions, t_limit)
+        prim = np.where(index >= 0, mesh_prims[np.maximum(index, 0)] if len(mesh_prims) else -1, -1)
+        t_best = np.where(index >= 0, t_best, t_limit)
+        for i in exact:
             rows, t, pt = self._placed[i].intersect(origins, directions, t_best)
             if rows.size == m:  # every ray was tested: dense updates, no gathers
-                closer = t < t_best
+                closer = (t < t_best) | ((t == t_best) & (prim > i))
                 t_best = np.where(closer, t, t_best)
                 prim = np.where(closer, i, prim)
                 part = np.where(closer, pt, part)
                 continue
-            closer = t < t_best[rows]
+            closer = (t < t_best[rows]) | ((t == t_best[rows]) & (prim[rows] > i))
             rows = rows[closer]
             t_best[rows] = t[closer]
             prim[rows] = i
@@ -203,14 +232,14 @@ class CompiledScene:
         # Dense arithmetic beats gathers here: escaped rays get the point at t = 0 and a zero normal.
         is_hit = prim >= 0
         point = origins + np.where(is_hit, t_best, 0.0) * directions
-        present = np.flatnonzero(np.bincount(prim + 1, minlength=len(self._placed) + 1)[1:])
-        if len(present) == 1:
-            normal = self._placed[present[0]].normal(point, part) * is_hit
-        else:
-            normal = np.zeros((3, m))
-            for i in present:
-                rows = np.flatnonzero(prim == i)
-                normal[:, rows] = self._placed[i].normal(point[:, rows], part[rows])
+        normal = np.zeros((3, m))
+        index = self._mesh_index[prim]
+        on_mesh = np.flatnonzero(index >= 0)
+        if on_mesh.size:
+            normal[:, on_mesh] = self._meshes.normal(index[on_mesh], part[on_mesh])
+        for i in np.unique(prim[is_hit & (index < 0)]):
+            rows = np.flatnonzero(prim == i)
+            normal[:, rows] = self._placed[i].normal(point[:, rows], part[rows])
         return Hits(t_best, prim, part, point, normal)
 
     def medium_at(self, origins, directions):
@@ -235,11 +264,11 @@ class CompiledScene:
         point, prim, part = hits.point[:, rows], hits.prim[rows], hits.part[rows]
         offset = 64 * np.finfo(np.float64).eps * np.sqrt(point[0] * point[0] + point[1] * point[1]
                                                          + point[2] * point[2])
-        present = np.flatnonzero(np.bincount(prim, minlength=len(self._placed)))
-        for i in present:
-            if len(present) == 1:
-                offset += self._placed[i].offset(point, part)
-                continue
+        index = self._mesh_index[prim]
+        on_mesh = np.flatnonzero(index >= 0)
+        if on_mesh.size:
+            offset[on_mesh] += self._meshes.offset_length(index[on_mesh], point[:, on_mesh])
+        for i in np.unique(prim[index < 0]):
             sel = np.flatnonzero(prim == i)
             offset[sel] += self._placed[i].offset(point[:, sel], part[sel])
         return offset
@@ -288,8 +317,9 @@ class _WorldSphere:
 class _Transformed:
     """Any shape in its local frame.
 
-    Analytic shapes only see the rays that pass within their world bounding sphere; meshes see every
-    ray (Embree's own BVH culls faster). An identity transform is skipped.
+    Analytic shapes only see the rays that pass within their world bounding sphere; meshes (those the
+    scene-wide accelerator leaves to the float64 path) see every ray and cull by their own bounding
+    sphere in :meth:`TriangleMesh.intersect`. An identity transform is skipped.
     """
 
     def __init__(self, primitive):
