@@ -21,6 +21,7 @@ from .geometry.transform import (
     scale,
     translate,
 )
+from .lights.base import Light
 from .lights.distant import DistantLight
 from .lights.point import PointLight, SpotProfile
 from .media.fluorescence import Fluorescence
@@ -28,6 +29,7 @@ from .media.medium import Medium
 from .media.phase import HenyeyGreenstein
 from .media.voxels import VoxelGrid
 from .observers.apertures import CCDArray, Fibre, Pixel
+from .observers.base import Observer, RayBatch
 from .observers.cameras import PinholeCamera, SightLine
 from .run.readings import Reading
 from .run.session import DEFAULT_BAND, CancelToken, Progress, Session, observe
@@ -50,7 +52,7 @@ from .spectral.spectrum import (
     SumSpectrum,
     TabulatedSpectrum,
 )
-from .surfaces.base import BSDF
+from .surfaces.base import BSDF, BoundModel, Lobe
 from .surfaces.conductor import Conductor
 from .surfaces.dielectric import Dielectric
 from .surfaces.diffuse import ThinLambertian
@@ -59,11 +61,11 @@ from .surfaces.principled import Principled
 from .surfaces.transparent import Transparent
 
 __all__ = [
-    "BSDF", "Band", "BlackbodySpectrum", "CCDArray", "CancelToken", "Conductor", "ConstantSpectrum",
+    "BSDF", "BoundModel", "Band", "BlackbodySpectrum", "CCDArray", "CancelToken", "Conductor", "ConstantSpectrum",
     "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Fluorescence",
-    "HenyeyGreenstein", "Lambertian", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
-    "Material", "Mirror", "Mix", "Principled",
-    "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "Reading", "Rectangle", "Scene",
+    "HenyeyGreenstein", "Lambertian", "Light", "Lobe", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
+    "Material", "Mirror", "Mix", "Observer", "Principled",
+    "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "RayBatch", "Reading", "Rectangle", "Scene",
     "Session", "SightLine", "SpectralFunction", "Sphere", "SpotProfile", "TabulatedSpectrum", "ThinLambertian",
     "Transform", "Transparent",
     "TriangleMesh", "absorber", "emitter", "lambertian", "look_at", "mirror", "observe", "rotate_x",
