@@ -204,7 +204,8 @@ def test_samples_is_the_cap_of_a_target_error(tmp_path):
     assert pixel["target_rel_error"] == pytest.approx(0.01, rel=1e-7)  # Blender keeps it in float32
     assert pixel["rel_error"] > 0.01 and pixel["samples_to_target"] > 0 and pixel["seconds_to_target"] > 0
     line = next(line for line in result.stdout.splitlines() if line.startswith("Pixel"))
-    assert "target 1 % not reached: " in line and "after 20,000 samples (cap); about " in line
+    assert "target 1 % not reached: stopped at the cap of 20,000 samples before reaching the target (error " in line
+    assert "; about " in line
 
 
 def test_camera_honours_the_time_limit(tmp_path):

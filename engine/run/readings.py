@@ -267,19 +267,24 @@ def describe(record):
     """One line saying how a run went, from a record's keys (:meth:`Reading.outcome`): whether it is
     complete, why it stopped, the error reached and whether its error bar is trusted; with a target
     error, whether it was reached and, if not, the forecast. For the command line, the panel and the
-    render stats, e.g. "target 1 % not reached: 3.3 % after 200,000 samples (cap); about 2,000,000
-    more samples / 9.8 s needed"."""
+    render stats, e.g. "target 1 % not reached: stopped at the cap of 200,000 samples before reaching the
+    target (error 3.3 %); about 2,000,000 more samples / 9.8 s needed" (raise the cap, the samples, or
+    the target)."""
     per = " per pixel" if record.get("kind") in ("ccd", "camera") else ""
     done, asked = record.get("samples", 0), record.get("samples_requested") or record.get("samples", 0)
     rel, target = record.get("rel_error"), record.get("target_rel_error")
     error = "unknown" if rel is None else _percent(rel)
-    why = {"samples": "cap", "time": f"time limit {record.get('time_limit_s') or 0:g} s",
+    why = {"time": f"time limit {record.get('time_limit_s') or 0:g} s",
            "cancel": "cancelled", "target": "target"}.get(record.get("stopped_by"), "running")
     if target is not None:
         if record.get("target_reached"):
             text = f"target {_percent(target)} reached: {error} after {done:,} samples{per}"
         else:
-            text = f"target {_percent(target)} not reached: {error} after {done:,} samples{per} ({why})"
+            if record.get("stopped_by") == "samples":  # the cap (samples_requested) ran out first
+                text = (f"target {_percent(target)} not reached: stopped at the cap of {asked:,} samples{per} "
+                        f"before reaching the target (error {error})")
+            else:
+                text = f"target {_percent(target)} not reached: {error} after {done:,} samples{per} ({why})"
             more, seconds = record.get("samples_to_target"), record.get("seconds_to_target")
             if more is not None:
                 text += f"; about {more:,} more samples{per} / {seconds:.3g} s needed"

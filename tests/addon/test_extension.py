@@ -416,7 +416,7 @@ def test_panel_flags_a_target_not_reached_with_its_forecast(blank, emission_mate
     record = json.loads(fibre.etendue.observer.reading)
     assert record["target_reached"] is False and record["samples_to_target"] > 0
     line = next(line for line in reading_summary(record) if line.startswith("target "))
-    assert "not reached" in line and "after 2,000 samples (cap); about " in line
+    assert "not reached" in line and "stopped at the cap of 2,000 samples before reaching the target" in line
     record.update(error_trusted=False)
     assert reading_summary(record)[-1].endswith("[error bar not trusted]")
 

@@ -149,7 +149,8 @@ def test_cap_hit_gives_the_forecast_and_the_forecast_holds():
     assert (reading.status, reading.stopped_by, reading.target_reached) == ("partial", "samples", False)
     assert reading.samples_to_target > 0 and reading.seconds_to_target > 0
     text = describe(reading.record("f"))
-    assert text.startswith("target 0.5 % not reached: ") and "after 20,000 samples (cap); about " in text
+    assert text.startswith("target 0.5 % not reached: stopped at the cap of 20,000 samples before reaching the "
+                           "target (error ") and "; about " in text
     longer = et.observe(scene, fibre, 20_000 + reading.samples_to_target, band=BAND, seed=5)
     assert longer.rel_error == pytest.approx(0.005, rel=0.15)
 
