@@ -14,8 +14,9 @@ replicates per sample count, and writes ``convergence.csv``, ``summary.csv``, ``
 ``--workers N`` runs the observations on a local Dask cluster of N worker processes (127.0.0.1),
 ``--scheduler ADDRESS`` on an existing one (:mod:`etendue.engine.run.cluster`); readings are the same.
 Every file goes through :class:`~etendue.addon.outputs.OutputFolder` (written under a temporary name,
-renamed into place; readings.json last, naming exactly the files of its run; one run per folder at a
-time). .blend files are opened with their scripts disabled (no registered text blocks, no Python
+renamed into place; readings.json last, naming exactly the files of its run; an earlier run's files of
+this run's observers that this run did not write, e.g. the plot of an observer that failed, are removed;
+one run per folder at a time). .blend files are opened with their scripts disabled (no registered text blocks, no Python
 drivers), whatever Blender's auto-run setting. Warnings are printed on stderr, each once.
 Errors end with one line on stderr and exit status 1; readings of observers that did run are kept.
 SIGINT (Ctrl-C) or SIGTERM: the running observation stops after its tasks in flight and keeps its
@@ -154,6 +155,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
     scene = bpy.context.scene
     cancel = interrupt.token
     observers, files, failures, plot_problems = [], [], [], set()
+    own = []  # the names this run's observers' files have (written or not): the rest of the folder is not ours
     warnings = _Warner()
     frames = _frames(args.frames, scene.frame_current)
     for index, frame in enumerate(frames):
@@ -165,6 +167,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
         suffix = f"_{frame:04d}" if len(frames) > 1 else ""
         for m in measure(depsgraph, names=args.observer, progress=_Ticker(), cancel=cancel, client=client):
             warnings.show(m.warnings)
+            own += [f"{m.name}{suffix}_power.exr", f"{m.name}{suffix}_spectrum.png", f"{m.name}{suffix}_power.png"]
             if m.error:
                 failures.append(m.error)
                 observers.append({"name": m.name, "status": "failed", "error": m.error, "frame": frame,
@@ -193,6 +196,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
             print(_summary(record))
         if args.no_camera or scene.camera is None:
             continue
+        own.append(f"{scene_name}{suffix}.exr")
         if cancel.cancelled:
             print(f"{scene.camera.name:10s} camera    not rendered (interrupted)")
             continue
@@ -213,6 +217,8 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
     document = {"scene": scene_name, "version": __version__, "interrupted": interrupt.name,
                 "observers": observers, "images": files}
     try:
+        for name in out.remove_stale(own):
+            print(f"removed {name}: an earlier run's, of an observer this run did not write")
         print(f"wrote {out.finish(document)}")
     except OSError as error:
         failures.append(str(error))

@@ -5,7 +5,9 @@ name in the folder itself (``.NAME.PID-HEX.part.EXT``: hidden, with the final ex
 choose the format by it still do), flushed to disk (``fsync``) and renamed into place (``os.replace``,
 atomic on POSIX and Windows): a reader, a kill or a full disk never leaves a truncated file under a final
 name, and a file's previous version stays until its new one is complete. The folder keeps the list of
-the files of its own run; :meth:`OutputFolder.finish` writes ``readings.json`` last, naming exactly those.
+the files of its own run; :meth:`OutputFolder.finish` writes ``readings.json`` last, naming exactly those,
+after :meth:`OutputFolder.remove_stale` has removed the files an earlier run wrote for this run's observers
+and this run did not (so no plot beside readings.json is older than it).
 The previous run's readings.json is removed just before this run's first file replaces anything, so a
 readings.json on disk never names a file of another run (a run that fails before its readings.json
 leaves none).
@@ -140,6 +142,16 @@ class OutputFolder:
         path = Path(path)
         self._replace(path, path.name)
         return self.path / path.name
+
+    def remove_stale(self, names):
+        """Remove the files ``names`` that this run did not write: the outputs named after this run's
+        observers (a plot, a power map, the camera's EXR) that a reused folder keeps from an earlier run
+        while this run's observer failed or was not run. Other files are never touched. Returns the names
+        removed."""
+        stale = [name for name in dict.fromkeys(names) if name not in self.files and (self.path / name).is_file()]
+        for name in stale:
+            (self.path / name).unlink(missing_ok=True)
+        return stale
 
     def finish(self, document):
         """Write ``document`` as readings.json, last, with ``files``: the files of this run (in order)."""

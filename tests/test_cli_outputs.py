@@ -81,8 +81,13 @@ def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, num
     """SIGINT or SIGTERM while the first fibre observes: exit status 128 + signal, no traceback; the
     fibre's partial reading (fewer samples than asked, still a measurement: inside 5 sigma of the
     closed form of test_cli.py's frame test at h = 2 m), the second fibre recorded as "not run", the
-    camera not rendered, readings.json saying which signal, naming only files that exist."""
+    camera not rendered, readings.json saying which signal, naming only files that exist. The folder is
+    reused: an earlier run's plots of "Later" and image of the camera (not run this time) are removed, a
+    file of the user's stays."""
     out = tmp_path / "out"
+    out.mkdir()
+    for stale in ("Later_spectrum.png", "Later_power.exr", "slow.exr", "notes.txt"):
+        (out / stale).write_bytes(b"an earlier run's")
     process = _render(slow_blend, out)
     stdout, stderr, seconds = _interrupt_when_observing(process, number)
     assert process.returncode == 128 + number == {signal.SIGINT: 130, signal.SIGTERM: 143}[number], stderr
@@ -97,7 +102,8 @@ def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, num
     assert later == {"name": "Later", "status": "not run", "frame": 1}
     assert document["images"] == [] and document["files"] == [slow["plot"]] == ["Slow_spectrum.png"]
     assert (out / slow["plot"]).stat().st_size > 0
-    assert sorted(p.name for p in out.iterdir()) == [".etendue.lock", "Slow_spectrum.png", "readings.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".etendue.lock", "Slow_spectrum.png", "notes.txt",
+                                                     "readings.json"]
     assert "not rendered" in stdout and f"interrupted by {signal.Signals(number).name}" in stderr
     assert seconds < 30  # one task in flight per thread, not the hours asked for
 

@@ -95,3 +95,22 @@ def test_staged_files_are_adopted_whole(tmp_path):
             assert out.adopt(stage / "table.csv") == tmp_path / "table.csv"
         assert out.files == ["table.csv"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [".etendue.lock", "table.csv"]
+
+
+def test_stale_files_of_this_runs_observers_go_and_nothing_else(tmp_path):
+    """A reused folder: an earlier run's plots of observers this run names but did not write (one that
+    failed, one not run) are removed before readings.json; the plot this run wrote stays (its new bytes),
+    and files not named by this run (another observer's plot, the user's notes) are left alone."""
+    for name in ("Fibre_spectrum.png", "Failed_spectrum.png", "NotRun_power.exr", "Other_spectrum.png", "notes.txt"):
+        (tmp_path / name).write_bytes(b"earlier run")
+    with OutputFolder(tmp_path) as out:
+        out.write("Fibre_spectrum.png", lambda p: p.write_bytes(b"this run"))
+        removed = out.remove_stale(["Fibre_spectrum.png", "Failed_spectrum.png", "Failed_power.png",
+                                    "NotRun_power.exr", "NotRun_spectrum.png"])
+        out.finish({"observers": []})
+    assert removed == ["Failed_spectrum.png", "NotRun_power.exr"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".etendue.lock", "Fibre_spectrum.png", "Other_spectrum.png",
+                                                          "notes.txt", "readings.json"]
+    assert (tmp_path / "Fibre_spectrum.png").read_bytes() == b"this run"
+    assert (tmp_path / "Other_spectrum.png").read_bytes() == (tmp_path / "notes.txt").read_bytes() == b"earlier run"
+    assert json.loads((tmp_path / "readings.json").read_text())["files"] == ["Fibre_spectrum.png"]
