@@ -21,7 +21,9 @@ drivers), whatever Blender's auto-run setting. Warnings are printed on stderr, e
 Errors end with one line on stderr and exit status 1; readings of observers that did run are kept.
 SIGINT (Ctrl-C) or SIGTERM: the running observation stops after its tasks in flight and keeps its
 partial reading, the observers after it are recorded as "not run", what finished is written and the
-exit status is 128 + the signal's number (130, 143); a second signal stops at once.
+exit status is 128 + the signal's number (130, 143); a second signal stops at once. With ``--workers`` the
+local cluster's workers ignore both signals (a terminal's Ctrl-C reaches the whole process group): this
+process stops the run, then closes the cluster and its workers.
 """
 
 import argparse
@@ -30,6 +32,7 @@ import signal
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -302,6 +305,33 @@ class _Interrupt:
               "(send it again to stop at once)", file=sys.stderr)
 
 
+# A Dask worker preload (the text of a module): the local cluster's workers ignore SIGINT and SIGTERM.
+_WORKERS_IGNORE_SIGNALS = """import signal
+def dask_setup(worker):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+"""
+
+
+@contextmanager
+def _signals_left_to_this_process(workers):
+    """While a local cluster of ``workers`` processes starts (``--workers``; None: nothing to do), have its
+    workers ignore SIGINT and SIGTERM: a Ctrl-C, which the terminal sends to the whole process group,
+    would otherwise kill them mid-task and lose what the run has in flight. This process alone acts on
+    the signal (:class:`_Interrupt`), keeps what finished and then closes the cluster, whose nannies stop
+    their workers (killing any that do not stop); a worker also exits when this process is gone."""
+    try:
+        import dask
+    except ImportError:  # cluster.connect says what to install
+        dask = None
+    if workers is None or dask is None:
+        yield
+        return
+    preload = list(dask.config.get("distributed.worker.preload", None) or []) + [_WORKERS_IGNORE_SIGNALS]
+    with dask.config.set({"distributed.worker.preload": preload}):
+        yield
+
+
 class _Ticker:
     """Progress on stderr, at most once a second: samples, current error, predicted time to finish."""
 
@@ -438,7 +468,7 @@ def _run(args, interrupt):
             _open(bpy, path)
         if args.command != "convergence":
             _apply_overrides(bpy, args)
-        with cluster.connect(args.scheduler, args.workers) as client:
+        with _signals_left_to_this_process(args.workers), cluster.connect(args.scheduler, args.workers) as client:
             if client is not None:
                 print(f"etendue: on the Dask cluster at {client.scheduler.address} "
                       f"({len(client.nthreads())} workers)", file=sys.stderr)

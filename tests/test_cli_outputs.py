@@ -2,6 +2,7 @@
 carrying scripts. Each runs ``python -m etendue`` in a subprocess and checks what it left on disk."""
 
 import json
+import os
 import resource
 import signal
 import subprocess
@@ -106,6 +107,43 @@ def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, num
                                                      "readings.json"]
     assert "not rendered" in stdout and f"interrupted by {signal.Signals(number).name}" in stderr
     assert seconds < 30  # one task in flight per thread, not the hours asked for
+
+
+@pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_the_process_group_on_two_local_workers_writes_what_finished(slow_blend, tmp_path, number):
+    """--workers 2 (a local Dask cluster) and the signal sent to the whole process group, as a terminal's
+    Ctrl-C does (SIGINT) or `kill -TERM -PGID` (SIGTERM): the workers do not die mid-task, the command
+    keeps what finished exactly as in-process (the partial fibre inside 5 sigma of the closed form, the
+    second fibre "not run", the camera not rendered), exits with 128 + signal within seconds, no
+    traceback, and leaves no worker process behind (every descendant seen during the run is gone)."""
+    import psutil
+
+    out = tmp_path / "out"
+    process = _render(slow_blend, out, "--workers", "2", start_new_session=True)  # its own process group
+    for line in process.stderr:
+        if line.strip().startswith("Slow:"):
+            break
+    descendants = psutil.Process(process.pid).children(recursive=True)
+    assert len(descendants) >= 2  # the two workers (and multiprocessing's resource tracker)
+    os.killpg(process.pid, number)
+    start = time.monotonic()
+    stdout, stderr = process.communicate(timeout=120)
+    seconds = time.monotonic() - start
+    assert process.returncode == 128 + number, stderr[-3000:]
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
+    document = json.loads((out / "readings.json").read_text())
+    slow, later = document["observers"]
+    assert document["interrupted"] == signal.Signals(number).name
+    assert slow["status"] == "partial" and slow["stopped_by"] == "cancel" and 0 < slow["samples"] < 10**9
+    h = 2.0
+    expected = np.pi * 0.1**2 * 400.0 * 2 * np.pi * (1 - h / np.sqrt(h * h + 1e-6))
+    assert abs(slow["power_W"] - expected) < 5 * slow["power_error_W"]
+    assert later == {"name": "Later", "status": "not run", "frame": 1} and "not rendered" in stdout
+    _, alive = psutil.wait_procs(descendants, timeout=15)
+    assert alive == []
+    with pytest.raises(ProcessLookupError):  # nothing of the group is left
+        os.killpg(process.pid, 0)
+    assert seconds < 30
 
 
 def test_a_signal_mid_camera_render_writes_the_partial_image(slow_blend, tmp_path, read_exr):
