@@ -54,8 +54,8 @@ class EtendueObserverSettings(bpy.types.PropertyGroup):
                          "error, the most the run may take (the cap)", default=100_000, min=1)
     quasi_random: BoolProperty(name="Quasi-random", description="Randomised quasi-Monte Carlo: scrambled "
                                "Sobol points in 16 independent randomisations (the error bar is their spread); "
-                               "faster convergence on smooth integrands. Not combined with a target error "
-                               "(plain Monte Carlo then)", default=False)
+                               "faster convergence on smooth integrands. A target error is checked when "
+                               "every randomisation has 2^m points", default=False)
     target_error: FloatProperty(name="Target error", description="Run until this relative standard error "
                                 "is reached with a trusted error bar, at most Samples samples and the time "
                                 "limit (0: run all samples)", default=0.0, min=0.0, max=1.0, precision=4)
@@ -137,8 +137,8 @@ class EtendueSceneSettings(bpy.types.PropertyGroup):
                          "cap)", default=16, min=1)
     quasi_random: BoolProperty(name="Quasi-random", description="Randomised quasi-Monte Carlo: scrambled "
                                "Sobol points in 16 independent randomisations (the error bar is their spread); "
-                               "faster convergence on smooth integrands. Not combined with a target error "
-                               "(plain Monte Carlo then)", default=False)
+                               "faster convergence on smooth integrands. A target error is checked when "
+                               "every randomisation has 2^m points", default=False)
     target_error: FloatProperty(name="Target error", description="Render until this RMS relative error over "
                                 "lit pixels is reached with trusted error bars, at most Samples per pixel and "
                                 "the time limit (0: run all samples)", default=0.0, min=0.0, max=1.0,

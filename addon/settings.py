@@ -18,8 +18,8 @@ Band
 Session options
     From the scene (``Scene.etendue``): seed, max_depth, threads and rays per task (``batch``, 0:
     automatic). From the settings of what observes (the scene's for the camera and the viewport, an
-    observer's for Measure): the band and quasi-random sampling, which is not combined with a target
-    error (plain Monte Carlo then: the target needs the running error of independent samples).
+    observer's for Measure): the band and quasi-random sampling (with a target error too: the engine
+    then checks the target at whole scrambled nets, :meth:`~etendue.engine.Session.run`).
 """
 
 import math
@@ -75,4 +75,4 @@ def session(scene, observer, scene_settings, settings=None, **options):
     return engine.Session(scene, observer, band=band(settings), seed=scene_settings.seed,
                           max_depth=scene_settings.max_depth, threads=scene_settings.threads,
                           batch=scene_settings.batch or None,
-                          quasi_random=settings.quasi_random and not settings.target_error, **options)
+                          quasi_random=settings.quasi_random, **options)

@@ -132,17 +132,20 @@ def _plan(n_pixels, samples, batch, passes=1):
             index += 1
 
 
-def _plan_quasi_random(n_pixels, samples, batch, randomisations):
+def _plan_quasi_random(n_pixels, samples, batch, randomisations, nets=False):
     """Tasks for quasi-random sampling: each randomisation gets samples / R consecutive points of every
     pixel, handed out round-robin over the randomisations (then over tiles of pixels) so that a run
     stopped early still has every randomisation, and every pixel has as many points as the others
-    at the end of each round (a pass)."""
+    at the end of each round (a pass). ``nets``: points per task a power of two, so that some round
+    ends where every randomisation holds 2^m points (a whole scrambled net: the target's checkpoints)."""
     per = -(-samples // randomisations)
     if n_pixels == 1:
         tile, chunk = 1, min(per, max(1, batch // randomisations))
     else:
         chunk = min(per, max(1, batch // (randomisations * n_pixels)))
         tile = min(n_pixels, max(1, batch // chunk))
+    if nets:
+        chunk = 1 << (chunk.bit_length() - 1)
     index = 0
     for first in range(0, per, chunk):
         for r in range(randomisations):
@@ -325,8 +328,17 @@ class Session:
         ``runner``: where the tasks run, a callable session -> :class:`~.runners.Runner` (None: this
         process's threads; ``cluster.runner(client)``: a Dask cluster, :mod:`.cluster`); the reading of
         a fixed sample count is the same bit for bit.
-        Target errors need plain Monte Carlo (``quasi_random=False``): RQMC's error bar comes from its
-        randomisations only at the end of a round.
+        With quasi-random sampling the target is checked only at its checkpoints: when every
+        randomisation holds 2^m points of every pixel (a whole scrambled net; tasks are then planned in
+        powers of two and none beyond a checkpoint runs before it is checked) and at the cap. There the
+        R randomisations' estimates are independent and alike, so their spread is the error of their
+        mean (R - 1 degrees of freedom: uncertain by about 1 / sqrt(2 (R - 1)), 18 % for R = 16, and
+        trusted by the same rule as plain Monte Carlo's, from the R means' kurtosis); between checkpoints
+        the true error falls by sqrt(2) (plain) to 2 or more (QMC), which outweighs that scatter: where
+        the run stops the actual error is 0.90-0.92 of the target (RMS) in a simulation of 16 replicates
+        whose errors fall only as n^-1/2, 0.65-0.77 measured on a CCD (tests/engine/test_quasi_random.py).
+        Checking after every round instead would stop on the first round whose spread is low by chance:
+        1.15 times the target in the same simulation.
         """
         samples = arguments.integer("samples", samples, 1)
         if time_limit is not None:
@@ -341,10 +353,9 @@ class Session:
         min_nonzero = arguments.integer("min_nonzero", min_nonzero, 0)
         passes = arguments.integer("passes", passes, 1)
         obs = self.observer
+        nets = self.quasi_random and target_rel_error is not None  # the target waits for whole nets
         if self.quasi_random:
-            if target_rel_error is not None:
-                raise ValueError("target_rel_error needs plain Monte Carlo (quasi_random=False) so far")
-            tasks = _plan_quasi_random(obs.n_pixels, samples, self.batch, self.randomisations)
+            tasks = _plan_quasi_random(obs.n_pixels, samples, self.batch, self.randomisations, nets)
             acc = RandomisedEstimate(obs.n_pixels, self.compiled.bins, self.randomisations)
         else:
             tasks = _plan(obs.n_pixels, samples, self.batch, passes)
@@ -360,7 +371,15 @@ class Session:
 
         def target_met():
             return (target_rel_error is not None and trusted_now and rel <= target_rel_error
-                    and acc.count.sum() >= min_samples and acc.nonzero.sum() >= min_nonzero)
+                    and acc.count.sum() >= min_samples and acc.nonzero.sum() >= min_nonzero
+                    and (not nets or checkpoint()))
+
+        def checkpoint():
+            """Quasi-random with a target: every randomisation holds the same 2^m points of every pixel,
+            or every task has run."""
+            counts = np.array([part.count for part in acc.parts])
+            points = int(counts.flat[0])
+            return bool(np.all(counts == points)) and (points & (points - 1) == 0 or next_task is None)
 
         def snapshot(a=acc, t=0.0):
             return Reading.from_accumulator(self.info, a, Run("partial", None, samples, t, time_limit, target_rel_error,
@@ -374,7 +393,8 @@ class Session:
                     reason = "target"
                 # Once the target is met no task is submitted, the pending ones are merged (in order, so
                 # the reading stays that of a prefix of the tasks) and the target checked again.
-                while reason is None and not met and next_task is not None and len(pending) < runner.window:
+                while (reason is None and not met and next_task is not None and len(pending) < runner.window
+                       and not (nets and pending and _opens_net(next_task))):  # a checkpoint waits for its net
                     pending.append((next_task, runner.submit(next_task)))
                     next_task = next(tasks, None)
                 if reason is not None:
@@ -390,7 +410,7 @@ class Session:
                     continue
                 pending.popleft()
                 self._merge(acc, task, result)
-                if target_rel_error is not None:  # only a target needs the error after every task
+                if target_rel_error is not None and (not nets or checkpoint()):  # a target needs the error
                     rel, trusted_now = headline(acc)
                 if progress is not None:
                     elapsed = time.perf_counter() - start
@@ -421,6 +441,13 @@ class Session:
         acc.merge_task(partial, task)
         with self._lock:
             self.counters.update(counters)
+
+
+def _opens_net(task):
+    """Whether ``task`` (quasi-random) is the first of the round that starts every randomisation's points
+    at 2^m: the checkpoint before it must be checked first."""
+    first = task.first_point
+    return first > 0 and first & (first - 1) == 0 and task.randomisation == 0 and task.pixel_start == 0
 
 
 class _Watch:

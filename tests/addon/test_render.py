@@ -127,10 +127,10 @@ def _lambert_lit(emission_material):
     return bpy.data.materials.new("White")
 
 
-def test_quasi_random_render_and_its_fallback_with_a_target_error(blank, emission_material):
+def test_quasi_random_render_also_with_a_target_error(blank, emission_material):
     """Scene.etendue.quasi_random renders the camera with RQMC (16 randomisations: the reading says so
     and its per-pixel errors come from their spread, so a noisy scene gets non-zero ones); with a
-    target error the render falls back to plain Monte Carlo (the engine stops on error only then)."""
+    target error too, stopping on it where each randomisation holds 2^m points per pixel."""
     from etendue.addon.render import render_camera
 
     _lit_floor_in_view(blank, emission_material)
@@ -139,4 +139,7 @@ def test_quasi_random_render_and_its_fallback_with_a_target_error(blank, emissio
     assert reading.quasi_random and reading.samples == 64 and np.all(reading.radiance_error_W_m2_sr > 0)
     blank.etendue.target_error, blank.etendue.samples = 0.2, 10**6
     reading, _, _ = render_camera(bpy.context.evaluated_depsgraph_get())
-    assert not reading.quasi_random and reading.rel_error <= 0.2
+    assert reading.quasi_random and (reading.status, reading.stopped_by) == ("complete", "target")
+    per_randomisation = reading.samples // 16
+    assert reading.rel_error <= 0.2 and reading.samples == 16 * per_randomisation
+    assert per_randomisation & (per_randomisation - 1) == 0

@@ -96,6 +96,31 @@ def test_quasi_random_ccd_is_unbiased_with_honest_errors_and_beats_plain_monte_c
     assert rms(rq) < 0.6 * rms(mc), (rms(rq), rms(mc))
 
 
+def test_a_target_error_with_quasi_random_stops_at_a_whole_net_and_meets_it():
+    """A 1 % target on the RQMC CCD (cap 10^5 samples per pixel): each of 3 seeds stops on the target (complete, error bar trusted) with
+    every one of the 16 randomisations holding 2^m points per pixel (a checkpoint, not any round); the
+    pixels' actual RMS relative error against the quadrature is at or below the target (the true error
+    halves, or better, between checkpoints: measured 0.65-0.77 of it), and z = (P - P_exact) / sigma
+    keeps E z^2 ~ 15/13 (mean z^2 within [0.55, 1.9], as for a fixed count). A 0.1 % target capped at
+    2048 samples per pixel is not reached: partial, stopped by the cap, still quasi-random, with a
+    forecast."""
+    scene, ccd = _disk_under_ccd()
+    exact = _disk_pixel_powers()
+    for seed, batch in ((0, None), (1, None), (2, 20_000)):  # 20,000 rays: 19 points per task, planned as 16
+        r = et.observe(scene, ccd, 10**5, band=BAND, seed=seed, quasi_random=True, target_rel_error=0.01,
+                       batch=batch)
+        assert (r.status, r.stopped_by, r.target_reached, r.quasi_random) == ("complete", "target", True, True)
+        assert r.rel_error <= 0.01 and r.error_trusted
+        per_randomisation = r.samples // 16
+        assert r.samples == 16 * per_randomisation and np.all(r.pixel_samples == r.samples)
+        assert per_randomisation & (per_randomisation - 1) == 0, r.samples
+        assert np.sqrt(np.mean(((r.power_W - exact) / exact) ** 2)) <= 0.01
+        assert 0.55 <= np.mean(((r.power_W - exact) / r.power_error_W) ** 2) <= 1.9
+    capped = et.observe(scene, ccd, 2048, band=BAND, seed=5, quasi_random=True, target_rel_error=0.001)
+    assert (capped.status, capped.stopped_by, capped.target_reached) == ("partial", "samples", False)
+    assert capped.quasi_random and capped.samples == 2048 and capped.samples_to_target > 0
+
+
 def test_quasi_random_camera_edge_pixels():
     """A pinhole camera sees a half-plane emitter (L = 1 per nm) whose edge crosses one pixel column at
     a known fraction f of its width: those pixels read f L (the pixel's image-plane area is sampled
