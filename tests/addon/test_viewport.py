@@ -81,7 +81,7 @@ def test_view_camera_from_view_matrices(blank):
 def test_every_session_reads_the_same_scene_settings(blank):
     """F12, the viewport and Measure build their sessions in one place (addon/settings.py): the scene's
     seed, depth, threads and rays per task, the band and quasi-random sampling of what observes (the
-    scene's for a camera, an observer's for Measure), quasi-random off under a target error."""
+    scene's for a camera, an observer's for Measure), quasi-random kept under a target error."""
     settings = blank.etendue
     settings.seed, settings.max_depth, settings.threads, settings.batch = 7, 12, 3, 4096
     settings.band_min, settings.band_max, settings.bins = 400.0, 700.0, 6
@@ -93,7 +93,7 @@ def test_every_session_reads_the_same_scene_settings(blank):
     assert (session.band.min_nm, session.band.max_nm, session.band.bins) == (400.0, 700.0, 6)
     settings.target_error, settings.batch = 0.01, 0
     session = run_settings.session(_cavity(1.0), camera, settings)
-    assert session.quasi_random is False and session.batch != 4096  # automatic batch
+    assert session.quasi_random is True and session.batch != 4096  # automatic batch
     obj = bpy.data.objects.new("Fibre", None)
     observer = obj.etendue.observer
     observer.kind, observer.band_min, observer.band_max, observer.bins = "FIBRE", 500.0, 600.0, 2
