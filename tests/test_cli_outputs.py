@@ -77,12 +77,30 @@ def _interrupt_when_observing(process, number):
     return stdout, "".join(lines) + stderr, time.monotonic() - start
 
 
+def _check_what_finished(out, process, stdout, stderr, number):
+    """The outputs of a run of slow_blend stopped by signal ``number`` while "Slow" observed: exit status
+    128 + signal, no traceback; Slow's partial reading (fewer samples than asked, still a measurement:
+    inside 5 sigma of the closed form of test_cli.py's frame test at h = 2 m), "Later" recorded as "not
+    run", the camera not rendered, readings.json saying which signal. Returns readings.json."""
+    assert process.returncode == 128 + number == {signal.SIGINT: 130, signal.SIGTERM: 143}[number], stderr[-3000:]
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
+    document = json.loads((out / "readings.json").read_text())
+    slow, later = document["observers"]
+    assert document["interrupted"] == signal.Signals(number).name
+    assert slow["name"] == "Slow" and (slow["status"], slow["stopped_by"]) == ("partial", "cancel")
+    assert 0 < slow["samples"] < 10**9
+    h = 2.0
+    expected = np.pi * 0.1**2 * 400.0 * 2 * np.pi * (1 - h / np.sqrt(h * h + 1e-6))
+    assert abs(slow["power_W"] - expected) < 5 * slow["power_error_W"]
+    assert later == {"name": "Later", "status": "not run", "frame": 1}
+    assert "not rendered" in stdout and f"interrupted by {signal.Signals(number).name}" in stderr
+    return document
+
+
 @pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, number):
-    """SIGINT or SIGTERM while the first fibre observes: exit status 128 + signal, no traceback; the
-    fibre's partial reading (fewer samples than asked, still a measurement: inside 5 sigma of the
-    closed form of test_cli.py's frame test at h = 2 m), the second fibre recorded as "not run", the
-    camera not rendered, readings.json saying which signal, naming only files that exist. The folder is
+    """SIGINT or SIGTERM while the first fibre observes: what finished is kept (:func:`_check_what_finished`),
+    readings.json naming only files that exist. The folder is
     reused: an earlier run's plots of "Later" and image of the camera (not run this time) are removed, a
     file of the user's stays."""
     out = tmp_path / "out"
@@ -91,21 +109,12 @@ def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, num
         (out / stale).write_bytes(b"an earlier run's")
     process = _render(slow_blend, out)
     stdout, stderr, seconds = _interrupt_when_observing(process, number)
-    assert process.returncode == 128 + number == {signal.SIGINT: 130, signal.SIGTERM: 143}[number], stderr
-    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
-    document = json.loads((out / "readings.json").read_text())
-    slow, later = document["observers"]
-    assert document["interrupted"] == signal.Signals(number).name
-    assert slow["name"] == "Slow" and slow["status"] == "partial" and 0 < slow["samples"] < 10**9
-    h = 2.0
-    expected = np.pi * 0.1**2 * 400.0 * 2 * np.pi * (1 - h / np.sqrt(h * h + 1e-6))
-    assert abs(slow["power_W"] - expected) < 5 * slow["power_error_W"]
-    assert later == {"name": "Later", "status": "not run", "frame": 1}
+    document = _check_what_finished(out, process, stdout, stderr, number)
+    slow = document["observers"][0]
     assert document["images"] == [] and document["files"] == [slow["plot"]] == ["Slow_spectrum.png"]
     assert (out / slow["plot"]).stat().st_size > 0
     assert sorted(p.name for p in out.iterdir()) == [".etendue.lock", "Slow_spectrum.png", "notes.txt",
                                                      "readings.json"]
-    assert "not rendered" in stdout and f"interrupted by {signal.Signals(number).name}" in stderr
     assert seconds < 30  # one task in flight per thread, not the hours asked for
 
 
@@ -113,9 +122,8 @@ def test_a_signal_mid_observation_writes_what_finished(slow_blend, tmp_path, num
 def test_a_signal_to_the_process_group_on_two_local_workers_writes_what_finished(slow_blend, tmp_path, number):
     """--workers 2 (a local Dask cluster) and the signal sent to the whole process group, as a terminal's
     Ctrl-C does (SIGINT) or `kill -TERM -PGID` (SIGTERM): the workers do not die mid-task, the command
-    keeps what finished exactly as in-process (the partial fibre inside 5 sigma of the closed form, the
-    second fibre "not run", the camera not rendered), exits with 128 + signal within seconds, no
-    traceback, and leaves no worker process behind (every descendant seen during the run is gone)."""
+    keeps what finished exactly as in-process (:func:`_check_what_finished`) within seconds and leaves no
+    worker process behind (every descendant seen during the run is gone)."""
     import psutil
 
     out = tmp_path / "out"
@@ -129,16 +137,7 @@ def test_a_signal_to_the_process_group_on_two_local_workers_writes_what_finished
     start = time.monotonic()
     stdout, stderr = process.communicate(timeout=120)
     seconds = time.monotonic() - start
-    assert process.returncode == 128 + number, stderr[-3000:]
-    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
-    document = json.loads((out / "readings.json").read_text())
-    slow, later = document["observers"]
-    assert document["interrupted"] == signal.Signals(number).name
-    assert slow["status"] == "partial" and slow["stopped_by"] == "cancel" and 0 < slow["samples"] < 10**9
-    h = 2.0
-    expected = np.pi * 0.1**2 * 400.0 * 2 * np.pi * (1 - h / np.sqrt(h * h + 1e-6))
-    assert abs(slow["power_W"] - expected) < 5 * slow["power_error_W"]
-    assert later == {"name": "Later", "status": "not run", "frame": 1} and "not rendered" in stdout
+    _check_what_finished(out, process, stdout, stderr, number)
     _, alive = psutil.wait_procs(descendants, timeout=15)
     assert alive == []
     with pytest.raises(ProcessLookupError):  # nothing of the group is left
