@@ -14,13 +14,16 @@ replicates per sample count, and writes ``convergence.csv``, ``summary.csv``, ``
 ``--workers N`` runs the observations on a local Dask cluster of N worker processes (127.0.0.1),
 ``--scheduler ADDRESS`` on an existing one (:mod:`etendue.engine.run.cluster`); readings are the same.
 Every file goes through :class:`~etendue.addon.outputs.OutputFolder` (written under a temporary name,
-renamed into place; readings.json last, naming exactly the files of its run; one run per folder at a
-time). .blend files are opened with their scripts disabled (no registered text blocks, no Python
+renamed into place; readings.json last, naming exactly the files of its run; an earlier run's files of
+this run's observers that this run did not write, e.g. the plot of an observer that failed, are removed;
+one run per folder at a time). .blend files are opened with their scripts disabled (no registered text blocks, no Python
 drivers), whatever Blender's auto-run setting. Warnings are printed on stderr, each once.
 Errors end with one line on stderr and exit status 1; readings of observers that did run are kept.
 SIGINT (Ctrl-C) or SIGTERM: the running observation stops after its tasks in flight and keeps its
 partial reading, the observers after it are recorded as "not run", what finished is written and the
-exit status is 128 + the signal's number (130, 143); a second signal stops at once.
+exit status is 128 + the signal's number (130, 143); a second signal stops at once. With ``--workers`` the
+local cluster's workers ignore both signals (a terminal's Ctrl-C reaches the whole process group): this
+process stops the run, then closes the cluster and its workers.
 """
 
 import argparse
@@ -29,6 +32,7 @@ import signal
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -154,6 +158,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
     scene = bpy.context.scene
     cancel = interrupt.token
     observers, files, failures, plot_problems = [], [], [], set()
+    own = []  # the names this run's observers' files have (written or not): the rest of the folder is not ours
     warnings = _Warner()
     frames = _frames(args.frames, scene.frame_current)
     for index, frame in enumerate(frames):
@@ -165,6 +170,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
         suffix = f"_{frame:04d}" if len(frames) > 1 else ""
         for m in measure(depsgraph, names=args.observer, progress=_Ticker(), cancel=cancel, client=client):
             warnings.show(m.warnings)
+            own += [f"{m.name}{suffix}_power.exr", f"{m.name}{suffix}_spectrum.png", f"{m.name}{suffix}_power.png"]
             if m.error:
                 failures.append(m.error)
                 observers.append({"name": m.name, "status": "failed", "error": m.error, "frame": frame,
@@ -193,6 +199,7 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
             print(_summary(record))
         if args.no_camera or scene.camera is None:
             continue
+        own.append(f"{scene_name}{suffix}.exr")
         if cancel.cancelled:
             print(f"{scene.camera.name:10s} camera    not rendered (interrupted)")
             continue
@@ -213,6 +220,8 @@ def _render_frames(bpy, args, scene_name, client, out, interrupt, previous):
     document = {"scene": scene_name, "version": __version__, "interrupted": interrupt.name,
                 "observers": observers, "images": files}
     try:
+        for name in out.remove_stale(own):
+            print(f"removed {name}: an earlier run's, of an observer this run did not write")
         print(f"wrote {out.finish(document)}")
     except OSError as error:
         failures.append(str(error))
@@ -294,6 +303,33 @@ class _Interrupt:
         self.token.cancel()
         print(f"etendue: {self.name}: finishing the tasks in flight, then writing what finished "
               "(send it again to stop at once)", file=sys.stderr)
+
+
+# A Dask worker preload (the text of a module): the local cluster's workers ignore SIGINT and SIGTERM.
+_WORKERS_IGNORE_SIGNALS = """import signal
+def dask_setup(worker):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+"""
+
+
+@contextmanager
+def _signals_left_to_this_process(workers):
+    """While a local cluster of ``workers`` processes starts (``--workers``; None: nothing to do), have its
+    workers ignore SIGINT and SIGTERM: a Ctrl-C, which the terminal sends to the whole process group,
+    would otherwise kill them mid-task and lose what the run has in flight. This process alone acts on
+    the signal (:class:`_Interrupt`), keeps what finished and then closes the cluster, whose nannies stop
+    their workers (killing any that do not stop); a worker also exits when this process is gone."""
+    try:
+        import dask
+    except ImportError:  # cluster.connect says what to install
+        dask = None
+    if workers is None or dask is None:
+        yield
+        return
+    preload = list(dask.config.get("distributed.worker.preload", None) or []) + [_WORKERS_IGNORE_SIGNALS]
+    with dask.config.set({"distributed.worker.preload": preload}):
+        yield
 
 
 class _Ticker:
@@ -432,7 +468,7 @@ def _run(args, interrupt):
             _open(bpy, path)
         if args.command != "convergence":
             _apply_overrides(bpy, args)
-        with cluster.connect(args.scheduler, args.workers) as client:
+        with _signals_left_to_this_process(args.workers), cluster.connect(args.scheduler, args.workers) as client:
             if client is not None:
                 print(f"etendue: on the Dask cluster at {client.scheduler.address} "
                       f"({len(client.nthreads())} workers)", file=sys.stderr)
