@@ -19,21 +19,279 @@ radiance) — the cone's solid angle, or min(2 pi, A cos theta_e / d^2) from the
 or (intensity / r^2) for deltas, among those that can reach the acceptance (a surface's hemisphere or
 an observer's cone). The light-sampling pdf of a direction w is the sum over all non-delta emitters,
 ``p_light(w) = sum_k s_k p_k(w)``, not only the one that was sampled.
+
+Selection, sampling and the pdf are compiled kernels (:mod:`etendue.engine.jit`) over flat tables the
+sampler builds once from the records: one loop per shading point, no per-candidate numpy pass.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.vectors import angle_between, dot
+from ..geometry.shapes import Disk
+from ..jit import kernel
 from ..sampling import warps
 from .base import BoundingSpheres, DistantCones, DistantDeltas, PointDeltas
 from .planar import PlanarTarget
 
+_DISK, _RECTANGLE = 0, 1
 
-def _as_axis(a):
-    """A per-point (3, m) axis, or a fixed one as (3,) (stored as (3, 1))."""
-    return a[:, 0] if a.shape[1] == 1 else a
+
+@kernel
+def _angle(ax, ay, az, bx, by, bz):
+    """Angle (rad) between unit vectors, 2 asin(|a - b| / 2) (accurate at 0 and pi)."""
+    dx, dy, dz = ax - bx, ay - by, az - bz
+    return 2.0 * math.asin(min(0.5 * math.sqrt(dx * dx + dy * dy + dz * dz), 1.0))
+
+
+@kernel
+def _subtended(px, py, pz, centre, radius):
+    """Cone from a point that just contains a sphere: (axis x, y, z, sin^2(a/2), inside); see
+    :func:`~etendue.engine.sampling.warps.sphere_subtended_cone`."""
+    ax, ay, az = centre[0] - px, centre[1] - py, centre[2] - pz
+    d = math.sqrt(ax * ax + ay * ay + az * az)
+    inside = d <= radius
+    if d > 0.0:
+        ax, ay, az = ax / d, ay / d, az / d
+    else:
+        ax, ay, az = 0.0, 0.0, 1.0
+    if inside:
+        return ax, ay, az, 1.0, True
+    sin2_a = (radius / d) ** 2
+    return ax, ay, az, 0.5 * (sin2_a / (1.0 + math.sqrt(1.0 - sin2_a))), False
+
+
+@kernel
+def _plane_faces(plane_centre, plane_normal, two_sided, j, px, py, pz):
+    """Whether flat emitter ``j`` shows an emitting face to the point (strictly off its plane)."""
+    h = ((px - plane_centre[j, 0]) * plane_normal[j, 0] + (py - plane_centre[j, 1]) * plane_normal[j, 1]
+         + (pz - plane_centre[j, 2]) * plane_normal[j, 2])
+    return h != 0.0 if two_sided[j] else h > 0.0
+
+
+@kernel
+def _select(points, axis, acceptance, with_deltas, sphere_centre, sphere_radius, sun_axis, sun_sin2,
+            cone_scale, plane_centre, plane_normal, plane_area, plane_bound, plane_scale, two_sided,
+            point_position, point_axis, spot_omc, spot_blend, point_intensity, sun_delta_axis,
+            sun_delta_irradiance):
+    """Per point (columns of ``points`` (3, m)): selection probabilities (candidates, m), cone axes
+    (cones, 3, m) and sin^2(a/2) (cones, m), flat emitters' solid-angle estimates (planes, m), and per
+    delta light its direction (deltas, 3, m), distance (deltas, m) and the factor (deltas, m) of its
+    bin values (spot / r^2 for points, 1 for suns); see :class:`LightSampler`."""
+    m = points.shape[1]
+    n_spheres, n_suns, n_planes = sphere_radius.shape[0], sun_sin2.shape[0], plane_area.shape[0]
+    n_points, n_sun_deltas = point_position.shape[0], sun_delta_axis.shape[0]
+    n_cones = n_spheres + n_suns
+    n_deltas = n_points + n_sun_deltas
+    n = n_cones + n_planes + (n_deltas if with_deltas else 0)
+    prob = np.zeros((n, m))
+    cone_axes = np.empty((n_cones, 3, m))
+    sin2 = np.empty((n_cones, m))
+    plane_omega = np.zeros((n_planes, m))
+    delta_w = np.empty((n_deltas, 3, m))
+    delta_r = np.empty((n_deltas, m))
+    delta_f = np.empty((n_deltas, m))
+    point_max = np.empty(n_points)
+    for j in range(n_points):
+        point_max[j] = point_intensity[j].max()
+    sun_max = np.empty(n_sun_deltas)
+    for j in range(n_sun_deltas):
+        sun_max[j] = sun_delta_irradiance[j].max()
+    for i in range(m):
+        px, py, pz = points[0, i], points[1, i], points[2, i]
+        nx, ny, nz = axis[0, i], axis[1, i], axis[2, i]
+        acc = acceptance[i]
+        for k in range(n_cones):
+            if k < n_spheres:
+                ax, ay, az, s2, inside = _subtended(px, py, pz, sphere_centre[k], sphere_radius[k])
+                if inside:
+                    s2 = 0.0  # no cone inside the bounding sphere: left to the other strategy
+            else:
+                ax, ay, az = sun_axis[k - n_spheres, 0], sun_axis[k - n_spheres, 1], sun_axis[k - n_spheres, 2]
+                s2 = sun_sin2[k - n_spheres]
+            cone_axes[k, 0, i], cone_axes[k, 1, i], cone_axes[k, 2, i] = ax, ay, az
+            sin2[k, i] = s2
+            half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
+            if _angle(ax, ay, az, nx, ny, nz) < half + acc:
+                prob[k, i] = 4.0 * math.pi * s2 * cone_scale[k]
+        for j in range(n_planes):
+            # Reachable unless its bounding sphere, seen from outside, lies wholly beyond the acceptance.
+            ax, ay, az, s2, inside = _subtended(px, py, pz, plane_centre[j], plane_bound[j])
+            half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
+            visible = inside or _angle(ax, ay, az, nx, ny, nz) < half + acc
+            dx, dy, dz = plane_centre[j, 0] - px, plane_centre[j, 1] - py, plane_centre[j, 2] - pz
+            r2 = dx * dx + dy * dy + dz * dz
+            omega = 0.0
+            if r2 > 0.0 and _plane_faces(plane_centre, plane_normal, two_sided, j, px, py, pz):
+                cos = abs(dx * plane_normal[j, 0] + dy * plane_normal[j, 1] + dz * plane_normal[j, 2])
+                omega = min(plane_area[j] * cos / (r2 * math.sqrt(r2)), 2.0 * math.pi)
+            plane_omega[j, i] = omega
+            if visible:
+                prob[n_cones + j, i] = omega * plane_scale[j]
+        for j in range(n_deltas):
+            if j < n_points:
+                dx, dy, dz = point_position[j, 0] - px, point_position[j, 1] - py, point_position[j, 2] - pz
+                r = math.sqrt(dx * dx + dy * dy + dz * dz)
+                safe = r if r > 0.0 else 1.0
+                wx, wy, wz = dx / safe, dy / safe, dz / safe
+                f = 1.0 / (safe * safe) if r > 0.0 else 0.0
+                omc = spot_omc[j]
+                if omc >= 0.0:  # a spot: Cycles' smoothstep edge about the light's axis
+                    cos_t = -(wx * point_axis[j, 0] + wy * point_axis[j, 1] + wz * point_axis[j, 2])
+                    if not 1.0 - cos_t < omc:
+                        f = 0.0
+                    elif spot_blend[j] != 0.0:
+                        t = min(max((cos_t - (1.0 - omc)) / (omc * spot_blend[j]), 0.0), 1.0)
+                        f *= t * t * (3.0 - 2.0 * t)
+                peak = point_max[j]
+            else:
+                e = j - n_points
+                wx, wy, wz = sun_delta_axis[e, 0], sun_delta_axis[e, 1], sun_delta_axis[e, 2]
+                r, f, peak = np.inf, 1.0, sun_max[e]
+            delta_w[j, 0, i], delta_w[j, 1, i], delta_w[j, 2, i] = wx, wy, wz
+            delta_r[j, i], delta_f[j, i] = r, f
+            if with_deltas and _angle(wx, wy, wz, nx, ny, nz) < acc:
+                prob[n_cones + n_planes + j, i] = peak * f * abs(wx * nx + wy * ny + wz * nz)
+        total = 0.0
+        for k in range(n):
+            total += prob[k, i]
+        for k in range(n):
+            prob[k, i] = prob[k, i] / total if total > 0.0 else 0.0
+    return prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f
+
+
+@kernel
+def _plane_pdf(j, px, py, pz, wx, wy, wz, plane_centre, plane_normal, plane_area, two_sided, plane_shape,
+               plane_size, plane_offset, plane_inverse):
+    """Solid-angle density (1/sr) of flat emitter ``j``'s area sampling from a point along a unit
+    direction: t^2 / (A |cos theta_e|) where the ray meets an emitting face, else 0."""
+    qx, qy, qz = px - plane_offset[j, 0], py - plane_offset[j, 1], pz - plane_offset[j, 2]
+    inv = plane_inverse[j]
+    oz = inv[2, 0] * qx + inv[2, 1] * qy + inv[2, 2] * qz
+    dz = inv[2, 0] * wx + inv[2, 1] * wy + inv[2, 2] * wz
+    if dz == 0.0:
+        return 0.0
+    t = -oz / dz
+    if not (t > 0.0 and math.isfinite(t)):
+        return 0.0
+    x = inv[0, 0] * qx + inv[0, 1] * qy + inv[0, 2] * qz + t * (inv[0, 0] * wx + inv[0, 1] * wy + inv[0, 2] * wz)
+    y = inv[1, 0] * qx + inv[1, 1] * qy + inv[1, 2] * qz + t * (inv[1, 0] * wx + inv[1, 1] * wy + inv[1, 2] * wz)
+    if plane_shape[j] == _DISK:
+        hit = x * x + y * y <= plane_size[j, 0] ** 2
+    else:
+        hit = abs(x) <= 0.5 * plane_size[j, 0] and abs(y) <= 0.5 * plane_size[j, 1]
+    cos = abs(wx * plane_normal[j, 0] + wy * plane_normal[j, 1] + wz * plane_normal[j, 2])
+    # From a point that sees an emitting face, every ray that meets the emitter meets that face.
+    if not (hit and cos > 0.0 and _plane_faces(plane_centre, plane_normal, two_sided, j, px, py, pz)):
+        return 0.0
+    return t * t / (plane_area[j] * cos)
+
+
+@kernel
+def _pdf(prob, cone_axes, sin2, points, directions, plane_centre, plane_normal, plane_area, two_sided,
+         plane_shape, plane_size, plane_offset, plane_inverse):
+    """Light-sampling pdf (1/sr) of ``directions`` (3, m) from ``points`` (3, m) under a selection:
+    sum_k s_k 1[w in C_k] / Omega_k over cones plus sum_j s_j p_j(w) over flat emitters."""
+    m = directions.shape[1]
+    n_cones, n_planes = sin2.shape[0], plane_area.shape[0]
+    total = np.zeros(m)
+    for i in range(m):
+        wx, wy, wz = directions[0, i], directions[1, i], directions[2, i]
+        acc = 0.0
+        for k in range(n_cones):
+            s2, p = sin2[k, i], prob[k, i]
+            if p > 0.0:
+                dx, dy, dz = wx - cone_axes[k, 0, i], wy - cone_axes[k, 1, i], wz - cone_axes[k, 2, i]
+                if 0.25 * (dx * dx + dy * dy + dz * dz) <= s2 or s2 >= 1.0:
+                    acc += p / (4.0 * math.pi * s2)
+        for j in range(n_planes):
+            p = prob[n_cones + j, i]
+            if p > 0.0:
+                acc += p * _plane_pdf(j, points[0, i], points[1, i], points[2, i], wx, wy, wz, plane_centre,
+                                      plane_normal, plane_area, two_sided, plane_shape, plane_size,
+                                      plane_offset, plane_inverse)
+        total[i] = acc
+    return total
+
+
+@kernel
+def _frame_to_world(lx, ly, lz, nx, ny, nz):
+    """Local (lx, ly, lz) about +z rotated so +z maps onto unit n (Duff et al. 2017's frame, as
+    :func:`~etendue.engine.sampling.warps.to_world`)."""
+    sign = math.copysign(1.0, nz)
+    a = -1.0 / (sign + nz)
+    b = nx * ny * a
+    sx, sy, sz = 1.0 + sign * nx * nx * a, sign * b, -sign * nx
+    tx, ty, tz = b, sign + ny * ny * a, -ny
+    return sx * lx + tx * ly + nx * lz, sy * lx + ty * ly + ny * lz, sz * lx + tz * ly + nz * lz
+
+
+@kernel
+def _draw(u, points, prob, cone_axes, sin2, delta_w, delta_r, n_smooth, plane_shape, plane_size,
+          plane_linear, plane_offset):
+    """One candidate per point by ``u[0]`` against the cumulative selection, and a direction towards it
+    by ``u[1:]``: uniform in the cone, uniform over a flat emitter's area, or a delta's own direction.
+    Returns (valid, choice, chosen probability, directions (3, m), distances (m,))."""
+    m = points.shape[1]
+    n = prob.shape[0]
+    n_cones = sin2.shape[0]
+    valid = np.zeros(m, dtype=np.bool_)
+    choice = np.zeros(m, dtype=np.int64)
+    chosen = np.zeros(m)
+    directions = np.zeros((3, m))
+    distance = np.full(m, np.inf)
+    for i in range(m):
+        total = 0.0
+        for k in range(n):
+            total += prob[k, i]
+        if not total > 0.0:
+            continue
+        target, cdf, c = u[0, i] * total, 0.0, 0
+        for k in range(n):
+            cdf += prob[k, i]
+            if cdf < target:
+                c += 1
+        c = min(c, n - 1)
+        valid[i], choice[i], chosen[i] = True, c, prob[c, i]
+        u1, u2 = u[1, i], u[2, i]
+        if c < n_cones:
+            s = u1 * sin2[c, i]
+            sin_t = 2.0 * math.sqrt(s * (1.0 - s))
+            phi = u2 * 2.0 * math.pi
+            wx, wy, wz = _frame_to_world(sin_t * math.cos(phi), sin_t * math.sin(phi), 1.0 - 2.0 * s,
+                                         cone_axes[c, 0, i], cone_axes[c, 1, i], cone_axes[c, 2, i])
+        elif c < n_smooth:
+            j = c - n_cones
+            if plane_shape[j] == _DISK:  # the concentric mapping (Shirley & Chiu)
+                a, b = 2.0 * u1 - 1.0, 2.0 * u2 - 1.0
+                if abs(a) > abs(b):
+                    r, phi = a, 0.25 * math.pi * (b / a)
+                else:
+                    r = b
+                    phi = 0.5 * math.pi - 0.25 * math.pi * (a / b if b != 0.0 else a)
+                lx = plane_size[j, 0] * r * math.cos(phi)
+                ly = plane_size[j, 0] * r * math.sin(phi)
+            else:
+                lx, ly = (u1 - 0.5) * plane_size[j, 0], (u2 - 0.5) * plane_size[j, 1]
+            lin = plane_linear[j]
+            dx = lin[0, 0] * lx + lin[0, 1] * ly + plane_offset[j, 0] - points[0, i]
+            dy = lin[1, 0] * lx + lin[1, 1] * ly + plane_offset[j, 1] - points[1, i]
+            dz = lin[2, 0] * lx + lin[2, 1] * ly + plane_offset[j, 2] - points[2, i]
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            wx, wy, wz = dx / length, dy / length, dz / length
+        else:
+            j = c - n_smooth
+            wx, wy, wz = delta_w[j, 0, i], delta_w[j, 1, i], delta_w[j, 2, i]
+            distance[i] = delta_r[j, i]
+        directions[0, i], directions[1, i], directions[2, i] = wx, wy, wz
+    return valid, choice, chosen, directions, distance
+
+
+def _axes(axis, m):
+    """A (3, m), (3, 1) or (3,) axis as a contiguous (3, m) array."""
+    a = np.asarray(axis, dtype=np.float64)
+    return np.ascontiguousarray(np.broadcast_to(a[:, None] if a.ndim == 1 else a, (3, m)))
 
 
 class LightSampler:
@@ -49,7 +307,8 @@ class LightSampler:
 
     The candidates are named records (:mod:`.base`): ``spheres`` (:class:`BoundingSpheres`), ``suns``
     (:class:`DistantCones`), ``point_lights`` (:class:`PointDeltas`), ``delta_suns``
-    (:class:`DistantDeltas`) and ``planes`` (a list of :class:`PlanarTarget`).
+    (:class:`DistantDeltas`) and ``planes`` (a list of :class:`PlanarTarget`); the kernels read them as
+    flat tables (one row per candidate, float64 in m, sr and the bins' units) built here once.
     """
 
     @classmethod
@@ -72,29 +331,45 @@ class LightSampler:
         self.n_cones = len(spheres) + len(suns)
         self.n_smooth = self.n_cones + len(self.planes)
         self.n_deltas = len(point_lights) + len(delta_suns)
-        self.cone_scale = np.concatenate([spheres.scale, suns.scale])
+
+        def table(values, shape, dtype=np.float64):
+            return np.ascontiguousarray(np.array(values, dtype=dtype).reshape(shape))
+
+        p = len(self.planes)
+        spots = point_lights.spots
+        self._cone_table = (table(spheres.centres, (-1, 3)), table(spheres.radii, (-1,)),
+                            table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)),
+                            table(np.concatenate([spheres.scale, suns.scale]), (-1,)))
+        self._plane_table = (table([t.centre for t in self.planes], (p, 3)),
+                             table([t.normal for t in self.planes], (p, 3)),
+                             table([t.area for t in self.planes], (p,)),
+                             table([t.bounding_radius for t in self.planes], (p,)),
+                             table([t.scale for t in self.planes], (p,)),
+                             table([t.two_sided for t in self.planes], (p,), np.bool_))
+        self._plane_shapes = (table([_DISK if isinstance(t.shape, Disk) else _RECTANGLE for t in self.planes],
+                                    (p,), np.int64),
+                              table([(t.shape.radius, 0.0) if isinstance(t.shape, Disk)
+                                     else (t.shape.width, t.shape.height) for t in self.planes], (p, 2)))
+        self._plane_frames = (table([t.transform.linear for t in self.planes], (p, 3, 3)),
+                              table([t.transform.offset for t in self.planes], (p, 3)),
+                              table([t.transform.inverse_linear for t in self.planes], (p, 3, 3)))
+        self._delta_table = (table(point_lights.positions, (-1, 3)), table(point_lights.axes, (-1, 3)),
+                             table([-1.0 if s is None else warps.one_minus_cos(s.half_angle) for s in spots],
+                                   (-1,)),
+                             table([0.0 if s is None else s.blend for s in spots], (-1,)),
+                             table(point_lights.intensity, (-1, self.bins)),
+                             table(delta_suns.axes, (-1, 3)), table(delta_suns.irradiance, (-1, self.bins)))
 
     @property
     def empty(self):
         return self.n_smooth + self.n_deltas == 0
 
-    def _cones(self, points):
-        """Per-point cones of every cone candidate: lists of axes (3, m) and sin2_half (m,).
-
-        A point inside (or on) a target's bounding sphere gets sin2_half = 0 for it: the projection
-        method has no cone to offer there, so the candidate is not selected and directions towards it
-        are left to the other strategy (BSDF or observer sampling), which keeps the estimate unbiased.
-        """
+    def _select(self, points, axis, acceptance, with_deltas):
         m = points.shape[1]
-        axes, sin2 = [], []
-        for centre, radius in zip(self.spheres.centres, self.spheres.radii):
-            axis, s2, inside = warps.sphere_subtended_cone(points, centre, radius)
-            axes.append(axis)
-            sin2.append(np.where(inside, 0.0, s2))
-        for axis, s2 in zip(self.suns.axes, self.suns.sin2_half):
-            axes.append(axis[:, None])
-            sin2.append(np.full(m, s2))
-        return axes, sin2
+        return _select(np.ascontiguousarray(points, dtype=np.float64), _axes(axis, m),
+                       np.ascontiguousarray(np.broadcast_to(np.asarray(acceptance, dtype=np.float64), (m,))),
+                       with_deltas, *self._cone_table, *self._plane_table,
+                       *self._delta_table)
 
     def delta_geometry(self, points):
         """Per delta light: unit directions (3, m), distances (m,) and incident value (bins, m).
@@ -103,49 +378,9 @@ class LightSampler:
         receiver's cosine it is the irradiance (W/m^2/nm) the light delivers.
         """
         m = points.shape[1]
-        out = []
-        lamps = self.point_lights
-        for position, axis, spot, intensity in zip(lamps.positions, lamps.axes, lamps.spots, lamps.intensity):
-            diff = position[:, None] - points
-            r = np.sqrt(dot(diff, diff))
-            safe = np.where(r > 0, r, 1.0)
-            w = diff / safe
-            scale = np.where(r > 0, 1.0 / (safe * safe), 0.0)
-            if spot is not None:
-                scale = scale * spot.relative_intensity(-dot(w, axis[:, None]))
-            out.append((w, r, intensity[:, None] * scale))
-        for axis, irradiance in zip(self.delta_suns.axes, self.delta_suns.irradiance):
-            out.append((np.broadcast_to(axis[:, None], (3, m)), np.full(m, np.inf),
-                        np.broadcast_to(irradiance[:, None], (len(irradiance), m))))
-        return out
-
-    def _selection(self, points, axis, acceptance, with_deltas):
-        """Selection probabilities (candidates, m) and the per-candidate geometry they came from."""
-        axis = axis[:, None] if axis.ndim == 1 else axis
-        cone_axes, sin2 = self._cones(points)
-        weights = []
-        for k, (a, s2) in enumerate(zip(cone_axes, sin2)):
-            half = 2.0 * np.arcsin(np.sqrt(np.minimum(s2, 1.0)))
-            visible = angle_between(a, axis) < half + acceptance
-            weights.append(np.where(visible, warps.cone_solid_angle(s2) * self.cone_scale[k], 0.0))
-        plane_omega = []
-        for plane in self.planes:
-            # Reachable unless its bounding sphere, seen from outside, lies wholly beyond the acceptance.
-            a, s2, inside = warps.sphere_subtended_cone(points, plane.centre, plane.bounding_radius)
-            half = 2.0 * np.arcsin(np.sqrt(np.minimum(s2, 1.0)))
-            visible = inside | (angle_between(a, axis) < half + acceptance)
-            omega = plane.solid_angle_estimate(points)
-            plane_omega.append(omega)
-            weights.append(np.where(visible, omega * plane.scale, 0.0))
-        deltas = self.delta_geometry(points) if with_deltas and self.n_deltas else []
-        for w, _, value in deltas:
-            accepted = angle_between(w, axis) < acceptance
-            weights.append(np.where(accepted, value.max(axis=0) * np.abs(dot(w, axis)), 0.0))
-        m = points.shape[1]
-        prob = np.array(weights).reshape(len(weights), m)
-        total = prob.sum(axis=0)
-        prob = np.divide(prob, total, out=np.zeros_like(prob), where=total > 0)
-        return Selection(prob, cone_axes, sin2, points, plane_omega, deltas)
+        *_, delta_w, delta_r, delta_f = self._select(points, np.array([0.0, 0.0, 1.0]), 0.0, False)
+        values = np.concatenate([self.point_lights.intensity, self.delta_suns.irradiance])
+        return [(delta_w[j], delta_r[j], values[j][:, None] * delta_f[j]) for j in range(self.n_deltas)]
 
     def pdf_given(self, selection, directions):
         """Light-sampling solid-angle pdf (1/sr) of ``directions`` (3, m) from the points a
@@ -155,18 +390,9 @@ class LightSampler:
         (A |cos theta_e|) for flat emitters (:meth:`PlanarTarget.pdf`), with the selection probabilities
         that :meth:`sample` used at those points.
         """
-        total = np.zeros(directions.shape[1])
-        for k in range(self.n_cones):
-            s2, prob = selection.sin2[k], selection.prob[k]
-            inside = warps.in_cone(directions, _as_axis(selection.cone_axes[k]), s2) & (prob > 0)
-            omega = warps.cone_solid_angle(s2)
-            total += np.where(inside, prob / np.where(inside, omega, 1.0), 0.0)
-        for j, plane in enumerate(self.planes):
-            prob = selection.prob[self.n_cones + j]
-            rows = np.flatnonzero(prob > 0)
-            if rows.size:
-                total[rows] += prob[rows] * plane.pdf(selection.points[:, rows], directions[:, rows])
-        return total
+        return _pdf(selection.prob, selection.cone_axes, selection.sin2, selection.points,
+                    np.ascontiguousarray(directions, dtype=np.float64), *self._plane_table[:3],
+                    self._plane_table[5], *self._plane_shapes, *self._plane_frames[1:])
 
     def sample(self, u, points, axis, acceptance, with_deltas=True):
         """Sample one emitter per point and a direction towards it.
@@ -176,35 +402,21 @@ class LightSampler:
         incident value (see :meth:`delta_geometry`) and the selection probability; ``valid`` is False
         where no emitter is visible.
         """
-        selection = self._selection(points, axis, acceptance, with_deltas)
-        prob = selection.prob
+        points = np.ascontiguousarray(points, dtype=np.float64)
+        prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = self._select(
+            points, axis, acceptance, with_deltas)
+        valid, choice, chosen, directions, distance = _draw(
+            np.ascontiguousarray(u, dtype=np.float64), points, prob, cone_axes, sin2, delta_w, delta_r,
+            self.n_smooth, *self._plane_shapes, *self._plane_frames[:2])
         m = points.shape[1]
-        if prob.shape[0] == 0:
-            prob = np.zeros((1, m))  # no candidate at all: one empty slot keeps the shapes simple
-        cdf = np.cumsum(prob, axis=0)
-        valid = cdf[-1] > 0
-        choice = np.minimum((cdf < u[0] * cdf[-1]).sum(axis=0), prob.shape[0] - 1)
-        chosen = np.take_along_axis(prob, choice[None, :], axis=0)[0]
-        directions = np.zeros((3, m))
-        distance = np.full(m, np.inf)
         delta_value = np.zeros((self.bins, m))
-        for k in range(self.n_cones):
-            rows = np.flatnonzero(valid & (choice == k))
-            if rows.size:
-                a = _as_axis(selection.cone_axes[k])
-                a = a[:, rows] if a.ndim == 2 else a
-                directions[:, rows] = warps.sample_cone_about(u[1:, rows], a, selection.sin2[k][rows])
-        for j, plane in enumerate(self.planes):
-            rows = np.flatnonzero(valid & (choice == self.n_cones + j))
-            if rows.size:
-                directions[:, rows] = plane.sample(u[1:, rows], points[:, rows])
-        for j, (w, r, value) in enumerate(selection.deltas):
-            rows = np.flatnonzero(valid & (choice == self.n_smooth + j))
-            if rows.size:
-                directions[:, rows] = w[:, rows]
-                distance[rows] = r[rows]
-                delta_value[:, rows] = value[:, rows]
         is_delta = valid & (choice >= self.n_smooth)
+        if is_delta.any():
+            values = np.concatenate([self.point_lights.intensity, self.delta_suns.irradiance])
+            rows = np.flatnonzero(is_delta)
+            j = choice[rows] - self.n_smooth
+            delta_value[:, rows] = values[j].T * delta_f[j, rows]
+        selection = Selection(prob, cone_axes, sin2, points, plane_omega)
         pdf = self.pdf_given(selection, directions)
         return LightSample(valid, is_delta, directions, pdf, distance, delta_value, chosen, selection)
 
@@ -225,23 +437,23 @@ class LightSample:
 
 @dataclass
 class Selection:
-    """Per-point candidate cones, flat emitters' solid-angle estimates and selection probabilities, at
-    the shading ``points`` (3, m) (reused to evaluate pdfs)."""
+    """Per-point selection probabilities ``prob`` (candidates, m), candidate cones (``cone_axes``
+    (cones, 3, m), ``sin2`` (cones, m)) and flat emitters' solid-angle estimates ``plane_omega``
+    (planes, m), at the shading ``points`` (3, m) (reused to evaluate pdfs)."""
 
     prob: np.ndarray
-    cone_axes: list
-    sin2: list
+    cone_axes: np.ndarray
+    sin2: np.ndarray
     points: np.ndarray
-    plane_omega: list
-    deltas: list
+    plane_omega: np.ndarray
 
     def take(self, index):
         """The selection at points ``index`` only (what :meth:`LightSampler.pdf_given` needs)."""
-        axes = [a if a.shape[1] == 1 else a[:, index] for a in self.cone_axes]
-        return Selection(self.prob[:, index], axes, [s2[index] for s2 in self.sin2], self.points[:, index],
-                         [o[index] for o in self.plane_omega], [])
+        return Selection(np.ascontiguousarray(self.prob[:, index]), np.ascontiguousarray(self.cone_axes[:, :, index]),
+                         np.ascontiguousarray(self.sin2[:, index]), np.ascontiguousarray(self.points[:, index]),
+                         np.ascontiguousarray(self.plane_omega[:, index]))
 
     def solid_angles(self):
         """Per non-delta candidate, the solid angle (m,) it was weighted by: cones exactly, flat
         emitters by their estimate."""
-        return [warps.cone_solid_angle(s2) for s2 in self.sin2] + list(self.plane_omega)
+        return [4.0 * np.pi * s2 for s2 in self.sin2] + list(self.plane_omega)

@@ -7,11 +7,17 @@ solid-angle pdf estimated by uniform directions on the sphere.
 
 import numpy as np
 import pytest
-from scipy import integrate
-
 from etendue import engine as et
+from etendue.engine.lights.base import (
+    BoundingSpheres,
+    DistantCones,
+    DistantDeltas,
+    PointDeltas,
+)
 from etendue.engine.lights.planar import PlanarTarget
+from etendue.engine.lights.sampler import LightSampler
 from etendue.engine.sampling.warps import UniformSphere
+from scipy import integrate
 
 
 def _irradiance_under(shape, height, radiance, offset=(0.0, 0.0)):
@@ -78,26 +84,37 @@ def test_one_sided_flat_emitter_lights_nothing_behind_it():
     assert sample.valid.tolist() == [False, True]
 
 
+def _sampler_of(plane):
+    """The light sampler of one flat emitter alone (its selection probability is 1 wherever it is seen)."""
+    return LightSampler(BoundingSpheres.stack([], 1), DistantCones.stack([], 1), PointDeltas.stack([], 1),
+                        DistantDeltas.stack([], 1), [plane])
+
+
 @pytest.mark.parametrize("two_sided", [False, True])
 def test_area_pdf_integrates_to_one_over_directions(two_sided):
     """For a sheared, non-uniformly scaled rectangle, E_uniform[p(w) / p_uniform(w)] over the sphere of
     directions from a point that sees its front is 1 (the sampler's directions all meet the emitter),
-    from a point behind a one-sided emitter 0; and sampled directions have pdf > 0 and meet it."""
+    from a point behind a one-sided emitter 0; and sampled directions have pdf > 0 and meet it. The
+    pdf is the light sampler's (its kernels) with this emitter alone and the whole sphere accepted."""
     m = np.eye(4)
     m[:3, :3] = [[0.7, 0.2, 0.0], [0.0, 0.4, 0.1], [0.0, 0.0, 1.0]]
     m[:3, 3] = [0.1, -0.2, 0.5]
     transform = et.Transform(m)
     plane = PlanarTarget(et.Rectangle(1.0, 2.0), transform, two_sided, 1.0)
+    sampler = _sampler_of(plane)
+    up = np.array([0.0, 0.0, 1.0])
     rng = np.random.default_rng(11)
     n = 2_000_000
     w = UniformSphere().sample(rng.random((2, n)))
     for point, expected in (((0.3, 0.1, 1.5), 1.0), ((0.3, 0.1, -0.7), 1.0 if two_sided else 0.0)):
         p = np.repeat(np.array(point, dtype=float)[:, None], n, axis=1)
-        values = plane.pdf(p, w) * 4.0 * np.pi
+        selection = sampler.sample(rng.random((3, n)), p, up, np.pi).selection_state
+        values = sampler.pdf_given(selection, w) * 4.0 * np.pi
         assert values.mean() == pytest.approx(expected, abs=5 * values.std() / np.sqrt(n) + 1e-12)
     p = np.repeat(np.array([[0.3], [0.1], [1.5]]), 1000, axis=1)
-    d = plane.sample(rng.random((2, 1000)), p)
-    assert np.all(plane.pdf(p, d) > 0)
+    sample = sampler.sample(rng.random((3, 1000)), p, up, np.pi)
+    assert np.all(sample.valid) and np.all(sample.pdf > 0)
+    d = sample.direction
     t, _ = plane.shape.intersect(transform.to_local_point(p), transform.to_local_vector(d))
     assert np.all(np.isfinite(t))
 
