@@ -288,10 +288,17 @@ def _draw(u, points, prob, cone_axes, sin2, delta_w, delta_r, n_smooth, plane_sh
     return valid, choice, chosen, directions, distance
 
 
+def _floats(a, shape=None):
+    """``a`` (broadcast to ``shape`` if given) as a C-contiguous, writeable float64 array: the one array
+    type the kernels are compiled for (a read-only view would compile them a second time)."""
+    a = np.asarray(a, dtype=np.float64)
+    return np.require(a if shape is None else np.broadcast_to(a, shape), np.float64, ("C", "W"))
+
+
 def _axes(axis, m):
-    """A (3, m), (3, 1) or (3,) axis as a contiguous (3, m) array."""
+    """A (3, m), (3, 1) or (3,) axis as a (3, m) kernel array."""
     a = np.asarray(axis, dtype=np.float64)
-    return np.ascontiguousarray(np.broadcast_to(a[:, None] if a.ndim == 1 else a, (3, m)))
+    return _floats(a[:, None] if a.ndim == 1 else a, (3, m))
 
 
 class LightSampler:
@@ -333,7 +340,7 @@ class LightSampler:
         self.n_deltas = len(point_lights) + len(delta_suns)
 
         def table(values, shape, dtype=np.float64):
-            return np.ascontiguousarray(np.array(values, dtype=dtype).reshape(shape))
+            return np.require(np.array(values, dtype=dtype).reshape(shape), dtype, ("C", "W"))
 
         p = len(self.planes)
         spots = point_lights.spots
@@ -359,17 +366,18 @@ class LightSampler:
                              table([0.0 if s is None else s.blend for s in spots], (-1,)),
                              table(point_lights.intensity, (-1, self.bins)),
                              table(delta_suns.axes, (-1, 3)), table(delta_suns.irradiance, (-1, self.bins)))
+        #: Per delta light (points, then suns) its bin values: I (W/sr/nm) or E (W/m^2/nm).
+        self._delta_values = np.concatenate([point_lights.intensity, delta_suns.irradiance])
 
     @property
     def empty(self):
         return self.n_smooth + self.n_deltas == 0
 
     def _select(self, points, axis, acceptance, with_deltas):
+        """The :func:`_select` kernel's arrays at ``points`` (3, m) for an acceptance cone."""
         m = points.shape[1]
-        return _select(np.ascontiguousarray(points, dtype=np.float64), _axes(axis, m),
-                       np.ascontiguousarray(np.broadcast_to(np.asarray(acceptance, dtype=np.float64), (m,))),
-                       with_deltas, *self._cone_table, *self._plane_table,
-                       *self._delta_table)
+        return _select(_floats(points), _axes(axis, m), _floats(acceptance, (m,)), bool(with_deltas),
+                       *self._cone_table, *self._plane_table, *self._delta_table)
 
     def delta_geometry(self, points):
         """Per delta light: unit directions (3, m), distances (m,) and incident value (bins, m).
@@ -377,9 +385,8 @@ class LightSampler:
         The value is I(lambda) x spot / r^2 for points and E(lambda) for delta suns: multiplied by the
         receiver's cosine it is the irradiance (W/m^2/nm) the light delivers.
         """
-        m = points.shape[1]
         *_, delta_w, delta_r, delta_f = self._select(points, np.array([0.0, 0.0, 1.0]), 0.0, False)
-        values = np.concatenate([self.point_lights.intensity, self.delta_suns.irradiance])
+        values = self._delta_values
         return [(delta_w[j], delta_r[j], values[j][:, None] * delta_f[j]) for j in range(self.n_deltas)]
 
     def pdf_given(self, selection, directions):
@@ -391,7 +398,7 @@ class LightSampler:
         that :meth:`sample` used at those points.
         """
         return _pdf(selection.prob, selection.cone_axes, selection.sin2, selection.points,
-                    np.ascontiguousarray(directions, dtype=np.float64), *self._plane_table[:3],
+                    _floats(directions), *self._plane_table[:3],
                     self._plane_table[5], *self._plane_shapes, *self._plane_frames[1:])
 
     def sample(self, u, points, axis, acceptance, with_deltas=True):
@@ -402,20 +409,19 @@ class LightSampler:
         incident value (see :meth:`delta_geometry`) and the selection probability; ``valid`` is False
         where no emitter is visible.
         """
-        points = np.ascontiguousarray(points, dtype=np.float64)
+        points = _floats(points)
         prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = self._select(
             points, axis, acceptance, with_deltas)
         valid, choice, chosen, directions, distance = _draw(
-            np.ascontiguousarray(u, dtype=np.float64), points, prob, cone_axes, sin2, delta_w, delta_r,
+            _floats(u), points, prob, cone_axes, sin2, delta_w, delta_r,
             self.n_smooth, *self._plane_shapes, *self._plane_frames[:2])
         m = points.shape[1]
         delta_value = np.zeros((self.bins, m))
         is_delta = valid & (choice >= self.n_smooth)
         if is_delta.any():
-            values = np.concatenate([self.point_lights.intensity, self.delta_suns.irradiance])
             rows = np.flatnonzero(is_delta)
             j = choice[rows] - self.n_smooth
-            delta_value[:, rows] = values[j].T * delta_f[j, rows]
+            delta_value[:, rows] = self._delta_values[j].T * delta_f[j, rows]
         selection = Selection(prob, cone_axes, sin2, points, plane_omega)
         pdf = self.pdf_given(selection, directions)
         return LightSample(valid, is_delta, directions, pdf, distance, delta_value, chosen, selection)
@@ -449,9 +455,9 @@ class Selection:
 
     def take(self, index):
         """The selection at points ``index`` only (what :meth:`LightSampler.pdf_given` needs)."""
-        return Selection(np.ascontiguousarray(self.prob[:, index]), np.ascontiguousarray(self.cone_axes[:, :, index]),
-                         np.ascontiguousarray(self.sin2[:, index]), np.ascontiguousarray(self.points[:, index]),
-                         np.ascontiguousarray(self.plane_omega[:, index]))
+        return Selection(_floats(self.prob[:, index]), _floats(self.cone_axes[:, :, index]),
+                         _floats(self.sin2[:, index]), _floats(self.points[:, index]),
+                         _floats(self.plane_omega[:, index]))
 
     def solid_angles(self):
         """Per non-delta candidate, the solid angle (m,) it was weighted by: cones exactly, flat
