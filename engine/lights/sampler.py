@@ -360,6 +360,7 @@ class LightSampler:
         self._plane_frames = (table([t.transform.linear for t in self.planes], (p, 3, 3)),
                               table([t.transform.offset for t in self.planes], (p, 3)),
                               table([t.transform.inverse_linear for t in self.planes], (p, 3, 3)))
+        # Spots as 1 - cos(half-angle) (-1: an isotropic point light) and their blend.
         self._delta_table = (table(point_lights.positions, (-1, 3)), table(point_lights.axes, (-1, 3)),
                              table([-1.0 if s is None else warps.one_minus_cos(s.half_angle) for s in spots],
                                    (-1,)),
