@@ -26,3 +26,11 @@ def real(name, value, unit=""):
     if not np.isfinite(value):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return value
+
+
+def positive(name, value, unit="m"):
+    """``value`` as a finite float > 0 (a length in m unless ``unit`` says otherwise), checked by :func:`real`."""
+    value = real(name, value, unit)
+    if value <= 0:
+        raise ValueError(f"{name} must be finite and > 0 {unit}, got {value!r}")
+    return value

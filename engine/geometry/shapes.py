@@ -16,23 +16,19 @@ meshes; disks and rectangles are sampled by area, :class:`~etendue.engine.lights
 
 import numpy as np
 
+from .. import arguments
+
 # Relative float64 error bound of analytic hit points, with a generous margin over the few ulps the
 # stable root formulas below produce.
 _ANALYTIC_RELATIVE_ERROR = 2.0**-30
 
-
-def _positive(name, value):
-    value = float(value)
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite length > 0 m, got {value!r}")
-    return value
 
 
 class Sphere:
     """Sphere of ``radius`` (m) centred on the local origin; the normal points outwards."""
 
     def __init__(self, radius):
-        self.radius = _positive("radius", radius)
+        self.radius = arguments.positive("radius", radius)
         self.bounding_sphere = (np.zeros(3), self.radius)
         self.area = 4.0 * np.pi * self.radius**2
 
@@ -95,7 +91,7 @@ class Disk(_PlanarShape):
     """Disk of ``radius`` (m) in the local z = 0 plane, centred on the origin, normal +Z."""
 
     def __init__(self, radius):
-        self.radius = _positive("radius", radius)
+        self.radius = arguments.positive("radius", radius)
         self.bounding_sphere = (np.zeros(3), self.radius)
         self.area = np.pi * self.radius**2
 
@@ -107,8 +103,8 @@ class Rectangle(_PlanarShape):
     """Rectangle ``width`` x ``height`` (m) in the local z = 0 plane, centred, normal +Z."""
 
     def __init__(self, width, height):
-        self.width = _positive("width", width)
-        self.height = _positive("height", height)
+        self.width = arguments.positive("width", width)
+        self.height = arguments.positive("height", height)
         self.bounding_sphere = (np.zeros(3), 0.5 * np.hypot(self.width, self.height))
         self.area = self.width * self.height
 

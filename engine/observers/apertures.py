@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import arguments
 from ..sampling import warps as samplers
-from .base import Observer, RayBatch, _pixels, _positive, _rigid
+from .base import Observer, RayBatch, pixel_counts, rigid_frame
 
 TARGETED_PROBABILITY = 0.9
 
@@ -36,7 +36,7 @@ class ApertureObserver(Observer):
     """A planar aperture of ``pixels`` cells in the local z = 0 plane accepting light from -Z."""
 
     def __init__(self, transform, sampling_name, own, targeted, aperture, targets):
-        self.transform = _rigid(transform)
+        self.transform = rigid_frame(transform)
         if targets is not None and not targeted:
             raise ValueError("targets apply only to sampling='targeted'")
         self.targets = None if targets is None else tuple(targets)
@@ -125,9 +125,9 @@ class CCDArray(ApertureObserver):
     _STRATEGIES = {"uniform": samplers.UniformHemisphere, "cosine": samplers.CosineHemisphere}
 
     def __init__(self, pixels, width, height, sampling="cosine", transform=None, targets=None):
-        self.pixels = _pixels(pixels)
-        self.width = _positive("width", width)
-        self.height = _positive("height", height)
+        self.pixels = pixel_counts(pixels)
+        self.width = arguments.positive("width", width)
+        self.height = arguments.positive("height", height)
         if sampling not in ("uniform", "cosine", "targeted"):
             raise ValueError(f"sampling must be 'uniform', 'cosine' or 'targeted', got {sampling!r}")
         own = self._STRATEGIES.get(sampling, samplers.CosineHemisphere)()
@@ -175,7 +175,7 @@ class Fibre(ApertureObserver):
     kind = "fibre"
 
     def __init__(self, radius, acceptance_angle, sampling="cone", transform=None, targets=None):
-        self.radius = _positive("radius", radius)
+        self.radius = arguments.positive("radius", radius)
         theta = arguments.real("acceptance_angle", acceptance_angle, "rad")
         if not 0 < theta <= np.pi / 2:
             raise ValueError(f"acceptance_angle must be in (0, pi/2] rad, got {acceptance_angle!r}")

@@ -14,14 +14,7 @@ from .. import arguments
 from ..geometry.transform import Transform
 
 
-def _positive(name, value, unit="m"):
-    value = arguments.real(name, value, unit)
-    if value <= 0:
-        raise ValueError(f"{name} must be finite and > 0 {unit}, got {value!r}")
-    return value
-
-
-def _pixels(pixels):
+def pixel_counts(pixels):
     try:
         nx, ny = pixels
     except (TypeError, ValueError):
@@ -32,7 +25,7 @@ def _pixels(pixels):
     return nx, ny
 
 
-def _rigid(transform):
+def rigid_frame(transform):
     """The rotation + translation part of ``transform`` (observer sizes are given explicitly)."""
     transform = transform if transform is not None else Transform()
     if not isinstance(transform, Transform):

@@ -4,7 +4,7 @@ the spectral radiance's band; weight 1, étendue 0). Angles in rad, positions in
 import numpy as np
 
 from .. import arguments
-from .base import Observer, RayBatch, _pixels, _rigid
+from .base import Observer, RayBatch, pixel_counts, rigid_frame
 
 
 class SightLine(Observer):
@@ -14,7 +14,7 @@ class SightLine(Observer):
     sampling_name = "ray"
 
     def __init__(self, transform=None):
-        self.transform = _rigid(transform)
+        self.transform = rigid_frame(transform)
         self.axis = -self.transform.axis_z
 
     dimensions = 0
@@ -39,14 +39,14 @@ class PinholeCamera(Observer):
     sampling_name = "pinhole"
 
     def __init__(self, pixels, fov, transform=None, sensor_fit="auto", shift=(0.0, 0.0)):
-        self.pixels = _pixels(pixels)
+        self.pixels = pixel_counts(pixels)
         fov = arguments.real("fov", fov, "rad")
         if not 0 < fov < np.pi:
             raise ValueError(f"fov must be in (0, pi) rad, got {fov!r}")
         if sensor_fit not in ("auto", "horizontal", "vertical"):
             raise ValueError(f"sensor_fit must be 'auto', 'horizontal' or 'vertical', got {sensor_fit!r}")
         self.fov = fov
-        self.transform = _rigid(transform)
+        self.transform = rigid_frame(transform)
         nx, ny = self.pixels
         horizontal = nx >= ny if sensor_fit == "auto" else sensor_fit == "horizontal"
         half = np.tan(0.5 * fov)

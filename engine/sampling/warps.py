@@ -21,6 +21,8 @@ half-angle ``a`` subtends ``4 pi sin^2(a/2)`` sr.
 
 import numpy as np
 
+from .. import arguments
+
 _Z = np.array([0.0, 0.0, 1.0])
 _TWO_PI = 2.0 * np.pi
 _QUARTER_PI = 0.25 * np.pi
@@ -250,20 +252,13 @@ class UniformCone:
         return np.where(in_cone(w, _Z, self.sin2_half), 1.0 / self.solid_angle, 0.0)
 
 
-def _positive(value, name):
-    """``value`` as a float, or ValueError naming ``name`` unless it is positive and finite."""
-    value = float(value)
-    if not (np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} must be positive and finite (m), got {value!r}")
-    return value
-
 
 class DiskSampler:
     """Points uniform by area on the disk x^2 + y^2 <= radius^2 in the plane z = 0."""
 
     def __init__(self, radius):
         #: Radius, m.
-        self.radius = _positive(radius, "radius")
+        self.radius = arguments.positive("radius", radius)
 
     @property
     def area(self):
@@ -291,8 +286,8 @@ class RectangleSampler:
 
     def __init__(self, width, height):
         #: Extents along x and y, m.
-        self.width = _positive(width, "width")
-        self.height = _positive(height, "height")
+        self.width = arguments.positive("width", width)
+        self.height = arguments.positive("height", height)
 
     @property
     def area(self):

@@ -17,7 +17,7 @@ from .local import flip_to, reflect, reflect_z, side
 from .microfacet import GGX
 from .parameters import albedo, positive_number
 
-_FRESNEL_TABLE = 4097  # cos steps of a dispersive conductor's bin-averaged reflectance
+FRESNEL_TABLE_STEPS = 4097  # cos steps of a dispersive conductor's bin-averaged reflectance
 
 
 class Mirror(BSDF):
@@ -58,16 +58,16 @@ class Conductor(BSDF):
             n, k = binning(self.n), binning(self.k)
             if np.any(n <= 0):
                 raise ValueError("a conductor's n must be > 0 over the observation band")
-            return _ConductorModel(self.alpha, eta=((n + 1j * k) / self.outside_ior)[:, None])
+            return ConductorModel(self.alpha, eta=((n + 1j * k) / self.outside_ior)[:, None])
         kinks = [f.wavelengths_nm for f in (self.n, self.k) if isinstance(f, TabulatedSpectrum)]
         wavelengths, weights = binning.nodes(breaks=np.concatenate([np.zeros(0)] + kinks))
         n, k = self.n(wavelengths), self.k(wavelengths)  # (bins, q)
         if not np.all(np.isfinite(n) & np.isfinite(k) & (n > 0) & (k >= 0)):
             raise ValueError("a conductor's n must be > 0 and k >= 0 over the observation band")
         eta = (n + 1j * k) / self.outside_ior
-        cos = np.linspace(0.0, 1.0, _FRESNEL_TABLE)
+        cos = np.linspace(0.0, 1.0, FRESNEL_TABLE_STEPS)
         table = np.array([w @ fresnel.conductor(cos, e[:, None]) for e, w in zip(eta, weights)])  # bin by bin
-        return _ConductorModel(self.alpha, table=table)
+        return ConductorModel(self.alpha, table=table)
 
 
 class _MirrorModel(BoundModel):
@@ -84,7 +84,7 @@ class _MirrorModel(BoundModel):
         return self.delta_sample(reflect_z(wo), self.rho)
 
 
-class _ConductorModel(BoundModel):
+class ConductorModel(BoundModel):
     """Fresnel from the complex index ``eta`` (bins, 1), or from a ``table`` (bins, cos steps) of
     bin-averaged reflectance over cos in [0, 1]."""
 
@@ -96,19 +96,19 @@ class _ConductorModel(BoundModel):
 
     def sample(self, wo, u):
         if self.ggx is None:
-            return self.delta_sample(reflect_z(wo), self._fresnel(np.abs(wo[2])))
+            return self.delta_sample(reflect_z(wo), self.fresnel_reflectance(np.abs(wo[2])))
         front = side(wo)
         up = flip_to(wo, front)
         wm = self.ggx.sample_visible(up, u[1:])
         wi = reflect(up, wm)
         ok = (wi[2] > 0) & (up[2] > 0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            weight = self._fresnel(dot(up, wm)) * (self.ggx.G(up, wi) / self.ggx.G1(up))
+            weight = self.fresnel_reflectance(dot(up, wm)) * (self.ggx.G(up, wi) / self.ggx.G1(up))
             pdf = self.ggx.pdf_visible(up, wm) / (4.0 * np.abs(dot(up, wm)))
         weight = np.where(ok & np.isfinite(weight), weight, 0.0)
         return ScatterSample(flip_to(wi, front), weight, np.where(ok, pdf, 0.0), np.zeros(wo.shape[1], dtype=bool))
 
-    def _fresnel(self, cos):
+    def fresnel_reflectance(self, cos):
         """Reflectance (bins, k) at cosines (k,)."""
         if self.table is None:
             return fresnel.conductor(cos, self.eta)
@@ -133,7 +133,7 @@ class _ConductorModel(BoundModel):
             return super().eval(wo, wi)
         up, ui, wm, ok = self._half(wo, wi)
         with np.errstate(divide="ignore", invalid="ignore"):
-            value = self._fresnel(dot(up, wm)) * (
+            value = self.fresnel_reflectance(dot(up, wm)) * (
                 self.ggx.D(wm) * self.ggx.G(up, ui) / (4.0 * up[2]))
         return np.where(ok & np.isfinite(value), value, 0.0)
 

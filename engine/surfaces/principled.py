@@ -54,12 +54,12 @@ from .albedo import (
     remapped_dielectric_tables,
 )
 from .base import BSDF, BoundModel, Lobe, ScatterSample
-from .conductor import _FRESNEL_TABLE, _ConductorModel
+from .conductor import FRESNEL_TABLE_STEPS, ConductorModel
 from .diffuse import Lambertian
 from .local import flip_to, side
 from .parameters import albedo, positive_number
 
-_COS = np.linspace(0.0, 1.0, _FRESNEL_TABLE)  # the cos steps of the lobes' Fresnel tables
+_COS = np.linspace(0.0, 1.0, FRESNEL_TABLE_STEPS)  # the cos steps of the lobes' Fresnel tables
 
 
 def _fraction(value, name):
@@ -169,7 +169,7 @@ class _Layer:
 
     def __init__(self, name, alpha, table, eta, f0, fresnel_average, preserve):
         self.name, self.alpha, self.f0 = name, alpha, f0
-        self.model = _ConductorModel(alpha, table=table)
+        self.model = ConductorModel(alpha, table=table)
         self.delta = alpha == 0
         if self.delta:
             return
@@ -183,7 +183,7 @@ class _Layer:
 
     def reflectance(self, mu):
         """F (bins, k) at cosines ``mu`` (k,) (the delta lobe's weight, and its albedo)."""
-        return self.model._fresnel(mu)
+        return self.model.fresnel_reflectance(mu)
 
     def energy(self, mu):
         """k(mu) (bins, k): 1 + F_ms (1 - E) / E, or 1 (delta lobes, or without energy preservation)."""
