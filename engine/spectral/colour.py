@@ -37,8 +37,8 @@ from .spectrum import (
     Band,
     ConstantSpectrum,
     SpectralFunction,
-    _non_negative,
-    _quadrature_integrals,
+    non_negative,
+    quadrature_integrals,
 )
 
 # Lobes of the Wyman-Sloan-Shirley fit, one per row: amplitude, mean (nm), sigma below and above the mean (nm).
@@ -163,7 +163,7 @@ class SigmoidSpectrum(SpectralFunction):
             raise ValueError(f"coefficients must be 3 finite numbers (c0, c1, c2), got {coefficients!r}")
         coefficients.flags.writeable = False
         self.coefficients = coefficients
-        self.scale = _non_negative(scale, "scale")
+        self.scale = non_negative(scale, "scale")
 
     def _unscaled(self, wavelength_nm):
         """S(c0 x^2 + c1 x + c2) at wavelengths within 380-780 nm."""
@@ -176,7 +176,7 @@ class SigmoidSpectrum(SpectralFunction):
         return self.scale * self._unscaled(wl)
 
     def _integrals(self, edges_nm):
-        inside = _quadrature_integrals(
+        inside = quadrature_integrals(
             self._unscaled, np.clip(edges_nm, _REFERENCE_MIN_NM, _REFERENCE_MAX_NM), self._panel_nm()
         )
         below = np.diff(np.minimum(edges_nm, _REFERENCE_MIN_NM)) * self._unscaled(_REFERENCE_MIN_NM)
@@ -191,7 +191,7 @@ class SigmoidSpectrum(SpectralFunction):
         return min(10.0, 0.5 * distance.min(initial=np.inf))
 
     def scaled(self, factor):
-        return SigmoidSpectrum(self.coefficients, self.scale * _non_negative(factor, "factor"))
+        return SigmoidSpectrum(self.coefficients, self.scale * non_negative(factor, "factor"))
 
 
 # Bound on |c_i|: keeps fits of unreachable colours from sharpening without end (and quadrature cheap).

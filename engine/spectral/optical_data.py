@@ -90,9 +90,9 @@ from .spectrum import (
     ProductSpectrum,
     SpectralFunction,
     TabulatedSpectrum,
-    _finite_number,
-    _non_negative,
-    _quadrature_integrals,
+    finite_number,
+    non_negative,
+    quadrature_integrals,
 )
 
 _ELEMENTARY_CHARGE = 1.602176634e-19  # C, exact
@@ -134,7 +134,7 @@ class BoundedTable(TabulatedSpectrum):
         return super().__call__(wl)
 
     def scaled(self, factor):
-        return BoundedTable(self.wavelengths_nm, self.values * _non_negative(factor, "factor"), self.source)
+        return BoundedTable(self.wavelengths_nm, self.values * non_negative(factor, "factor"), self.source)
 
 
 # --- Air: Ciddor (1996) -------------------------------------------------------------------------------
@@ -183,7 +183,7 @@ def _air_conditions(temperature_C, pressure_Pa, relative_humidity, co2_ppm):
               "relative_humidity": relative_humidity, "co2_ppm": co2_ppm}
     out = []
     for name, value in values.items():
-        number = _finite_number(value, name)
+        number = finite_number(value, name)
         lo, hi = _AIR_LIMITS[name]
         if not lo <= number <= hi:
             raise ValueError(f"{name} must be in [{lo:g}, {hi:g}] for the Ciddor equation, got {value!r}")
@@ -305,11 +305,11 @@ class SellmeierIndex(SpectralFunction):
 
     def _integrals(self, edges_nm):
         self._check(edges_nm[0], edges_nm[-1])
-        return _quadrature_integrals(self._index, edges_nm, 5.0)
+        return quadrature_integrals(self._index, edges_nm, 5.0)
 
     def scaled(self, factor):
         twin = copy.copy(self)
-        twin.scale = self.scale * _non_negative(factor, "factor")
+        twin.scale = self.scale * non_negative(factor, "factor")
         return twin
 
 
@@ -578,7 +578,7 @@ class FittedIndex(SpectralFunction):
         return _gulbrandsen(self.reflectance(np.asarray(wavelength_nm, dtype=np.float64)))[self.part]
 
     def _integrals(self, edges_nm):
-        return _quadrature_integrals(self, edges_nm, 2.0)
+        return quadrature_integrals(self, edges_nm, 2.0)
 
     def scaled(self, factor):
         return ProductSpectrum(self, ConstantSpectrum(factor))

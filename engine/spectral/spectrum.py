@@ -27,7 +27,7 @@ _X_MAX = 700.0
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(8)
 
 
-def _finite_number(value, name):
+def finite_number(value, name):
     """``value`` as a float, or ValueError naming ``name`` if it is not a finite number."""
     try:
         number = float(value)
@@ -38,14 +38,14 @@ def _finite_number(value, name):
     return number
 
 
-def _non_negative(value, name):
-    number = _finite_number(value, name)
+def non_negative(value, name):
+    number = finite_number(value, name)
     if number < 0:
         raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
     return number
 
 
-def _quadrature_integrals(f, edges, max_panel):
+def quadrature_integrals(f, edges, max_panel):
     """Integrals of ``f`` over each [edges[i], edges[i+1]] (``edges`` non-decreasing).
 
     Each interval is split into equal panels no wider than ``max_panel``, each integrated by 8-point
@@ -70,10 +70,10 @@ class Band:
     bins: int
 
     def __post_init__(self):
-        min_nm = _finite_number(self.min_nm, "min_nm")
+        min_nm = finite_number(self.min_nm, "min_nm")
         if min_nm <= 0:
             raise ValueError(f"min_nm must be finite and > 0 nm, got {self.min_nm!r}")
-        max_nm = _finite_number(self.max_nm, "max_nm")
+        max_nm = finite_number(self.max_nm, "max_nm")
         if max_nm <= min_nm:
             raise ValueError(f"max_nm must be finite and > min_nm = {min_nm} nm (empty band), got {self.max_nm!r}")
         if isinstance(self.bins, bool) or not isinstance(self.bins, (int, np.integer)) or self.bins < 1:
@@ -162,7 +162,7 @@ class SpectralFunction(ABC):
 
     def integral(self, min_nm, max_nm):
         """Integral over [min_nm, max_nm] (0 < min_nm <= max_nm, finite), in value units times nm."""
-        lo, hi = _finite_number(min_nm, "min_nm"), _finite_number(max_nm, "max_nm")
+        lo, hi = finite_number(min_nm, "min_nm"), finite_number(max_nm, "max_nm")
         if lo <= 0:
             raise ValueError(f"min_nm must be finite and > 0 nm, got {min_nm!r}")
         if hi < lo:
@@ -180,7 +180,7 @@ class ConstantSpectrum(SpectralFunction):
     is_constant = True
 
     def __init__(self, value):
-        self.value = _non_negative(value, "value")
+        self.value = non_negative(value, "value")
 
     def _integrals(self, edges_nm):
         return self.value * np.diff(edges_nm)
@@ -189,7 +189,7 @@ class ConstantSpectrum(SpectralFunction):
         return np.full(band.bins, self.value)
 
     def scaled(self, factor):
-        return ConstantSpectrum(self.value * _non_negative(factor, "factor"))
+        return ConstantSpectrum(self.value * non_negative(factor, "factor"))
 
     def __call__(self, wavelength_nm):
         return np.full(np.shape(wavelength_nm), self.value)
@@ -232,7 +232,7 @@ class TabulatedSpectrum(SpectralFunction):
         return np.bincount(owner, weights=pieces, minlength=edges_nm.size - 1)
 
     def scaled(self, factor):
-        return TabulatedSpectrum(self.wavelengths_nm, self.values * _non_negative(factor, "factor"), self.outside)
+        return TabulatedSpectrum(self.wavelengths_nm, self.values * non_negative(factor, "factor"), self.outside)
 
     def __call__(self, wavelength_nm):
         wl = np.asarray(wavelength_nm, dtype=np.float64)
@@ -253,20 +253,20 @@ class BlackbodySpectrum(SpectralFunction):
     """
 
     def __init__(self, temperature_K, scale=1.0):
-        self.temperature_K = _finite_number(temperature_K, "temperature_K")
+        self.temperature_K = finite_number(temperature_K, "temperature_K")
         if self.temperature_K <= 0:
             raise ValueError(f"temperature_K must be finite and > 0 K, got {temperature_K!r}")
-        self.scale = _non_negative(scale, "scale")
+        self.scale = non_negative(scale, "scale")
 
     def _integrals(self, edges_nm):
         t = self.temperature_K
         x_edges = np.minimum(_C2_NM_K / (t * edges_nm), _X_MAX)[::-1]
-        dimensionless = _quadrature_integrals(lambda x: x**3 / np.expm1(x), x_edges, 1.0)[::-1]
+        dimensionless = quadrature_integrals(lambda x: x**3 / np.expm1(x), x_edges, 1.0)[::-1]
         prefactor = 2.0 * (BOLTZMANN_K * t) ** 4 / (PLANCK_H**3 * SPEED_OF_LIGHT**2)  # W/m^2/sr
         return self.scale * prefactor * dimensionless
 
     def scaled(self, factor):
-        return BlackbodySpectrum(self.temperature_K, self.scale * _non_negative(factor, "factor"))
+        return BlackbodySpectrum(self.temperature_K, self.scale * non_negative(factor, "factor"))
 
     def __call__(self, wavelength_nm):
         wl = np.asarray(wavelength_nm, dtype=np.float64)
@@ -311,7 +311,7 @@ class ProductSpectrum(SpectralFunction):
         inner = np.concatenate([np.zeros(0)] + kinks)
         inner = inner[(inner > edges_nm[0]) & (inner < edges_nm[-1])]
         points = np.union1d(edges_nm, inner)
-        pieces = _quadrature_integrals(self, points, 0.5)
+        pieces = quadrature_integrals(self, points, 0.5)
         owner = np.searchsorted(edges_nm, points[:-1], side="right") - 1
         return np.bincount(owner, weights=pieces, minlength=edges_nm.size - 1)
 
