@@ -168,79 +168,97 @@ _intersect1 = types.ExternalFunction("rtcIntersect1", types.void(types.uintp, ty
 
 
 @kernel
-def trace(scene, shift, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
-          plane, t_out, entry_out, part_out):
-    """Closest hits of float64 rays (``origins``, ``directions`` (3, m), input frame) with t < ``t_max``.
-
-    ``scene``: Embree scene handle whose frame is the input frame minus ``shift`` (3,); every geometry
-    lies within ``radius`` of its origin. Entry e (the hit's instID, or its geomID without instances)
-    maps input points to its mesh's recentred frame: x_mesh = inverse[e] @ (x - offset[e]) - centre[e]
-    (the matrix skipped where ``identity[e]``); its triangle k has unit normal normals[:, first[e] + k]
-    and plane offset plane[first[e] + k] there. Writes t (inf: no hit), the entry and the triangle.
-    """
-    storage = np.zeros(28, dtype=np.float32)  # one RTCRayHit (96 bytes) at a 16-byte aligned address
+def ray_storage():
+    """One RTCRayHit (96 bytes, 16-byte aligned) for :func:`closest_in_frame`: (float32 view, uint32 view,
+    address). A kernel allocates it once and reuses it for every ray it traces."""
+    storage = np.zeros(28, dtype=np.float32)
     start = ((16 - storage.ctypes.data % 16) % 16) // 4
     ray = storage[start:start + 24]
-    ids = ray.view(np.uint32)
-    address = ray.ctypes.data
+    return ray, ray.view(np.uint32), ray.ctypes.data
+
+
+@kernel
+def closest_in_frame(scene, to_frame, radius, ox, oy, oz, dx, dy, dz, t_max, identity, inverse, offset, centre,
+                     first, normals, plane, ray, ids, address):
+    """Closest hit with t < ``t_max`` of one float64 ray (origin ``o``, direction ``d``, input frame) in an
+    Embree scene: returns (t (inf: none), entry (-1: none), triangle).
+
+    ``scene``: Embree scene handle whose frame is the input frame mapped by the affine ``to_frame`` ((3, 4),
+    float64: linear part, then translation); every geometry lies within ``radius`` of its origin. Entry e (the hit's instID, or its geomID without instances)
+    maps input points to its mesh's recentred frame: x_mesh = inverse[e] @ (x - offset[e]) - centre[e]
+    (the matrix skipped where ``identity[e]``); its triangle k has unit normal normals[:, first[e] + k]
+    and plane offset plane[first[e] + k] there. ``ray``, ``ids``, ``address``: from :func:`ray_storage`.
+    """
+    a = to_frame
+    sx = a[0, 0] * ox + a[0, 1] * oy + a[0, 2] * oz + a[0, 3]
+    sy = a[1, 0] * ox + a[1, 1] * oy + a[1, 2] * oz + a[1, 3]
+    sz = a[2, 0] * ox + a[2, 1] * oy + a[2, 2] * oz + a[2, 3]
+    fdx = a[0, 0] * dx + a[0, 1] * dy + a[0, 2] * dz
+    fdy = a[1, 0] * dx + a[1, 1] * dy + a[1, 2] * dz
+    fdz = a[2, 0] * dx + a[2, 1] * dy + a[2, 2] * dz
+    # Enter the bounding sphere: t0 = the near root of |o + t d| = radius, clamped at 0.
+    a2 = fdx * fdx + fdy * fdy + fdz * fdz
+    along = -(sx * fdx + sy * fdy + sz * fdz) / a2
+    fx, fy, fz = sx + along * fdx, sy + along * fdy, sz + along * fdz
+    miss2 = fx * fx + fy * fy + fz * fz
     r2 = radius * radius
+    if miss2 > r2:
+        return np.inf, -1, 0
+    half = np.sqrt((r2 - miss2) / a2)
+    if along + half <= 0.0 or along - half >= t_max:
+        return np.inf, -1, 0
+    t0 = max(along - half, 0.0)
+    step = 2.0**-24 * radius / np.sqrt(a2)
+    tnear = np.float32(0.0)
+    while True:
+        ray[0], ray[1], ray[2] = sx + t0 * fdx, sy + t0 * fdy, sz + t0 * fdz
+        ray[3] = tnear
+        ray[4], ray[5], ray[6] = fdx, fdy, fdz
+        ray[7] = 0.0
+        ray[8] = np.float32(t_max - t0) * np.float32(1.0 + 2.0**-20)  # rounded up: no hit lost
+        ids[9], ids[10], ids[11] = np.uint32(INVALID_ID), np.uint32(0), np.uint32(0)
+        ids[18], ids[19], ids[20] = np.uint32(INVALID_ID), np.uint32(INVALID_ID), np.uint32(INVALID_ID)
+        _intersect1(scene, address, 0)
+        if ids[18] == np.uint32(INVALID_ID):
+            return np.inf, -1, 0
+        e = np.int64(ids[19]) if ids[19] != np.uint32(INVALID_ID) else np.int64(ids[18])
+        k = first[e] + np.int64(ids[17])
+        px, py, pz = ox, oy, oz
+        qx, qy, qz = dx, dy, dz
+        if not identity[e]:
+            m = inverse[e]
+            px, py, pz = px - offset[e, 0], py - offset[e, 1], pz - offset[e, 2]
+            px, py, pz = (m[0, 0] * px + m[0, 1] * py + m[0, 2] * pz, m[1, 0] * px + m[1, 1] * py
+                          + m[1, 2] * pz, m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz)
+            qx, qy, qz = (m[0, 0] * qx + m[0, 1] * qy + m[0, 2] * qz, m[1, 0] * qx + m[1, 1] * qy
+                          + m[1, 2] * qz, m[2, 0] * qx + m[2, 1] * qy + m[2, 2] * qz)
+        px, py, pz = px - centre[e, 0], py - centre[e, 1], pz - centre[e, 2]
+        nx, ny, nz = normals[0, k], normals[1, k], normals[2, k]
+        denom = qx * nx + qy * ny + qz * nz
+        embree_t = t0 + np.float64(ray[8])
+        t = (plane[k] - (px * nx + py * ny + pz * nz)) / denom if denom != 0.0 else np.inf
+        if not np.isfinite(t):
+            t = embree_t  # a ray in the triangle's plane keeps Embree's own distance
+        elif t <= 0.0:
+            # The ray's own surface (or one behind it) found through float32 rounding: trace on past
+            # it. Embree's own test can still accept the same hit from a tnear a few ulps beyond its
+            # reported t, so tnear steps by a relative 2**-16 and at least the frame's float32
+            # resolution (strictly increasing: the loop ends).
+            tnear = np.float32(max(np.float64(ray[8]), np.float64(tnear)) * (1.0 + 2.0**-16) + step)
+            continue
+        if t < t_max:
+            return t, e, np.int64(ids[17])
+        return np.inf, -1, 0
+
+
+@kernel
+def trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
+          plane, t_out, entry_out, part_out):
+    """:func:`closest_in_frame` for each ray of ``origins``, ``directions`` (3, m) with its ``t_max`` (m,);
+    writes t (inf: no hit), the entry and the triangle."""
+    ray, ids, address = ray_storage()
     for i in range(origins.shape[1]):
-        t_out[i] = np.inf
-        entry_out[i] = -1
-        part_out[i] = 0
-        ox, oy, oz = origins[0, i] - shift[0], origins[1, i] - shift[1], origins[2, i] - shift[2]
-        dx, dy, dz = directions[0, i], directions[1, i], directions[2, i]
-        # Enter the bounding sphere: t0 = the near root of |o + t d| = radius, clamped at 0.
-        a = dx * dx + dy * dy + dz * dz
-        along = -(ox * dx + oy * dy + oz * dz) / a
-        fx, fy, fz = ox + along * dx, oy + along * dy, oz + along * dz
-        miss2 = fx * fx + fy * fy + fz * fz
-        if miss2 > r2:
-            continue
-        half = np.sqrt((r2 - miss2) / a)
-        if along + half <= 0.0 or along - half >= t_max[i]:
-            continue
-        t0 = max(along - half, 0.0)
-        step = 2.0**-24 * radius / np.sqrt(a)
-        tnear = np.float32(0.0)
-        while True:
-            ray[0], ray[1], ray[2] = ox + t0 * dx, oy + t0 * dy, oz + t0 * dz
-            ray[3] = tnear
-            ray[4], ray[5], ray[6] = dx, dy, dz
-            ray[7] = 0.0
-            ray[8] = np.float32(t_max[i] - t0) * np.float32(1.0 + 2.0**-20)  # rounded up: no hit lost
-            ids[9], ids[10], ids[11] = np.uint32(INVALID_ID), np.uint32(0), np.uint32(0)
-            ids[18], ids[19], ids[20] = np.uint32(INVALID_ID), np.uint32(INVALID_ID), np.uint32(INVALID_ID)
-            _intersect1(scene, address, 0)
-            if ids[18] == np.uint32(INVALID_ID):
-                break
-            e = np.int64(ids[19]) if ids[19] != np.uint32(INVALID_ID) else np.int64(ids[18])
-            k = first[e] + np.int64(ids[17])
-            px, py, pz = origins[0, i], origins[1, i], origins[2, i]
-            qx, qy, qz = dx, dy, dz
-            if not identity[e]:
-                m = inverse[e]
-                px, py, pz = px - offset[e, 0], py - offset[e, 1], pz - offset[e, 2]
-                px, py, pz = (m[0, 0] * px + m[0, 1] * py + m[0, 2] * pz, m[1, 0] * px + m[1, 1] * py
-                              + m[1, 2] * pz, m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz)
-                qx, qy, qz = (m[0, 0] * qx + m[0, 1] * qy + m[0, 2] * qz, m[1, 0] * qx + m[1, 1] * qy
-                              + m[1, 2] * qz, m[2, 0] * qx + m[2, 1] * qy + m[2, 2] * qz)
-            px, py, pz = px - centre[e, 0], py - centre[e, 1], pz - centre[e, 2]
-            nx, ny, nz = normals[0, k], normals[1, k], normals[2, k]
-            denom = qx * nx + qy * ny + qz * nz
-            embree_t = t0 + np.float64(ray[8])
-            t = (plane[k] - (px * nx + py * ny + pz * nz)) / denom if denom != 0.0 else np.inf
-            if not np.isfinite(t):
-                t = embree_t  # a ray in the triangle's plane keeps Embree's own distance
-            elif t <= 0.0:
-                # The ray's own surface (or one behind it) found through float32 rounding: trace on past
-                # it. Embree's own test can still accept the same hit from a tnear a few ulps beyond its
-                # reported t, so tnear steps by a relative 2**-16 and at least the frame's float32
-                # resolution (strictly increasing: the loop ends).
-                tnear = np.float32(max(np.float64(ray[8]), np.float64(tnear)) * (1.0 + 2.0**-16) + step)
-                continue
-            if t < t_max[i]:
-                t_out[i] = t
-                entry_out[i] = e
-                part_out[i] = np.int64(ids[17])
-            break
+        t_out[i], entry_out[i], part_out[i] = closest_in_frame(
+            scene, to_frame, radius, origins[0, i], origins[1, i], origins[2, i], directions[0, i],
+            directions[1, i], directions[2, i], t_max[i], identity, inverse, offset, centre, first, normals,
+            plane, ray, ids, address)

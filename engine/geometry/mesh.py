@@ -16,6 +16,7 @@ import threading
 
 import numpy as np
 
+from ..jit import kernel
 from . import embree
 
 # float32 relative rounding is 2**-24; Embree's watertight test and the float32 cast of origins and
@@ -23,6 +24,7 @@ from . import embree
 _FLOAT32_RELATIVE_ERROR = 16 * 2.0**-24
 
 
+@kernel
 def float32_offset(magnitude, extent):
     """Spawn offset (m) off a mesh hit whose largest coordinate in the recentred mesh frame is
     ``magnitude`` (m), on a mesh of bounding-box diagonal ``extent`` (m)."""
@@ -131,7 +133,8 @@ class TriangleMesh:
         """
         m = o.shape[1]
         t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
-        embree.trace(self.embree_scene().handle, self.centre, self.bounding_sphere[1] * (1 + 1e-6),
+        embree.trace(self.embree_scene().handle, np.hstack([np.eye(3), -self.centre[:, None]]),
+                     self.bounding_sphere[1] * (1 + 1e-6),
                      np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(m, np.inf), np.ones(1, dtype=np.bool_),
                      np.zeros((1, 3, 3)), np.zeros((1, 3)), self.centre[None, :], np.zeros(1, dtype=np.int64),
                      self._normals, self._plane, t, entry, part)

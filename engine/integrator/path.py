@@ -350,7 +350,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
             break
         if not (rows.size or in_medium.size):
             break
-        point, normal, offset = hits.point[:, rows], hits.normal[:, rows], cs.spawn_offset(hits, rows)
+        point, normal, offset = hits.point[:, rows], hits.normal[:, rows], hits.offset[rows]
         mat = cs.material_index[hits.prim[rows]]
         if in_medium.size:  # collisions in media join as vertices of their phase function's pseudo-material
             counters["medium_collisions"] += in_medium.size

@@ -36,7 +36,7 @@ def _cross_null(cs, hits, rows, directions, medium):
     n = hits.normal[:, rows]
     mat = cs.material_index[hits.prim[rows]]
     new_medium = medium_after_crossing(cs, mat, directions, n, medium)
-    offset = cs.spawn_offset(hits, rows)
+    offset = hits.offset[rows]
     side = np.where(dot(directions, n) < 0, -offset, offset)
     return hits.point[:, rows] + n * side, new_medium, lead(offset, directions, n)
 
@@ -64,7 +64,7 @@ def traverse(cs, rng, origins, directions, medium, beta, L, path, counters, lead
     m = origins.shape[1]
     media = cs.media
     t, prim, part = np.full(m, np.inf), np.full(m, -1, dtype=np.int64), np.zeros(m, dtype=np.int64)
-    point, normal = np.zeros((3, m)), np.zeros((3, m))
+    point, normal, offset = np.zeros((3, m)), np.zeros((3, m)), np.zeros(m)
     collided, collision = np.zeros(m, dtype=bool), np.zeros((3, m))
     active, o = np.arange(m), origins
     fluorescent = []
@@ -99,7 +99,7 @@ def traverse(cs, rng, origins, directions, medium, beta, L, path, counters, lead
         done = np.flatnonzero(~null & ~stopped)
         rows = active[done]
         t[rows], prim[rows], part[rows] = hits.t[done], hits.prim[done], hits.part[done]
-        point[:, rows], normal[:, rows] = hits.point[:, done], hits.normal[:, done]
+        point[:, rows], normal[:, rows], offset[rows] = hits.point[:, done], hits.normal[:, done], hits.offset[done]
         cross = np.flatnonzero(null)
         if cross.size:
             counters["boundary_crossings"] += cross.size
@@ -108,7 +108,7 @@ def traverse(cs, rng, origins, directions, medium, beta, L, path, counters, lead
     records = None
     if fluorescent:
         records = tuple(np.concatenate(parts, axis=-1) for parts in zip(*fluorescent))
-    return Segments(Hits(t, prim, part, point, normal), collided, collision, records)
+    return Segments(Hits(t, prim, part, point, normal, offset), collided, collision, records)
 
 
 def light_ray(cs, origins, directions, medium, leads, t_max=None):
@@ -122,7 +122,7 @@ def light_ray(cs, origins, directions, medium, leads, t_max=None):
     remaining = np.full(m, np.inf) if t_max is None else np.array(t_max, dtype=np.float64, copy=True)
     transmittance = np.ones((cs.bins, m))
     t, prim, part = np.full(m, np.inf), np.full(m, -1, dtype=np.int64), np.zeros(m, dtype=np.int64)
-    point, normal = np.zeros((3, m)), np.zeros((3, m))
+    point, normal, offset = np.zeros((3, m)), np.zeros((3, m)), np.zeros(m)
     active, o, medium = np.arange(m), origins, np.array(medium, copy=True)
     while active.size:
         d = directions[:, active]
@@ -136,10 +136,10 @@ def light_ray(cs, origins, directions, medium, leads, t_max=None):
         done = np.flatnonzero(~null)
         rows = active[done]
         t[rows], prim[rows], part[rows] = hits.t[done], hits.prim[done], hits.part[done]
-        point[:, rows], normal[:, rows] = hits.point[:, done], hits.normal[:, done]
+        point[:, rows], normal[:, rows], offset[rows] = hits.point[:, done], hits.normal[:, done], hits.offset[done]
         cross = np.flatnonzero(null)
         if cross.size:
             remaining[active[cross]] -= hits.t[cross]
             o, medium[active[cross]], leads = _cross_null(cs, hits, cross, d[:, cross], med[cross])
         active = active[cross]
-    return Hits(t, prim, part, point, normal), transmittance
+    return Hits(t, prim, part, point, normal, offset), transmittance

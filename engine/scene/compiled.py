@@ -10,9 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.accelerator import Accelerator
-from ..geometry.mesh import TriangleMesh
-from ..geometry.shapes import Sphere
+from ..geometry.aggregate import Aggregate
 from ..lights.sampler import LightSampler
 from ..lights.surface import SurfaceEmitter
 from ..media.medium import MediaTables
@@ -27,9 +25,9 @@ from .materials import SCATTER
 class Hits:
     """Closest hits of a ray batch: ``prim`` is -1 for rays that escaped.
 
-    ``t`` (m), ``part`` (m) the triangle of a mesh, ``point`` (3, m) world, ``normal`` (3, m) unit world
-    geometric normal (outward for spheres, +Z for planar shapes, right-hand rule for triangles).
-    Spawn offsets are computed only for rays that continue (:meth:`CompiledScene.spawn_offset`).
+    ``t`` (m; t_max where none), ``part`` (m) the triangle of a mesh, ``point`` (3, m) world, ``normal``
+    (3, m) unit world geometric normal (outward for spheres, +Z for planar shapes, right-hand rule for
+    triangles), ``offset`` (m,) the spawn offset (m) of rays leaving the hit point (0 where none).
     """
 
     t: np.ndarray
@@ -37,6 +35,7 @@ class Hits:
     part: np.ndarray
     point: np.ndarray
     normal: np.ndarray
+    offset: np.ndarray
 
 
 class CompiledScene:
@@ -89,14 +88,8 @@ class CompiledScene:
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler()
         self.has_environment = self.background is not None or bool(len(self.lights.suns))
-        meshes = [i for i, p in enumerate(self.primitives) if isinstance(p.shape, TriangleMesh)]
-        self._meshes = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
-        # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays.
-        self._mesh_index = np.full(len(self.primitives) + 1, -1, dtype=np.int64)
-        self._mesh_index[meshes] = np.arange(len(meshes))
-        # The primitives intersected one by one (analytic shapes, meshes left off the shared frame), by index.
-        self._placed = {}
-        self._tracers = {}
+        # The closest-hit structure over every primitive (key None) and over subsets (medium boundaries).
+        self._aggregates = {}
         self.contents = self.describe()
         self.effects = analyse(self.contents)
         scales = [p.world_bounding_sphere()[1] for p in self.primitives]
@@ -186,61 +179,23 @@ class CompiledScene:
                    and (p.target if names is None else p.name in names)]
         return LightSampler.bind(targets + self._scene_lights, self._emission_bins, self.bins)
 
-    def _tracer(self, among):
-        """(accelerator, primitive index of each of its placements, primitives intersected one by one in
-        float64) for the primitives ``among`` (None: all), built once per subset."""
+    def aggregate(self, among=None):
+        """The :class:`~etendue.engine.geometry.aggregate.Aggregate` of the primitives ``among`` (indices;
+        None: all), built once per subset."""
         key = None if among is None else tuple(int(i) for i in among)
-        if key not in self._tracers:
+        if key not in self._aggregates:
             chosen = range(len(self.primitives)) if key is None else key
-            meshes = [i for i in chosen if self._mesh_index[i] >= 0]
-            accelerator = self._meshes if key is None else Accelerator(
-                [(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
-            exact = sorted(set(chosen).difference(meshes).union(meshes[k] for k in accelerator.exact))
-            for i in exact:
-                if i not in self._placed:
-                    self._placed[i] = _placed(self.primitives[i])
-            self._tracers[key] = accelerator, np.array(meshes, dtype=np.int64), exact
-        return self._tracers[key]
+            self._aggregates[key] = Aggregate(
+                [(i, self.primitives[i].shape, self.primitives[i].transform) for i in chosen], len(self.primitives))
+        return self._aggregates[key]
 
     def intersect(self, origins, directions, t_max=None, among=None):
-        """Closest hits of world rays (origins and unit directions (3, m)) with t < t_max (default inf).
-
-        ``among``: indices of the primitives to test (default all). Meshes are traced together through
-        the scene-wide :class:`~etendue.engine.geometry.accelerator.Accelerator`; analytic shapes, and
-        meshes too small for its shared float32 frame, one by one in float64. A tie goes to the primitive
-        added first.
-        """
+        """Closest hits of world rays (origins and unit directions (3, m)) with t < t_max (default inf),
+        among the primitives ``among`` (indices; default all): see
+        :class:`~etendue.engine.geometry.aggregate.Aggregate`."""
         m = origins.shape[1]
         t_limit = np.full(m, np.inf) if t_max is None else np.asarray(t_max, dtype=np.float64)
-        accelerator, mesh_prims, exact = self._tracer(among)
-        t_best, index, part = accelerator.intersect(origins, directions, t_limit)
-        prim = np.where(index >= 0, mesh_prims[np.maximum(index, 0)] if len(mesh_prims) else -1, -1)
-        t_best = np.where(index >= 0, t_best, t_limit)
-        for i in exact:
-            rows, t, pt = self._placed[i].intersect(origins, directions, t_best)
-            if rows.size == m:  # every ray was tested: dense updates, no gathers
-                closer = (t < t_best) | ((t == t_best) & (prim > i))
-                t_best = np.where(closer, t, t_best)
-                prim = np.where(closer, i, prim)
-                part = np.where(closer, pt, part)
-                continue
-            closer = (t < t_best[rows]) | ((t == t_best[rows]) & (prim[rows] > i))
-            rows = rows[closer]
-            t_best[rows] = t[closer]
-            prim[rows] = i
-            part[rows] = pt[closer]
-        # Dense arithmetic beats gathers here: escaped rays get the point at t = 0 and a zero normal.
-        is_hit = prim >= 0
-        point = origins + np.where(is_hit, t_best, 0.0) * directions
-        normal = np.zeros((3, m))
-        index = self._mesh_index[prim]
-        on_mesh = np.flatnonzero(index >= 0)
-        if on_mesh.size:
-            normal[:, on_mesh] = self._meshes.normal(index[on_mesh], part[on_mesh])
-        for i in np.unique(prim[is_hit & (index < 0)]):
-            rows = np.flatnonzero(prim == i)
-            normal[:, rows] = self._placed[i].normal(point[:, rows], part[rows])
-        return Hits(t_best, prim, part, point, normal)
+        return Hits(*self.aggregate(among).intersect(origins, directions, np.broadcast_to(t_limit, (m,))))
 
     def medium_at(self, origins, directions):
         """Medium ids (m,) at ``origins``, from the first medium boundary each ray along ``directions``
@@ -255,24 +210,6 @@ class CompiledScene:
             medium[hit] = np.where(behind, self.interior[mat], self.exterior[mat])
         return medium
 
-    def spawn_offset(self, hits, rows):
-        """Offset lengths (m) for rays leaving the hits ``rows``: bounds on each hit point's float error.
-
-        The shape's own bound (relative to its local size, or float32 ulps for meshes) plus 64 ulps of
-        the world hit point's magnitude; no absolute epsilon.
-        """
-        point, prim, part = hits.point[:, rows], hits.prim[rows], hits.part[rows]
-        offset = 64 * np.finfo(np.float64).eps * np.sqrt(point[0] * point[0] + point[1] * point[1]
-                                                         + point[2] * point[2])
-        index = self._mesh_index[prim]
-        on_mesh = np.flatnonzero(index >= 0)
-        if on_mesh.size:
-            offset[on_mesh] += self._meshes.offset_length(index[on_mesh], point[:, on_mesh])
-        for i in np.unique(prim[index < 0]):
-            sel = np.flatnonzero(prim == i)
-            offset[sel] += self._placed[i].offset(point[:, sel], part[sel])
-        return offset
-
     def environment(self, directions):
         """Radiance (bins, m) arriving along ``-directions`` (3, m) from infinity: background + suns."""
         m = directions.shape[1]
@@ -284,72 +221,3 @@ class CompiledScene:
             inside = in_cone(directions, axis, np.full(m, sin2_half))
             value[:, inside] += radiance[:, None]
         return value
-
-
-def _placed(primitive):
-    """The primitive's shape in world space: spheres under similarity transforms stay analytic there."""
-    linear = primitive.transform.linear
-    gram = linear.T @ linear
-    if isinstance(primitive.shape, Sphere) and np.allclose(gram, gram[0, 0] * np.eye(3), rtol=1e-12, atol=0):
-        return _WorldSphere(primitive)
-    return _Transformed(primitive)
-
-
-class _WorldSphere:
-    """A sphere whose transform is a similarity: intersected directly in world coordinates."""
-
-    def __init__(self, primitive):
-        self.centre, radius = primitive.world_bounding_sphere()
-        self.centre = self.centre[:, None]
-        self.sphere = Sphere(radius)
-
-    def intersect(self, origins, directions, t_best):
-        t, part = self.sphere.intersect(origins - self.centre, directions)
-        return np.arange(origins.shape[1]), t, part
-
-    def normal(self, points, part):
-        return (points - self.centre) / self.sphere.radius
-
-    def offset(self, points, part):
-        return self.sphere.offset_length(points)
-
-
-class _Transformed:
-    """Any shape in its local frame.
-
-    Analytic shapes only see the rays that pass within their world bounding sphere; meshes (those the
-    scene-wide accelerator leaves to the float64 path) see every ray and cull by their own bounding
-    sphere in :meth:`TriangleMesh.intersect`. An identity transform is skipped.
-    """
-
-    def __init__(self, primitive):
-        self.shape, self.transform = primitive.shape, primitive.transform
-        centre, self.radius = primitive.world_bounding_sphere()
-        self.centre = centre[:, None]
-        self.radius *= 1.0 + 1e-9
-        self.cull = not isinstance(self.shape, TriangleMesh)
-
-    def intersect(self, origins, directions, t_best):
-        m = origins.shape[1]
-        rows = np.arange(m)
-        if self.cull:
-            c = self.centre - origins
-            along = c[0] * directions[0] + c[1] * directions[1] + c[2] * directions[2]
-            miss2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2] - along * along
-            near = (miss2 <= self.radius**2) & (along + self.radius > 0) & (along - self.radius < t_best)
-            rows = np.flatnonzero(near)
-        o, d = (origins, directions) if rows.size == m else (origins[:, rows], directions[:, rows])
-        if not self.transform.is_identity:
-            o, d = self.transform.to_local_point(o), self.transform.to_local_vector(d)
-        t, part = self.shape.intersect(o, d)
-        return rows, t, part
-
-    def normal(self, points, part):
-        if self.transform.is_identity:
-            return self.shape.normal(points, part)
-        return self.transform.normal(self.shape.normal(self.transform.to_local_point(points), part))
-
-    def offset(self, points, part):
-        if self.transform.is_identity:
-            return self.shape.offset_length(points)
-        return self.shape.offset_length(self.transform.to_local_point(points)) * self.transform.max_scale

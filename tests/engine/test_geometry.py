@@ -80,7 +80,7 @@ def test_mesh_hits_refined_in_float64_far_from_origin():
     assert np.abs(hits.point[2] - (offset[2] + 5e-4)).max() < 1e-11
     np.testing.assert_allclose(hits.normal.T, np.tile([0.0, 0.0, 1.0], (1000, 1)), atol=1e-12)
     # The spawn offset scales with the mesh, not with the distance from the world origin.
-    assert cs.spawn_offset(hits, np.arange(1000)).max() < 1e-8
+    assert hits.offset.max() < 1e-8
 
 
 def test_closed_mesh_does_not_leak():
@@ -180,7 +180,7 @@ def test_scene_wide_structure_finds_the_box_under_each_ray(instanced):
     computed here from the grid, not by the engine."""
     scene, centres = _box_grid(instanced)
     cs = scene.compile(et.Band(400, 500, 1))
-    assert len(cs._meshes.traced) == 100 and not len(cs._meshes.exact)
+    assert len(cs.aggregate().accelerator.frames) == 1  # one Embree frame holds every box
     rng = np.random.default_rng(7)
     xy = rng.uniform(-5.0, 5.0, (4000, 2))
     gap = np.abs(xy[:, None, :] - centres[None, :, :]) - 0.25  # (rays, boxes, 2)
@@ -229,7 +229,7 @@ def test_tiny_distant_mesh_stays_on_the_float64_path():
     scene.add(et.TriangleMesh.box((10.0, 10.0, 1.0)), et.absorber(), et.translate(0, 0, -0.5))
     scene.add(et.TriangleMesh.box((1e-4, 1e-4, 1e-4)), et.absorber(), et.translate(*far))
     cs = scene.compile(et.Band(400, 500, 1))
-    assert list(cs._meshes.traced) == [0] and list(cs._meshes.exact) == [1]
+    assert [list(f) for f in cs.aggregate().accelerator.frames] == [[0], [1]]  # a frame each
     rng = np.random.default_rng(2)
     targets = far + rng.uniform(-4e-5, 4e-5, (500, 3))
     targets[:, 2] = far[2] + 5e-5
@@ -263,7 +263,7 @@ def test_rays_leaving_a_face_do_not_find_it_again():
     directions = np.cos(elevation)[:, None] * outward + np.sin(elevation)[:, None] * np.array([0, 0, 1.0])
     start = cs.intersect((points + 0.01 * outward).T.copy(), -outward.T.copy())  # onto the face, as a bounce would
     assert np.all(start.prim == k)
-    offset = cs.spawn_offset(start, np.arange(m))
+    offset = start.offset
     origins = start.point + offset * start.normal
     hits = cs.intersect(origins, directions.T.copy())
     assert np.all(hits.prim == -1), f"{(hits.prim >= 0).sum()} rays re-found their own face"
@@ -283,7 +283,7 @@ def test_scene_wide_structure_pickles_and_traces_alike_on_threads():
     reference = cs.intersect(origins, directions)
     assert (reference.prim >= 0).sum() > 2000
     clone = pickle.loads(pickle.dumps(scene)).compile(et.Band(400, 500, 1))
-    accelerator = pickle.loads(pickle.dumps(cs._meshes))
+    accelerator = pickle.loads(pickle.dumps(cs.aggregate().accelerator))
     with ThreadPoolExecutor(2) as pool:
         results = list(pool.map(lambda c: c.intersect(origins, directions), [clone, cs]))
     results.append(accelerator.intersect(origins, directions, np.full(20000, np.inf)))
