@@ -1,9 +1,8 @@
 """Geometry: exact analytic intersections, Embree meshes refined in float64, transforms, ray offsets."""
 
+import analytic as an
 import numpy as np
 import pytest
-
-import analytic as an
 from etendue import engine as et
 from etendue.engine.geometry.mesh import DegenerateMeshError
 
