@@ -41,6 +41,25 @@ def kernel(function=None, **options):
     return compiled if function is None else compiled(function)
 
 
+def per_ray(function):
+    """Decorate a function of one ray or vertex, called from :func:`ray_loop` kernels (or with scalars
+    only, from any kernel): inlined into its caller and compiled without numba's reference counting.
+    It must not allocate arrays; it reads and writes the ones it is given.
+
+    Why: a call that passes arrays costs far more than its arithmetic (its arguments are copied
+    field by field, and where counting is on, every array costs two atomic operations); inlined into a
+    loop compiled without counting, a closest-hit query over one rectangle costs ~14 ns instead of ~90.
+    """
+    return kernel(function, _nrt=False, inline="always")
+
+
+def ray_loop(function=None, **options):
+    """Decorate a kernel that loops over rays or vertices calling :func:`per_ray` functions: compiled
+    without reference counting, so it allocates nothing: its caller passes every array it reads or
+    writes, scratch space included."""
+    return kernel(function, _nrt=False, **options)
+
+
 def use_cache_directory(directory):
     """Cache the kernels' machine code in ``directory`` (created if needed), unless the user set
     ``NUMBA_CACHE_DIR``; ``None`` keeps the user's or numba's default.

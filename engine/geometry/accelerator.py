@@ -22,7 +22,7 @@ import threading
 
 import numpy as np
 
-from ..jit import kernel
+from ..jit import per_ray, ray_loop
 from . import embree
 from .mesh import float32_offset
 
@@ -125,7 +125,7 @@ class Accelerator:
         m = origins.shape[1]
         t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
         _intersect(self.tables(), np.ascontiguousarray(origins), np.ascontiguousarray(directions),
-                   np.ascontiguousarray(t_max, dtype=np.float64), t, entry, part)
+                   np.ascontiguousarray(t_max, dtype=np.float64), t, entry, part, *embree.ray_storage())
         return t, entry, part
 
 
@@ -148,22 +148,21 @@ def _frame(order, centres, radii, sizes):
     return order[inside], 0.5 * (lo + hi), spread
 
 
-@kernel
+@per_ray
 def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
     """Closest hit with t < ``t_max`` of one world ray among the placements of ``meshes``
     (:meth:`Accelerator.tables`), frame by frame: (t (inf: none), placement (-1: none), triangle)."""
-    handles, to_frame, radius, identity, inverse, offset, centre, first, normals, plane = meshes[:10]
     t_best, entry, part = t_max, -1, 0
-    for f in range(handles.shape[0]):
-        t, e, k = embree.closest_in_frame(handles[f], to_frame[f], radius[f], ox, oy, oz, dx, dy, dz, t_best,
-                                          identity, inverse, offset, centre, first, normals, plane, ray, ids,
-                                          address)
+    for f in range(meshes[0].shape[0]):
+        t, e, k = embree.closest_in_frame(meshes[0][f], meshes[1], f, meshes[2][f], ox, oy, oz, dx, dy, dz, t_best,
+                                          meshes[3], meshes[4], meshes[5], meshes[6], meshes[7], meshes[8],
+                                          meshes[9], ray, ids, address)
         if e >= 0 and t < t_best:
             t_best, entry, part = t, e, k
     return (t_best if entry >= 0 else np.inf), entry, part
 
 
-@kernel
+@per_ray
 def mesh_normal(meshes, e, k):
     """Unit world geometric normal of triangle ``k`` of placement ``e`` (the float64 triangle normal,
     through the placement's inverse transpose)."""
@@ -180,7 +179,7 @@ def mesh_normal(meshes, e, k):
     return wx / length, wy / length, wz / length
 
 
-@kernel
+@per_ray
 def mesh_offset(meshes, e, px, py, pz):
     """Spawn offset (m) of a hit at world point ``p`` on placement ``e``: :func:`float32_offset` of the
     point's largest coordinate in the recentred mesh frame, times the placement's largest stretch."""
@@ -197,9 +196,8 @@ def mesh_offset(meshes, e, px, py, pz):
     return length if identity[e] else length * max_scale[e]
 
 
-@kernel
-def _intersect(meshes, origins, directions, t_max, t_out, entry_out, part_out):
-    ray, ids, address = embree.ray_storage()
+@ray_loop
+def _intersect(meshes, origins, directions, t_max, t_out, entry_out, part_out, ray, ids, address):
     for i in range(origins.shape[1]):
         t_out[i], entry_out[i], part_out[i] = closest_mesh_hit(
             meshes, origins[0, i], origins[1, i], origins[2, i], directions[0, i], directions[1, i],

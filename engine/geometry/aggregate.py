@@ -16,7 +16,7 @@ absolute epsilon.
 
 import numpy as np
 
-from ..jit import kernel
+from ..jit import per_ray, ray_loop
 from . import embree
 from .accelerator import Accelerator, closest_mesh_hit, mesh_normal, mesh_offset
 from .mesh import TriangleMesh
@@ -88,11 +88,11 @@ class Aggregate:
         point, normal, offset = np.empty((3, m)), np.empty((3, m)), np.empty(m)
         _intersect(self.tables(), np.ascontiguousarray(origins, dtype=np.float64),
                    np.ascontiguousarray(directions, dtype=np.float64), np.ascontiguousarray(t_max, dtype=np.float64),
-                   t, prim, part, point, normal, offset)
+                   t, prim, part, point, normal, offset, *embree.ray_storage())
         return t, prim, part, point, normal, offset
 
 
-@kernel
+@per_ray
 def _local(moved, inverse, offset, j, px, py, pz):
     """World point -> analytic row ``j``'s local frame: inverse @ (p - offset) where moved."""
     if not moved[j]:
@@ -103,7 +103,7 @@ def _local(moved, inverse, offset, j, px, py, pz):
             m[2, 0] * qx + m[2, 1] * qy + m[2, 2] * qz)
 
 
-@kernel
+@per_ray
 def closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
     """Closest hit with t < ``t_max`` of one world ray: (t (``t_max`` where none), primitive (-1: none),
     part).
@@ -140,7 +140,7 @@ def closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
     return t_best, prim, part
 
 
-@kernel
+@per_ray
 def surface_at(geometry, prim, part, px, py, pz):
     """(unit world geometric normal x, y, z, spawn offset (m)) of a hit of primitive ``prim`` (part
     ``part``) at world point ``p``."""
@@ -172,9 +172,9 @@ def surface_at(geometry, prim, part, px, py, pz):
     return nx, ny, nz, spawn + own
 
 
-@kernel
-def _intersect(geometry, origins, directions, t_max, t_out, prim_out, part_out, point, normal, offset):
-    ray, ids, address = embree.ray_storage()
+@ray_loop
+def _intersect(geometry, origins, directions, t_max, t_out, prim_out, part_out, point, normal, offset, ray, ids,
+               address):
     for i in range(origins.shape[1]):
         ox, oy, oz = origins[0, i], origins[1, i], origins[2, i]
         dx, dy, dz = directions[0, i], directions[1, i], directions[2, i]

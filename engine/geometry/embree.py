@@ -27,7 +27,7 @@ import weakref
 import numpy as np
 from numba import types
 
-from ..jit import kernel
+from ..jit import per_ray, ray_loop
 
 GEOMETRY_TRIANGLE = 0
 GEOMETRY_INSTANCE = 121
@@ -167,35 +167,34 @@ def instance_scene(ids, children, transforms):
 _intersect1 = types.ExternalFunction("rtcIntersect1", types.void(types.uintp, types.uintp, types.uintp))
 
 
-@kernel
 def ray_storage():
     """One RTCRayHit (96 bytes, 16-byte aligned) for :func:`closest_in_frame`: (float32 view, uint32 view,
-    address). A kernel allocates it once and reuses it for every ray it traces."""
+    address). Ray loops allocate nothing, so their callers make it, one per call (one per thread)."""
     storage = np.zeros(28, dtype=np.float32)
     start = ((16 - storage.ctypes.data % 16) % 16) // 4
     ray = storage[start:start + 24]
     return ray, ray.view(np.uint32), ray.ctypes.data
 
 
-@kernel
-def closest_in_frame(scene, to_frame, radius, ox, oy, oz, dx, dy, dz, t_max, identity, inverse, offset, centre,
+@per_ray
+def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, identity, inverse, offset, centre,
                      first, normals, plane, ray, ids, address):
     """Closest hit with t < ``t_max`` of one float64 ray (origin ``o``, direction ``d``, input frame) in an
     Embree scene: returns (t (inf: none), entry (-1: none), triangle).
 
-    ``scene``: Embree scene handle whose frame is the input frame mapped by the affine ``to_frame`` ((3, 4),
-    float64: linear part, then translation); every geometry lies within ``radius`` of its origin. Entry e (the hit's instID, or its geomID without instances)
+    ``scene``: Embree scene handle whose frame is the input frame mapped by the affine ``to_frame[f]``
+    ((3, 4), float64: linear part, then translation); every geometry lies within ``radius`` of its origin. Entry e (the hit's instID, or its geomID without instances)
     maps input points to its mesh's recentred frame: x_mesh = inverse[e] @ (x - offset[e]) - centre[e]
     (the matrix skipped where ``identity[e]``); its triangle k has unit normal normals[:, first[e] + k]
     and plane offset plane[first[e] + k] there. ``ray``, ``ids``, ``address``: from :func:`ray_storage`.
     """
     a = to_frame
-    sx = a[0, 0] * ox + a[0, 1] * oy + a[0, 2] * oz + a[0, 3]
-    sy = a[1, 0] * ox + a[1, 1] * oy + a[1, 2] * oz + a[1, 3]
-    sz = a[2, 0] * ox + a[2, 1] * oy + a[2, 2] * oz + a[2, 3]
-    fdx = a[0, 0] * dx + a[0, 1] * dy + a[0, 2] * dz
-    fdy = a[1, 0] * dx + a[1, 1] * dy + a[1, 2] * dz
-    fdz = a[2, 0] * dx + a[2, 1] * dy + a[2, 2] * dz
+    sx = a[f, 0, 0] * ox + a[f, 0, 1] * oy + a[f, 0, 2] * oz + a[f, 0, 3]
+    sy = a[f, 1, 0] * ox + a[f, 1, 1] * oy + a[f, 1, 2] * oz + a[f, 1, 3]
+    sz = a[f, 2, 0] * ox + a[f, 2, 1] * oy + a[f, 2, 2] * oz + a[f, 2, 3]
+    fdx = a[f, 0, 0] * dx + a[f, 0, 1] * dy + a[f, 0, 2] * dz
+    fdy = a[f, 1, 0] * dx + a[f, 1, 1] * dy + a[f, 1, 2] * dz
+    fdz = a[f, 2, 0] * dx + a[f, 2, 1] * dy + a[f, 2, 2] * dz
     # Enter the bounding sphere: t0 = the near root of |o + t d| = radius, clamped at 0.
     a2 = fdx * fdx + fdy * fdy + fdz * fdz
     along = -(sx * fdx + sy * fdy + sz * fdz) / a2
@@ -251,14 +250,19 @@ def closest_in_frame(scene, to_frame, radius, ox, oy, oz, dx, dy, dz, t_max, ide
         return np.inf, -1, 0
 
 
-@kernel
-def trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
-          plane, t_out, entry_out, part_out):
-    """:func:`closest_in_frame` for each ray of ``origins``, ``directions`` (3, m) with its ``t_max`` (m,);
-    writes t (inf: no hit), the entry and the triangle."""
-    ray, ids, address = ray_storage()
+@ray_loop
+def _trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first,
+           normals, plane, t_out, entry_out, part_out, ray, ids, address):
     for i in range(origins.shape[1]):
         t_out[i], entry_out[i], part_out[i] = closest_in_frame(
-            scene, to_frame, radius, origins[0, i], origins[1, i], origins[2, i], directions[0, i],
+            scene, to_frame, 0, radius, origins[0, i], origins[1, i], origins[2, i], directions[0, i],
             directions[1, i], directions[2, i], t_max[i], identity, inverse, offset, centre, first, normals,
             plane, ray, ids, address)
+
+
+def trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
+          plane, t_out, entry_out, part_out):
+    """:func:`closest_in_frame` (``to_frame`` (1, 3, 4)) for each ray of ``origins``, ``directions`` (3, m)
+    with its ``t_max`` (m,); writes t (inf: no hit), the entry and the triangle."""
+    _trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
+           plane, t_out, entry_out, part_out, *ray_storage())

@@ -5,7 +5,7 @@ Embree works in float32. A mesh therefore stores its vertices recentred on their
 already shifted into that frame in float64, and every Embree hit is refined in float64 on the hit
 triangle: the ray parameter is recomputed from the triangle's plane, and the geometric normal comes from
 the float64 vertices. Spawned rays are offset by a length that scales with the hit point's magnitude in
-the mesh frame (:meth:`TriangleMesh.offset_length`).
+the mesh frame (:func:`float32_offset`).
 
 One Embree scene is built per mesh and shared by every placement of it (the scene-wide
 :class:`~etendue.engine.geometry.accelerator.Accelerator` instances it). A mesh pickles without it (each
@@ -16,7 +16,7 @@ import threading
 
 import numpy as np
 
-from ..jit import kernel
+from ..jit import per_ray
 from . import embree
 
 # float32 relative rounding is 2**-24; Embree's watertight test and the float32 cast of origins and
@@ -24,7 +24,7 @@ from . import embree
 _FLOAT32_RELATIVE_ERROR = 16 * 2.0**-24
 
 
-@kernel
+@per_ray
 def float32_offset(magnitude, extent):
     """Spawn offset (m) off a mesh hit whose largest coordinate in the recentred mesh frame is
     ``magnitude`` (m), on a mesh of bounding-box diagonal ``extent`` (m)."""
@@ -133,16 +133,9 @@ class TriangleMesh:
         """
         m = o.shape[1]
         t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
-        embree.trace(self.embree_scene().handle, np.hstack([np.eye(3), -self.centre[:, None]]),
+        embree.trace(self.embree_scene().handle, np.hstack([np.eye(3), -self.centre[:, None]])[None],
                      self.bounding_sphere[1] * (1 + 1e-6),
                      np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(m, np.inf), np.ones(1, dtype=np.bool_),
                      np.zeros((1, 3, 3)), np.zeros((1, 3)), self.centre[None, :], np.zeros(1, dtype=np.int64),
                      self._normals, self._plane, t, entry, part)
         return t, part
-
-    def normal(self, p, part):
-        return self._normals[:, part]
-
-    def offset_length(self, p):
-        magnitude = np.abs(p - self.centre[:, None]).max(axis=0)
-        return float32_offset(magnitude, self.extent)

@@ -1,14 +1,11 @@
 """Exact float64 analytic shapes in their local frame: sphere, disk and rectangle.
 
-Every shape answers the same three questions for a batch of local rays ``o + t d`` (origins and
-directions as (3, m) structure-of-arrays; ``d`` need not be unit length, so ``t`` is the world ray
-parameter):
-
-* :meth:`intersect` -> the smallest ``t > 0`` (``inf`` where the ray misses) and an integer ``part``
-  (a triangle index for meshes, 0 here),
-* :meth:`normal` -> the outward (sphere) or +Z (disk, rectangle) local normal at local hit points,
-* :meth:`offset_length` -> a local length that bounds the float error of a hit point, used to spawn
-  rays off the surface without an absolute epsilon.
+The hit tests are per-ray kernels (:func:`sphere_hit`, :func:`planar_hit`) that the scene's closest-hit
+query calls (:mod:`~etendue.engine.geometry.aggregate`, which also gives the normals: outward for spheres,
++Z for disks and rectangles, and spawn offsets: ``ANALYTIC_RELATIVE_ERROR`` of the local size). Each
+shape's :meth:`intersect` runs them over a batch of local rays ``o + t d`` (origins and directions as
+(3, m) structure-of-arrays; ``d`` need not be unit length, so ``t`` is the world ray parameter): the
+smallest ``t > 0`` (``inf`` where the ray misses) and an integer ``part`` (0).
 
 ``bounding_sphere`` (local centre, radius) is what light sampling by projection targets (spheres and
 meshes; disks and rectangles are sampled by area, :class:`~etendue.engine.lights.planar.PlanarTarget`).
@@ -17,7 +14,7 @@ meshes; disks and rectangles are sampled by area, :class:`~etendue.engine.lights
 import numpy as np
 
 from .. import arguments
-from ..jit import kernel
+from ..jit import per_ray, ray_loop
 
 # Relative float64 error bound of analytic hit points, with a generous margin over the few ulps the
 # stable root formulas below produce.
@@ -29,7 +26,7 @@ ANALYTIC_RELATIVE_ERROR = 2.0**-30
 SPHERE, DISK, RECTANGLE = 0, 1, 2
 
 
-@kernel
+@per_ray
 def sphere_hit(r, ox, oy, oz, dx, dy, dz):
     """Smallest positive root t of |o + t d|^2 = r^2 (inf: none).
 
@@ -55,7 +52,7 @@ def sphere_hit(r, ox, oy, oz, dx, dy, dz):
     return t if t > 0.0 else np.inf
 
 
-@kernel
+@per_ray
 def planar_hit(kind, width, height, ox, oy, oz, dx, dy, dz):
     """Ray parameter t > 0 where o + t d meets the z = 0 plane inside a DISK (radius ``width``) or a
     RECTANGLE (``width`` x ``height``, centred), inf where it does not."""
@@ -72,21 +69,21 @@ def planar_hit(kind, width, height, ox, oy, oz, dx, dy, dz):
     return t if inside else np.inf
 
 
-@kernel
-def _hits(kind, width, height, o, d):
-    """t (m,) of each local ray (``o``, ``d`` (3, m)) on one analytic shape."""
-    t = np.empty(o.shape[1])
+@ray_loop
+def _hits(kind, width, height, o, d, t):
+    """Writes t (m,) of each local ray (``o``, ``d`` (3, m)) on one analytic shape."""
     for i in range(o.shape[1]):
         if kind == SPHERE:
             t[i] = sphere_hit(width, o[0, i], o[1, i], o[2, i], d[0, i], d[1, i], d[2, i])
         else:
             t[i] = planar_hit(kind, width, height, o[0, i], o[1, i], o[2, i], d[0, i], d[1, i], d[2, i])
-    return t
 
 
 def _local_hits(kind, width, height, o, d):
     o, d = np.ascontiguousarray(o, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float64)
-    return _hits(kind, float(width), float(height), o, d), np.zeros(o.shape[1], dtype=np.int64)
+    t = np.empty(o.shape[1])
+    _hits(kind, float(width), float(height), o, d, t)
+    return t, np.zeros(o.shape[1], dtype=np.int64)
 
 
 class Sphere:
@@ -104,12 +101,6 @@ class Sphere:
         """Smallest positive t of each local ray (:func:`sphere_hit`), and part 0."""
         return _local_hits(SPHERE, self.radius, 0.0, o, d)
 
-    def normal(self, p, part):
-        return p / self.radius
-
-    def offset_length(self, p):
-        return np.full(p.shape[1], ANALYTIC_RELATIVE_ERROR * self.radius)
-
 
 class _PlanarShape:
     """A flat shape in the local z = 0 plane with normal +Z."""
@@ -117,15 +108,6 @@ class _PlanarShape:
     def intersect(self, o, d):
         """t of each local ray on the shape (:func:`planar_hit`), and part 0."""
         return _local_hits(self.kind, *self.size, o, d)
-
-    def normal(self, p, part):
-        n = np.zeros_like(p)
-        n[2] = 1.0
-        return n
-
-    def offset_length(self, p):
-        scale = np.maximum(np.abs(p[0]), np.abs(p[1])) + self.bounding_sphere[1]
-        return ANALYTIC_RELATIVE_ERROR * scale
 
 
 class Disk(_PlanarShape):

@@ -34,11 +34,12 @@ from functools import cached_property
 import numpy as np
 
 from ..geometry.vectors import angle_between, dot
+from ..lights.sampler import Selection
 from ..media import fluorescence
 from ..sampling import warps
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SCATTER
 from ..surfaces.local import COSINE
-from . import segments
+from . import lambertian, segments
 
 HEMISPHERE = np.pi / 2
 
@@ -173,16 +174,29 @@ def _scatter(cs, rng, v, mat, dr, counters):
     groups = [(m, g, cs.models[m].at(v.wavelength[g]) if cs.models[m].dispersive else cs.models[m])
               for m, g in _scatter_groups(mat, kind)]
     wo = {m: warps.to_local(-dr[:, g], v.normal[:, g]) for m, g, _ in groups}
-    if cs.effects.light_sampling:
-        smooth = [(m, g, model) for m, g, model in groups if model.has_smooth]
-        nee = np.concatenate([lam] + [g for _, g, _ in smooth])
-        if nee.size:
-            _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, bounce, counters)
+    # Without media on the way, Lambertian vertices take the compiled stage (it traces its own light rays).
+    compiled = lam if v.medium is None else lam[:0]
+    general = lam if v.medium is not None else lam[:0]
+    estimates = []  # (rows, contribution, selection) of next-event estimation
     if lam.size:
         counters["lambert"] += lam.size
-        local = COSINE.sample(rng.random((2, lam.size)))
-        bounce.direction[:, lam] = warps.to_world(local, v.front[:, lam])
-        bounce.pdf[lam] = local[2] / np.pi
+    if compiled.size:
+        estimates += _lambertian(cs, rng, v, mat, compiled, bounce, counters)
+    if cs.effects.light_sampling:
+        smooth = [(m, g, model) for m, g, model in groups if model.has_smooth]
+        nee = np.concatenate([general] + [g for _, g, _ in smooth])
+        if nee.size:
+            estimates.append(_light_sample(cs, rng, v, mat, general, smooth, wo, nee, counters))
+    if general.size:
+        local = COSINE.sample(rng.random((2, general.size)))
+        bounce.direction[:, general] = warps.to_world(local, v.front[:, general])
+        bounce.pdf[general] = local[2] / np.pi
+    if estimates:
+        bounce.nee = np.concatenate([rows for rows, _, _ in estimates])
+        bounce.contribution = np.hstack([c for _, c, _ in estimates])
+        bounce.selection = Selection.joined([sel for _, _, sel in estimates])
+        bounce.position = np.full(k, -1)
+        bounce.position[bounce.nee] = np.arange(bounce.nee.size)
     mir = np.flatnonzero(kind == MIRROR)
     if mir.size:
         counters["mirror"] += mir.size
@@ -202,9 +216,32 @@ def _scatter(cs, rng, v, mat, dr, counters):
     return bounce
 
 
-def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, bounce, counters):
+def _lambertian(cs, rng, v, mat, lam, bounce, counters):
+    """The compiled Lambertian stage (:mod:`.lambertian`) at the vertices ``lam``: sets their sampled
+    directions and pdfs in ``bounce``; returns their next-event estimate [(rows, contribution, selection)]
+    (none without light sampling)."""
+    k = lam.size
+    point = np.ascontiguousarray(v.point[:, lam])
+    contribution, direction, pdf = np.empty((cs.bins, k)), np.empty((3, k)), np.empty(k)
+    counts = np.zeros(2, dtype=np.int64)
+    sampling = bool(cs.effects.light_sampling)
+    prob, cone_axes, sin2, plane_omega = lambertian.scatter(
+        cs.aggregate().tables(), cs.emission_tables, cs.lights, sampling, point,
+        np.ascontiguousarray(v.front[:, lam]), np.ascontiguousarray(v.offset[lam]),
+        np.ascontiguousarray(cs.reflectance_T[:, mat[lam]]), rng.random((5, k)), contribution, direction, pdf,
+        counts)
+    bounce.direction[:, lam], bounce.pdf[lam] = direction, pdf
+    counters["light_rays"] += int(counts[0])
+    counters["shadow_rays"] += int(counts[1])
+    if not sampling:
+        return []
+    return [(lam, contribution, Selection(prob, cone_axes, sin2, point, plane_omega))]
+
+
+def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, counters):
     """Next-event estimation at the vertices ``nee``: Lambertian ones (``lam``) over their hemisphere,
-    those of smooth bound models (``smooth``: (material, rows, model)) over the sphere if they transmit."""
+    those of smooth bound models (``smooth``: (material, rows, model)) over the sphere if they transmit.
+    Returns (``nee``, contribution (bins, |nee|), light selection there)."""
     position = np.full(v.point.shape[1], -1)
     position[nee] = np.arange(nee.size)
     acceptance = np.full(nee.size, HEMISPHERE)
@@ -238,10 +275,10 @@ def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, bounce, counters):
         medium = segments.medium_after_crossing(cs, mat[rows], w, n, v.medium[rows])
         return _trace(cs, origins, w, medium, segments.lead(v.offset[rows], w, n), t_max)
 
-    bounce.contribution, bounce.selection = _next_event(
+    contribution, selection = _next_event(
         cs, rng, v.point if every else v.point[:, nee], front if every else v.front[:, nee], acceptance,
         scatter, trace, counters)
-    bounce.nee, bounce.position = nee, position
+    return nee, contribution, selection
 
 
 class _Vertices:

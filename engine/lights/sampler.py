@@ -26,12 +26,14 @@ sampler builds once from the records: one loop per shading point, no per-candida
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ..geometry.shapes import Disk
 from ..jit import kernel
 from ..sampling import warps
+from ..sampling.scalar import concentric_disk, frame_to_world
 from .base import BoundingSpheres, DistantCones, DistantDeltas, PointDeltas
 from .planar import PlanarTarget
 
@@ -71,7 +73,7 @@ def _plane_faces(plane_centre, plane_normal, two_sided, j, px, py, pz):
 
 
 @kernel
-def _select(points, axis, acceptance, with_deltas, sphere_centre, sphere_radius, sun_axis, sun_sin2,
+def select_candidates(points, axis, acceptance, with_deltas, sphere_centre, sphere_radius, sun_axis, sun_sin2,
             cone_scale, plane_centre, plane_normal, plane_area, plane_bound, plane_scale, two_sided,
             point_position, point_axis, spot_omc, spot_blend, point_intensity, sun_delta_axis,
             sun_delta_irradiance):
@@ -189,7 +191,7 @@ def _plane_pdf(j, px, py, pz, wx, wy, wz, plane_centre, plane_normal, plane_area
 
 
 @kernel
-def _pdf(prob, cone_axes, sin2, points, directions, plane_centre, plane_normal, plane_area, two_sided,
+def selection_pdf(prob, cone_axes, sin2, points, directions, plane_centre, plane_normal, plane_area, two_sided,
          plane_shape, plane_size, plane_offset, plane_inverse):
     """Light-sampling pdf (1/sr) of ``directions`` (3, m) from ``points`` (3, m) under a selection:
     sum_k s_k 1[w in C_k] / Omega_k over cones plus sum_j s_j p_j(w) over flat emitters."""
@@ -216,19 +218,7 @@ def _pdf(prob, cone_axes, sin2, points, directions, plane_centre, plane_normal, 
 
 
 @kernel
-def _frame_to_world(lx, ly, lz, nx, ny, nz):
-    """Local (lx, ly, lz) about +z rotated so +z maps onto unit n (Duff et al. 2017's frame, as
-    :func:`~etendue.engine.sampling.warps.to_world`)."""
-    sign = math.copysign(1.0, nz)
-    a = -1.0 / (sign + nz)
-    b = nx * ny * a
-    sx, sy, sz = 1.0 + sign * nx * nx * a, sign * b, -sign * nx
-    tx, ty, tz = b, sign + ny * ny * a, -ny
-    return sx * lx + tx * ly + nx * lz, sy * lx + ty * ly + ny * lz, sz * lx + tz * ly + nz * lz
-
-
-@kernel
-def _draw(u, points, prob, cone_axes, sin2, delta_w, delta_r, n_smooth, plane_shape, plane_size,
+def draw_directions(u, points, prob, cone_axes, sin2, delta_w, delta_r, n_smooth, plane_shape, plane_size,
           plane_linear, plane_offset):
     """One candidate per point by ``u[0]`` against the cumulative selection, and a direction towards it
     by ``u[1:]``: uniform in the cone, uniform over a flat emitter's area, or a delta's own direction.
@@ -259,19 +249,13 @@ def _draw(u, points, prob, cone_axes, sin2, delta_w, delta_r, n_smooth, plane_sh
             s = u1 * sin2[c, i]
             sin_t = 2.0 * math.sqrt(s * (1.0 - s))
             phi = u2 * 2.0 * math.pi
-            wx, wy, wz = _frame_to_world(sin_t * math.cos(phi), sin_t * math.sin(phi), 1.0 - 2.0 * s,
+            wx, wy, wz = frame_to_world(sin_t * math.cos(phi), sin_t * math.sin(phi), 1.0 - 2.0 * s,
                                          cone_axes[c, 0, i], cone_axes[c, 1, i], cone_axes[c, 2, i])
         elif c < n_smooth:
             j = c - n_cones
-            if plane_shape[j] == _DISK:  # the concentric mapping (Shirley & Chiu)
-                a, b = 2.0 * u1 - 1.0, 2.0 * u2 - 1.0
-                if abs(a) > abs(b):
-                    r, phi = a, 0.25 * math.pi * (b / a)
-                else:
-                    r = b
-                    phi = 0.5 * math.pi - 0.25 * math.pi * (a / b if b != 0.0 else a)
-                lx = plane_size[j, 0] * r * math.cos(phi)
-                ly = plane_size[j, 0] * r * math.sin(phi)
+            if plane_shape[j] == _DISK:
+                x, y = concentric_disk(u1, u2)
+                lx, ly = plane_size[j, 0] * x, plane_size[j, 0] * y
             else:
                 lx, ly = (u1 - 0.5) * plane_size[j, 0], (u2 - 0.5) * plane_size[j, 1]
             lin = plane_linear[j]
@@ -370,14 +354,22 @@ class LightSampler:
         #: Per delta light (points, then suns) its bin values: I (W/sr/nm) or E (W/m^2/nm).
         self._delta_values = np.concatenate([point_lights.intensity, delta_suns.irradiance])
 
+    @cached_property
+    def tables(self):
+        """Every table the kernels read, as one tuple for the integrator's kernels: the cone (5), flat
+        emitter (6) and delta (7) tables of :func:`select_candidates`, the flat emitters' shapes (2) and
+        frames (3), and the delta lights' bin values (deltas, bins)."""
+        return (*self._cone_table, *self._plane_table, *self._delta_table, *self._plane_shapes,
+                *self._plane_frames, _floats(self._delta_values.reshape(-1, self.bins)))
+
     @property
     def empty(self):
         return self.n_smooth + self.n_deltas == 0
 
     def _select(self, points, axis, acceptance, with_deltas):
-        """The :func:`_select` kernel's arrays at ``points`` (3, m) for an acceptance cone."""
+        """The :func:`select_candidates` kernel's arrays at ``points`` (3, m) for an acceptance cone."""
         m = points.shape[1]
-        return _select(_floats(points), _axes(axis, m), _floats(acceptance, (m,)), bool(with_deltas),
+        return select_candidates(_floats(points), _axes(axis, m), _floats(acceptance, (m,)), bool(with_deltas),
                        *self._cone_table, *self._plane_table, *self._delta_table)
 
     def delta_geometry(self, points):
@@ -398,7 +390,7 @@ class LightSampler:
         (A |cos theta_e|) for flat emitters (:meth:`PlanarTarget.pdf`), with the selection probabilities
         that :meth:`sample` used at those points.
         """
-        return _pdf(selection.prob, selection.cone_axes, selection.sin2, selection.points,
+        return selection_pdf(selection.prob, selection.cone_axes, selection.sin2, selection.points,
                     _floats(directions), *self._plane_table[:3],
                     self._plane_table[5], *self._plane_shapes, *self._plane_frames[1:])
 
@@ -413,7 +405,7 @@ class LightSampler:
         points = _floats(points)
         prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = self._select(
             points, axis, acceptance, with_deltas)
-        valid, choice, chosen, directions, distance = _draw(
+        valid, choice, chosen, directions, distance = draw_directions(
             _floats(u), points, prob, cone_axes, sin2, delta_w, delta_r,
             self.n_smooth, *self._plane_shapes, *self._plane_frames[:2])
         m = points.shape[1]
@@ -453,6 +445,14 @@ class Selection:
     sin2: np.ndarray
     points: np.ndarray
     plane_omega: np.ndarray
+
+    @classmethod
+    def joined(cls, parts):
+        """One selection over the points of ``parts`` (selections at disjoint points), in their order."""
+        if len(parts) == 1:
+            return parts[0]
+        return cls(*(_floats(np.concatenate([getattr(p, name) for p in parts], axis=-1))
+                     for name in ("prob", "cone_axes", "sin2", "points", "plane_omega")))
 
     def take(self, index):
         """The selection at points ``index`` only (what :meth:`LightSampler.pdf_given` needs)."""

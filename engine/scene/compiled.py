@@ -7,6 +7,7 @@ irradiance W/m^2/nm) times the observer's emission weight. The scene compiler
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -209,6 +210,22 @@ class CompiledScene:
             behind = (directions[:, hit] * hits.normal[:, hit]).sum(axis=0) > 0
             medium[hit] = np.where(behind, self.interior[mat], self.exterior[mat])
         return medium
+
+    @cached_property
+    def emission_tables(self):
+        """Emission and environment as kernel tables: per primitive its material, per material whether it
+        emits, is two-sided and its radiance (materials, bins); the background (bins) (zeros if none) and
+        the suns' cones (axes (n, 3), sin^2(a/2) (n,)) and radiances (n, bins)."""
+        suns, bins = self.lights.suns, self.bins
+        background = np.zeros(bins) if self.background is None else self.background
+
+        def table(values, shape=None, dtype=np.float64):
+            values = np.asarray(values, dtype=dtype)
+            return np.ascontiguousarray(values if shape is None else values.reshape(shape))
+
+        return (table(self.material_index, dtype=np.int64), table(self.emits, dtype=np.bool_),
+                table(self.two_sided, dtype=np.bool_), table(self.emission), table(background),
+                table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)))
 
     def environment(self, directions):
         """Radiance (bins, m) arriving along ``-directions`` (3, m) from infinity: background + suns."""

@@ -1,0 +1,129 @@
+"""The Lambertian fast path as one compiled stage: next-event estimation and cosine sampling at every
+Lambertian vertex of a bounce, in one kernel (shadow rays traced from inside it).
+
+At a vertex with reflectance rho (per bin) and the normal ``front`` on the side the ray arrived from:
+
+* next-event estimation (light sampling, :class:`~etendue.engine.lights.sampler.LightSampler` over the
+  front hemisphere): a direction w towards one emitter; its contribution is
+  ``rho cos / pi * L_e(w) * w_l / p_light`` with ``w_l`` Veach's power heuristic against the cosine
+  density ``cos / pi``, and L_e whatever the light ray meets first (an emitter's front, or either face
+  if two-sided, the background, a sun, or nothing); a delta light contributes
+  ``rho cos / pi * E / s`` where its shadow ray, stopped just short of the light, meets nothing;
+* BSDF sampling: the next direction from the cosine density, pdf cos / pi, throughput factor rho.
+
+Rays leave ``point + front * offset``. Uniforms: five per vertex (three for the light sample, two for
+the direction). Emission and environment tables: :attr:`CompiledScene.emission_tables
+<etendue.engine.scene.compiled.CompiledScene.emission_tables>`. Scenes with media
+take the general stage of :mod:`~etendue.engine.integrator.path` (their light rays cross media).
+"""
+
+import math
+
+import numpy as np
+
+from ..geometry.aggregate import closest_hit, surface_at
+from ..geometry.embree import ray_storage
+from ..jit import per_ray, ray_loop
+from ..lights.sampler import draw_directions, select_candidates, selection_pdf
+from ..sampling.scalar import cosine_hemisphere, frame_to_world, power_heuristic
+
+
+@per_ray
+def emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, out):
+    """Radiance (bins) arriving back along a ray from its first hit ``prim`` at ``t`` (or from infinity
+    where prim < 0), written into ``out``; returns whether any is non-zero."""
+    material, emits, two_sided, radiance, background, sun_axis, sun_sin2, sun_radiance = emission
+    bins = out.shape[0]
+    for b in range(bins):
+        out[b] = 0.0
+    if prim < 0:
+        seen = False
+        for b in range(bins):
+            out[b] = background[b]
+            seen = seen or background[b] != 0.0
+        for s in range(sun_sin2.shape[0]):
+            ex, ey, ez = dx - sun_axis[s, 0], dy - sun_axis[s, 1], dz - sun_axis[s, 2]
+            if 0.25 * (ex * ex + ey * ey + ez * ez) <= sun_sin2[s] or sun_sin2[s] >= 1.0:
+                for b in range(bins):
+                    out[b] += sun_radiance[s, b]
+                seen = True
+        return seen
+    m = material[prim]
+    if not emits[m]:
+        return False
+    if not two_sided[m]:
+        nx, ny, nz, _ = surface_at(geometry, prim, part, ox + t * dx, oy + t * dy, oz + t * dz)
+        if not dx * nx + dy * ny + dz * nz < 0.0:
+            return False
+    for b in range(bins):
+        out[b] = radiance[m, b]
+    return True
+
+
+def scatter(geometry, emission, sampler, light_sampling, point, front, offset, rho, u, contribution, direction,
+            pdf, counts):
+    """The Lambertian stage over k vertices: ``point``, ``front`` (3, k), ``offset`` (k,) (m), ``rho``
+    (bins, k), ``u`` (5, k) uniforms; ``sampler`` the scene's
+    :class:`~etendue.engine.lights.sampler.LightSampler`. Writes the light-sampled ``contribution``
+    (bins, k) (radiance units, to be multiplied by the path throughput; 0 without ``light_sampling``),
+    the sampled ``direction`` (3, k) and its ``pdf`` (k,) (1/sr); ``counts`` gets the light rays [0] and
+    shadow rays [1] traced. Returns the light selection at the vertices (prob, cone axes, sin2, flat
+    emitters' solid angles), which weights the next vertex's emission by MIS.
+    """
+    lights = sampler.tables
+    (sphere_centre, sphere_radius, sun_axis, sun_sin2, cone_scale, plane_centre, plane_normal, plane_area,
+     plane_bound, plane_scale, two_sided, point_position, point_axis, spot_omc, spot_blend, point_intensity,
+     sun_delta_axis, sun_delta_irradiance, plane_shape, plane_size, plane_linear, plane_offset, plane_inverse,
+     delta_values) = lights
+    k = point.shape[1]
+    prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = select_candidates(
+        point, front, np.full(k, 0.5 * math.pi), True, *lights[:18])
+    valid, choice, chosen, towards, distance = draw_directions(
+        u, point, prob, cone_axes, sin2, delta_w, delta_r, sampler.n_smooth, plane_shape, plane_size,
+        plane_linear, plane_offset)
+    light_pdf = selection_pdf(prob, cone_axes, sin2, point, towards, plane_centre, plane_normal, plane_area,
+                              two_sided, plane_shape, plane_size, plane_offset, plane_inverse)
+    _vertices(geometry, emission, sampler.n_smooth, bool(light_sampling), point, front, offset, rho, u, valid,
+              choice, chosen, towards, distance, light_pdf, delta_f, delta_values, contribution, direction, pdf,
+              counts, np.empty(rho.shape[0]), *ray_storage())
+    return prob, cone_axes, sin2, plane_omega
+
+
+@ray_loop
+def _vertices(geometry, emission, n_smooth, light_sampling, point, front, offset, rho, u, valid, choice, chosen,
+              towards, distance, light_pdf, delta_f, delta_values, contribution, direction, pdf, counts, seen, ray,
+              ids, address):
+    """Per vertex: the light sample's ray and its contribution, then the cosine-sampled direction (see
+    :func:`scatter`; ``seen`` (bins,) scratch)."""
+    bins = rho.shape[0]
+    for i in range(point.shape[1]):
+        nx, ny, nz = front[0, i], front[1, i], front[2, i]
+        ox, oy, oz = point[0, i] + nx * offset[i], point[1, i] + ny * offset[i], point[2, i] + nz * offset[i]
+        for b in range(bins):
+            contribution[b, i] = 0.0
+        wx, wy, wz = towards[0, i], towards[1, i], towards[2, i]
+        cos = wx * nx + wy * ny + wz * nz
+        if light_sampling and valid[i] and cos > 0.0:
+            f = cos / math.pi
+            c = choice[i]
+            if c < n_smooth:
+                if light_pdf[i] > 0.0:
+                    counts[0] += 1
+                    t, prim, part = closest_hit(geometry, ox, oy, oz, wx, wy, wz, np.inf, ray, ids, address)
+                    if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, wx, wy, wz, seen):
+                        scale = f * power_heuristic(light_pdf[i], f) / light_pdf[i]
+                        for b in range(bins):
+                            contribution[b, i] = rho[b, i] * seen[b] * scale
+            else:
+                counts[1] += 1
+                r = distance[i]
+                t_max = r * (1.0 - 1e-9) if math.isfinite(r) else np.inf
+                _, prim, _ = closest_hit(geometry, ox, oy, oz, wx, wy, wz, t_max, ray, ids, address)
+                if prim < 0:
+                    j = c - n_smooth
+                    scale = f * delta_f[j, i] / chosen[i]
+                    for b in range(bins):
+                        contribution[b, i] = rho[b, i] * delta_values[j, b] * scale
+        lx, ly, lz = cosine_hemisphere(u[3, i], u[4, i])
+        direction[0, i], direction[1, i], direction[2, i] = frame_to_world(lx, ly, lz, nx, ny, nz)
+        pdf[i] = lz / math.pi
