@@ -24,7 +24,7 @@ import numpy as np
 from ..geometry.aggregate import closest_hit, surface_at
 from ..geometry.embree import ray_storage
 from ..jit import per_ray, ray_loop
-from ..lights.sampler import draw_directions, select_candidates, selection_pdf
+from ..lights.sampler import draw_at, pdf_at, select_at
 from ..sampling.scalar import cosine_hemisphere, frame_to_world, power_heuristic
 
 
@@ -70,58 +70,53 @@ def scatter(geometry, emission, sampler, light_sampling, point, front, offset, r
     shadow rays [1] traced. Returns the light selection at the vertices (prob, cone axes, sin2, flat
     emitters' solid angles), which weights the next vertex's emission by MIS.
     """
-    lights = sampler.tables
-    (sphere_centre, sphere_radius, sun_axis, sun_sin2, cone_scale, plane_centre, plane_normal, plane_area,
-     plane_bound, plane_scale, two_sided, point_position, point_axis, spot_omc, spot_blend, point_intensity,
-     sun_delta_axis, sun_delta_irradiance, plane_shape, plane_size, plane_linear, plane_offset, plane_inverse,
-     delta_values) = lights
     k = point.shape[1]
-    prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = select_candidates(
-        point, front, np.full(k, 0.5 * math.pi), True, *lights[:18])
-    valid, choice, chosen, towards, distance = draw_directions(
-        u, point, prob, cone_axes, sin2, delta_w, delta_r, sampler.n_smooth, plane_shape, plane_size,
-        plane_linear, plane_offset)
-    light_pdf = selection_pdf(prob, cone_axes, sin2, point, towards, plane_centre, plane_normal, plane_area,
-                              two_sided, plane_shape, plane_size, plane_offset, plane_inverse)
-    _vertices(geometry, emission, sampler.n_smooth, bool(light_sampling), point, front, offset, rho, u, valid,
-              choice, chosen, towards, distance, light_pdf, delta_f, delta_values, contribution, direction, pdf,
-              counts, np.empty(rho.shape[0]), *ray_storage())
-    return prob, cone_axes, sin2, plane_omega
+    n_cones, n_planes, n_deltas = sampler.n_cones, len(sampler.planes), sampler.n_deltas
+    selection = (np.zeros((sampler.n_smooth + n_deltas, k)), np.empty((n_cones, 3, k)), np.empty((n_cones, k)),
+                 np.zeros((n_planes, k)))
+    deltas = np.empty((n_deltas, 3, k)), np.empty((n_deltas, k)), np.empty((n_deltas, k))
+    _vertices(geometry, emission, sampler.tables, sampler.n_smooth, bool(light_sampling), point, front, offset, rho,
+              u, *selection, *deltas, contribution, direction, pdf, counts, np.empty(rho.shape[0]), *ray_storage())
+    return selection
 
 
 @ray_loop
-def _vertices(geometry, emission, n_smooth, light_sampling, point, front, offset, rho, u, valid, choice, chosen,
-              towards, distance, light_pdf, delta_f, delta_values, contribution, direction, pdf, counts, seen, ray,
-              ids, address):
-    """Per vertex: the light sample's ray and its contribution, then the cosine-sampled direction (see
-    :func:`scatter`; ``seen`` (bins,) scratch)."""
+def _vertices(geometry, emission, lights, n_smooth, light_sampling, point, front, offset, rho, u, prob, cone_axes,
+              sin2, plane_omega, delta_w, delta_r, delta_f, contribution, direction, pdf, counts, seen, ray, ids,
+              address):
+    """Per vertex: the light selection, sample, ray and contribution, then the cosine-sampled direction
+    (see :func:`scatter`; ``delta_*`` and ``seen`` (bins,) scratch)."""
     bins = rho.shape[0]
+    delta_values = lights[23]
     for i in range(point.shape[1]):
+        px, py, pz = point[0, i], point[1, i], point[2, i]
         nx, ny, nz = front[0, i], front[1, i], front[2, i]
-        ox, oy, oz = point[0, i] + nx * offset[i], point[1, i] + ny * offset[i], point[2, i] + nz * offset[i]
+        ox, oy, oz = px + nx * offset[i], py + ny * offset[i], pz + nz * offset[i]
         for b in range(bins):
             contribution[b, i] = 0.0
-        wx, wy, wz = towards[0, i], towards[1, i], towards[2, i]
+        select_at(lights, i, px, py, pz, nx, ny, nz, 0.5 * math.pi, True, prob, cone_axes, sin2, plane_omega,
+                  delta_w, delta_r, delta_f)
+        valid, c, chosen, wx, wy, wz, distance = draw_at(lights, n_smooth, i, u[0, i], u[1, i], u[2, i], px, py,
+                                                          pz, prob, cone_axes, sin2, delta_w, delta_r)
         cos = wx * nx + wy * ny + wz * nz
-        if light_sampling and valid[i] and cos > 0.0:
+        if light_sampling and valid and cos > 0.0:
             f = cos / math.pi
-            c = choice[i]
             if c < n_smooth:
-                if light_pdf[i] > 0.0:
+                light_pdf = pdf_at(lights, i, px, py, pz, wx, wy, wz, prob, cone_axes, sin2)
+                if light_pdf > 0.0:
                     counts[0] += 1
                     t, prim, part = closest_hit(geometry, ox, oy, oz, wx, wy, wz, np.inf, ray, ids, address)
                     if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, wx, wy, wz, seen):
-                        scale = f * power_heuristic(light_pdf[i], f) / light_pdf[i]
+                        scale = f * power_heuristic(light_pdf, f) / light_pdf
                         for b in range(bins):
                             contribution[b, i] = rho[b, i] * seen[b] * scale
             else:
                 counts[1] += 1
-                r = distance[i]
-                t_max = r * (1.0 - 1e-9) if math.isfinite(r) else np.inf
+                t_max = distance * (1.0 - 1e-9) if math.isfinite(distance) else np.inf
                 _, prim, _ = closest_hit(geometry, ox, oy, oz, wx, wy, wz, t_max, ray, ids, address)
                 if prim < 0:
                     j = c - n_smooth
-                    scale = f * delta_f[j, i] / chosen[i]
+                    scale = f * delta_f[j, i] / chosen
                     for b in range(bins):
                         contribution[b, i] = rho[b, i] * delta_values[j, b] * scale
         lx, ly, lz = cosine_hemisphere(u[3, i], u[4, i])

@@ -231,8 +231,9 @@ def _lambertian(cs, rng, v, mat, lam, bounce, counters):
         np.ascontiguousarray(cs.reflectance_T[:, mat[lam]]), rng.random((5, k)), contribution, direction, pdf,
         counts)
     bounce.direction[:, lam], bounce.pdf[lam] = direction, pdf
-    counters["light_rays"] += int(counts[0])
-    counters["shadow_rays"] += int(counts[1])
+    for name, count in zip(("light_rays", "shadow_rays"), counts):
+        if count:
+            counters[name] += int(count)
     if not sampling:
         return []
     return [(lam, contribution, Selection(prob, cone_axes, sin2, point, plane_omega))]

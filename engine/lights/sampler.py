@@ -26,12 +26,11 @@ sampler builds once from the records: one loop per shading point, no per-candida
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
 from ..geometry.shapes import Disk
-from ..jit import kernel
+from ..jit import per_ray, ray_loop
 from ..sampling import warps
 from ..sampling.scalar import concentric_disk, frame_to_world
 from .base import BoundingSpheres, DistantCones, DistantDeltas, PointDeltas
@@ -40,18 +39,25 @@ from .planar import PlanarTarget
 _DISK, _RECTANGLE = 0, 1
 
 
-@kernel
+# Positions in LightSampler.tables (one tuple, read by the per-point functions below).
+_SPHERE_CENTRE, _SPHERE_RADIUS, _SUN_AXIS, _SUN_SIN2, _CONE_SCALE = 0, 1, 2, 3, 4
+_PLANE_CENTRE, _PLANE_NORMAL, _PLANE_AREA, _PLANE_BOUND, _PLANE_SCALE, _TWO_SIDED = 5, 6, 7, 8, 9, 10
+_POINT_POSITION, _POINT_AXIS, _SPOT_OMC, _SPOT_BLEND, _POINT_MAX, _SUN_DELTA_AXIS, _SUN_MAX = 11, 12, 13, 14, 15, 16, 17
+_PLANE_SHAPE, _PLANE_SIZE, _PLANE_LINEAR, _PLANE_OFFSET, _PLANE_INVERSE, _DELTA_VALUES = 18, 19, 20, 21, 22, 23
+
+
+@per_ray
 def _angle(ax, ay, az, bx, by, bz):
     """Angle (rad) between unit vectors, 2 asin(|a - b| / 2) (accurate at 0 and pi)."""
     dx, dy, dz = ax - bx, ay - by, az - bz
     return 2.0 * math.asin(min(0.5 * math.sqrt(dx * dx + dy * dy + dz * dz), 1.0))
 
 
-@kernel
-def _subtended(px, py, pz, centre, radius):
-    """Cone from a point that just contains a sphere: (axis x, y, z, sin^2(a/2), inside); see
+@per_ray
+def _subtended(px, py, pz, cx, cy, cz, radius):
+    """Cone from a point that just contains a sphere (centre c): (axis x, y, z, sin^2(a/2), inside); see
     :func:`~etendue.engine.sampling.warps.sphere_subtended_cone`."""
-    ax, ay, az = centre[0] - px, centre[1] - py, centre[2] - pz
+    ax, ay, az = cx - px, cy - py, cz - pz
     d = math.sqrt(ax * ax + ay * ay + az * az)
     inside = d <= radius
     if d > 0.0:
@@ -64,212 +70,212 @@ def _subtended(px, py, pz, centre, radius):
     return ax, ay, az, 0.5 * (sin2_a / (1.0 + math.sqrt(1.0 - sin2_a))), False
 
 
-@kernel
-def _plane_faces(plane_centre, plane_normal, two_sided, j, px, py, pz):
+@per_ray
+def _plane_faces(lights, j, px, py, pz):
     """Whether flat emitter ``j`` shows an emitting face to the point (strictly off its plane)."""
+    plane_centre, plane_normal = lights[_PLANE_CENTRE], lights[_PLANE_NORMAL]
     h = ((px - plane_centre[j, 0]) * plane_normal[j, 0] + (py - plane_centre[j, 1]) * plane_normal[j, 1]
          + (pz - plane_centre[j, 2]) * plane_normal[j, 2])
-    return h != 0.0 if two_sided[j] else h > 0.0
+    return h != 0.0 if lights[_TWO_SIDED][j] else h > 0.0
 
 
-@kernel
-def select_candidates(points, axis, acceptance, with_deltas, sphere_centre, sphere_radius, sun_axis, sun_sin2,
-            cone_scale, plane_centre, plane_normal, plane_area, plane_bound, plane_scale, two_sided,
-            point_position, point_axis, spot_omc, spot_blend, point_intensity, sun_delta_axis,
-            sun_delta_irradiance):
-    """Per point (columns of ``points`` (3, m)): selection probabilities (candidates, m), cone axes
-    (cones, 3, m) and sin^2(a/2) (cones, m), flat emitters' solid-angle estimates (planes, m), and per
-    delta light its direction (deltas, 3, m), distance (deltas, m) and the factor (deltas, m) of its
-    bin values (spot / r^2 for points, 1 for suns); see :class:`LightSampler`."""
-    m = points.shape[1]
+@per_ray
+def select_at(lights, i, px, py, pz, nx, ny, nz, acc, with_deltas, prob, cone_axes, sin2, plane_omega, delta_w,
+              delta_r, delta_f):
+    """Selection at one point p with acceptance cone (axis n, half-angle ``acc``), written into column
+    ``i`` of: selection probabilities ``prob`` (candidates, m), cone axes (cones, 3, m) and sin^2(a/2)
+    (cones, m), flat emitters' solid-angle estimates (planes, m), and per delta light its direction
+    (deltas, 3, m), distance (deltas, m) and the factor (deltas, m) of its bin values (spot / r^2 for
+    points, 1 for suns); see :class:`LightSampler`."""
+    sphere_centre, sphere_radius, sun_axis, sun_sin2 = lights[0], lights[1], lights[2], lights[3]
+    cone_scale, plane_centre, plane_normal, plane_area = lights[4], lights[5], lights[6], lights[7]
+    plane_bound, plane_scale, point_position, point_axis = lights[8], lights[9], lights[11], lights[12]
+    spot_omc, spot_blend, point_max, sun_delta_axis, sun_max = lights[13], lights[14], lights[15], lights[16], \
+        lights[17]
     n_spheres, n_suns, n_planes = sphere_radius.shape[0], sun_sin2.shape[0], plane_area.shape[0]
     n_points, n_sun_deltas = point_position.shape[0], sun_delta_axis.shape[0]
     n_cones = n_spheres + n_suns
     n_deltas = n_points + n_sun_deltas
     n = n_cones + n_planes + (n_deltas if with_deltas else 0)
-    prob = np.zeros((n, m))
-    cone_axes = np.empty((n_cones, 3, m))
-    sin2 = np.empty((n_cones, m))
-    plane_omega = np.zeros((n_planes, m))
-    delta_w = np.empty((n_deltas, 3, m))
-    delta_r = np.empty((n_deltas, m))
-    delta_f = np.empty((n_deltas, m))
-    point_max = np.empty(n_points)
-    for j in range(n_points):
-        point_max[j] = point_intensity[j].max()
-    sun_max = np.empty(n_sun_deltas)
-    for j in range(n_sun_deltas):
-        sun_max[j] = sun_delta_irradiance[j].max()
-    for i in range(m):
-        px, py, pz = points[0, i], points[1, i], points[2, i]
-        nx, ny, nz = axis[0, i], axis[1, i], axis[2, i]
-        acc = acceptance[i]
-        for k in range(n_cones):
-            if k < n_spheres:
-                ax, ay, az, s2, inside = _subtended(px, py, pz, sphere_centre[k], sphere_radius[k])
-                if inside:
-                    s2 = 0.0  # no cone inside the bounding sphere: left to the other strategy
-            else:
-                ax, ay, az = sun_axis[k - n_spheres, 0], sun_axis[k - n_spheres, 1], sun_axis[k - n_spheres, 2]
-                s2 = sun_sin2[k - n_spheres]
-            cone_axes[k, 0, i], cone_axes[k, 1, i], cone_axes[k, 2, i] = ax, ay, az
-            sin2[k, i] = s2
-            half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
-            if _angle(ax, ay, az, nx, ny, nz) < half + acc:
-                prob[k, i] = 4.0 * math.pi * s2 * cone_scale[k]
-        for j in range(n_planes):
-            # Reachable unless its bounding sphere, seen from outside, lies wholly beyond the acceptance.
-            ax, ay, az, s2, inside = _subtended(px, py, pz, plane_centre[j], plane_bound[j])
-            half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
-            visible = inside or _angle(ax, ay, az, nx, ny, nz) < half + acc
-            dx, dy, dz = plane_centre[j, 0] - px, plane_centre[j, 1] - py, plane_centre[j, 2] - pz
-            r2 = dx * dx + dy * dy + dz * dz
-            omega = 0.0
-            if r2 > 0.0 and _plane_faces(plane_centre, plane_normal, two_sided, j, px, py, pz):
-                cos = abs(dx * plane_normal[j, 0] + dy * plane_normal[j, 1] + dz * plane_normal[j, 2])
-                omega = min(plane_area[j] * cos / (r2 * math.sqrt(r2)), 2.0 * math.pi)
-            plane_omega[j, i] = omega
-            if visible:
-                prob[n_cones + j, i] = omega * plane_scale[j]
-        for j in range(n_deltas):
-            if j < n_points:
-                dx, dy, dz = point_position[j, 0] - px, point_position[j, 1] - py, point_position[j, 2] - pz
-                r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                safe = r if r > 0.0 else 1.0
-                wx, wy, wz = dx / safe, dy / safe, dz / safe
-                f = 1.0 / (safe * safe) if r > 0.0 else 0.0
-                omc = spot_omc[j]
-                if omc >= 0.0:  # a spot: Cycles' smoothstep edge about the light's axis
-                    cos_t = -(wx * point_axis[j, 0] + wy * point_axis[j, 1] + wz * point_axis[j, 2])
-                    if not 1.0 - cos_t < omc:
-                        f = 0.0
-                    elif spot_blend[j] != 0.0:
-                        t = min(max((cos_t - (1.0 - omc)) / (omc * spot_blend[j]), 0.0), 1.0)
-                        f *= t * t * (3.0 - 2.0 * t)
-                peak = point_max[j]
-            else:
-                e = j - n_points
-                wx, wy, wz = sun_delta_axis[e, 0], sun_delta_axis[e, 1], sun_delta_axis[e, 2]
-                r, f, peak = np.inf, 1.0, sun_max[e]
-            delta_w[j, 0, i], delta_w[j, 1, i], delta_w[j, 2, i] = wx, wy, wz
-            delta_r[j, i], delta_f[j, i] = r, f
-            if with_deltas and _angle(wx, wy, wz, nx, ny, nz) < acc:
-                prob[n_cones + n_planes + j, i] = peak * f * abs(wx * nx + wy * ny + wz * nz)
-        total = 0.0
-        for k in range(n):
-            total += prob[k, i]
-        for k in range(n):
-            prob[k, i] = prob[k, i] / total if total > 0.0 else 0.0
-    return prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f
+    for k in range(prob.shape[0]):
+        prob[k, i] = 0.0
+    for k in range(n_cones):
+        if k < n_spheres:
+            ax, ay, az, s2, inside = _subtended(px, py, pz, sphere_centre[k, 0], sphere_centre[k, 1],
+                                                sphere_centre[k, 2], sphere_radius[k])
+            if inside:
+                s2 = 0.0  # no cone inside the bounding sphere: left to the other strategy
+        else:
+            ax, ay, az = sun_axis[k - n_spheres, 0], sun_axis[k - n_spheres, 1], sun_axis[k - n_spheres, 2]
+            s2 = sun_sin2[k - n_spheres]
+        cone_axes[k, 0, i], cone_axes[k, 1, i], cone_axes[k, 2, i] = ax, ay, az
+        sin2[k, i] = s2
+        half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
+        if _angle(ax, ay, az, nx, ny, nz) < half + acc:
+            prob[k, i] = 4.0 * math.pi * s2 * cone_scale[k]
+    for j in range(n_planes):
+        # Reachable unless its bounding sphere, seen from outside, lies wholly beyond the acceptance.
+        ax, ay, az, s2, inside = _subtended(px, py, pz, plane_centre[j, 0], plane_centre[j, 1], plane_centre[j, 2],
+                                            plane_bound[j])
+        half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
+        visible = inside or _angle(ax, ay, az, nx, ny, nz) < half + acc
+        dx, dy, dz = plane_centre[j, 0] - px, plane_centre[j, 1] - py, plane_centre[j, 2] - pz
+        r2 = dx * dx + dy * dy + dz * dz
+        omega = 0.0
+        if r2 > 0.0 and _plane_faces(lights, j, px, py, pz):
+            cos = abs(dx * plane_normal[j, 0] + dy * plane_normal[j, 1] + dz * plane_normal[j, 2])
+            omega = min(plane_area[j] * cos / (r2 * math.sqrt(r2)), 2.0 * math.pi)
+        plane_omega[j, i] = omega
+        if visible:
+            prob[n_cones + j, i] = omega * plane_scale[j]
+    for j in range(n_deltas):
+        if j < n_points:
+            dx, dy, dz = point_position[j, 0] - px, point_position[j, 1] - py, point_position[j, 2] - pz
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            safe = r if r > 0.0 else 1.0
+            wx, wy, wz = dx / safe, dy / safe, dz / safe
+            f = 1.0 / (safe * safe) if r > 0.0 else 0.0
+            omc = spot_omc[j]
+            if omc >= 0.0:  # a spot: Cycles' smoothstep edge about the light's axis
+                cos_t = -(wx * point_axis[j, 0] + wy * point_axis[j, 1] + wz * point_axis[j, 2])
+                if not 1.0 - cos_t < omc:
+                    f = 0.0
+                elif spot_blend[j] != 0.0:
+                    t = min(max((cos_t - (1.0 - omc)) / (omc * spot_blend[j]), 0.0), 1.0)
+                    f *= t * t * (3.0 - 2.0 * t)
+            peak = point_max[j]
+        else:
+            e = j - n_points
+            wx, wy, wz = sun_delta_axis[e, 0], sun_delta_axis[e, 1], sun_delta_axis[e, 2]
+            r, f, peak = np.inf, 1.0, sun_max[e]
+        delta_w[j, 0, i], delta_w[j, 1, i], delta_w[j, 2, i] = wx, wy, wz
+        delta_r[j, i], delta_f[j, i] = r, f
+        if with_deltas and _angle(wx, wy, wz, nx, ny, nz) < acc:
+            prob[n_cones + n_planes + j, i] = peak * f * abs(wx * nx + wy * ny + wz * nz)
+    total = 0.0
+    for k in range(n):
+        total += prob[k, i]
+    for k in range(n):
+        prob[k, i] = prob[k, i] / total if total > 0.0 else 0.0
 
 
-@kernel
-def _plane_pdf(j, px, py, pz, wx, wy, wz, plane_centre, plane_normal, plane_area, two_sided, plane_shape,
-               plane_size, plane_offset, plane_inverse):
+@per_ray
+def _plane_pdf(lights, j, px, py, pz, wx, wy, wz):
     """Solid-angle density (1/sr) of flat emitter ``j``'s area sampling from a point along a unit
     direction: t^2 / (A |cos theta_e|) where the ray meets an emitting face, else 0."""
+    plane_normal, plane_area, plane_shape, plane_size = lights[6], lights[7], lights[18], lights[19]
+    plane_offset, plane_inverse = lights[21], lights[22]
     qx, qy, qz = px - plane_offset[j, 0], py - plane_offset[j, 1], pz - plane_offset[j, 2]
-    inv = plane_inverse[j]
-    oz = inv[2, 0] * qx + inv[2, 1] * qy + inv[2, 2] * qz
-    dz = inv[2, 0] * wx + inv[2, 1] * wy + inv[2, 2] * wz
+    inv = plane_inverse
+    oz = inv[j, 2, 0] * qx + inv[j, 2, 1] * qy + inv[j, 2, 2] * qz
+    dz = inv[j, 2, 0] * wx + inv[j, 2, 1] * wy + inv[j, 2, 2] * wz
     if dz == 0.0:
         return 0.0
     t = -oz / dz
     if not (t > 0.0 and math.isfinite(t)):
         return 0.0
-    x = inv[0, 0] * qx + inv[0, 1] * qy + inv[0, 2] * qz + t * (inv[0, 0] * wx + inv[0, 1] * wy + inv[0, 2] * wz)
-    y = inv[1, 0] * qx + inv[1, 1] * qy + inv[1, 2] * qz + t * (inv[1, 0] * wx + inv[1, 1] * wy + inv[1, 2] * wz)
+    x = inv[j, 0, 0] * qx + inv[j, 0, 1] * qy + inv[j, 0, 2] * qz + t * (
+        inv[j, 0, 0] * wx + inv[j, 0, 1] * wy + inv[j, 0, 2] * wz)
+    y = inv[j, 1, 0] * qx + inv[j, 1, 1] * qy + inv[j, 1, 2] * qz + t * (
+        inv[j, 1, 0] * wx + inv[j, 1, 1] * wy + inv[j, 1, 2] * wz)
     if plane_shape[j] == _DISK:
         hit = x * x + y * y <= plane_size[j, 0] ** 2
     else:
         hit = abs(x) <= 0.5 * plane_size[j, 0] and abs(y) <= 0.5 * plane_size[j, 1]
     cos = abs(wx * plane_normal[j, 0] + wy * plane_normal[j, 1] + wz * plane_normal[j, 2])
     # From a point that sees an emitting face, every ray that meets the emitter meets that face.
-    if not (hit and cos > 0.0 and _plane_faces(plane_centre, plane_normal, two_sided, j, px, py, pz)):
+    if not (hit and cos > 0.0 and _plane_faces(lights, j, px, py, pz)):
         return 0.0
     return t * t / (plane_area[j] * cos)
 
 
-@kernel
-def selection_pdf(prob, cone_axes, sin2, points, directions, plane_centre, plane_normal, plane_area, two_sided,
-         plane_shape, plane_size, plane_offset, plane_inverse):
-    """Light-sampling pdf (1/sr) of ``directions`` (3, m) from ``points`` (3, m) under a selection:
+@per_ray
+def pdf_at(lights, i, px, py, pz, wx, wy, wz, prob, cone_axes, sin2):
+    """Light-sampling pdf (1/sr) of the unit direction w from point p under the selection in column ``i``:
     sum_k s_k 1[w in C_k] / Omega_k over cones plus sum_j s_j p_j(w) over flat emitters."""
-    m = directions.shape[1]
-    n_cones, n_planes = sin2.shape[0], plane_area.shape[0]
-    total = np.zeros(m)
-    for i in range(m):
-        wx, wy, wz = directions[0, i], directions[1, i], directions[2, i]
-        acc = 0.0
-        for k in range(n_cones):
-            s2, p = sin2[k, i], prob[k, i]
-            if p > 0.0:
-                dx, dy, dz = wx - cone_axes[k, 0, i], wy - cone_axes[k, 1, i], wz - cone_axes[k, 2, i]
-                if 0.25 * (dx * dx + dy * dy + dz * dz) <= s2 or s2 >= 1.0:
-                    acc += p / (4.0 * math.pi * s2)
-        for j in range(n_planes):
-            p = prob[n_cones + j, i]
-            if p > 0.0:
-                acc += p * _plane_pdf(j, points[0, i], points[1, i], points[2, i], wx, wy, wz, plane_centre,
-                                      plane_normal, plane_area, two_sided, plane_shape, plane_size,
-                                      plane_offset, plane_inverse)
-        total[i] = acc
-    return total
+    n_cones, n_planes = sin2.shape[0], lights[_PLANE_AREA].shape[0]
+    acc = 0.0
+    for k in range(n_cones):
+        s2, p = sin2[k, i], prob[k, i]
+        if p > 0.0:
+            dx, dy, dz = wx - cone_axes[k, 0, i], wy - cone_axes[k, 1, i], wz - cone_axes[k, 2, i]
+            if 0.25 * (dx * dx + dy * dy + dz * dz) <= s2 or s2 >= 1.0:
+                acc += p / (4.0 * math.pi * s2)
+    for j in range(n_planes):
+        p = prob[n_cones + j, i]
+        if p > 0.0:
+            acc += p * _plane_pdf(lights, j, px, py, pz, wx, wy, wz)
+    return acc
 
 
-@kernel
-def draw_directions(u, points, prob, cone_axes, sin2, delta_w, delta_r, n_smooth, plane_shape, plane_size,
-          plane_linear, plane_offset):
-    """One candidate per point by ``u[0]`` against the cumulative selection, and a direction towards it
-    by ``u[1:]``: uniform in the cone, uniform over a flat emitter's area, or a delta's own direction.
-    Returns (valid, choice, chosen probability, directions (3, m), distances (m,))."""
-    m = points.shape[1]
+@per_ray
+def draw_at(lights, n_smooth, i, u0, u1, u2, px, py, pz, prob, cone_axes, sin2, delta_w, delta_r):
+    """One candidate by ``u0`` against the cumulative selection in column ``i``, and a direction towards it
+    by (u1, u2): uniform in the cone, uniform over a flat emitter's area, or a delta's own direction.
+    Returns (valid, choice, chosen probability, direction x, y, z, distance (inf but for point lights))."""
+    plane_shape, plane_size, plane_linear, plane_offset = lights[18], lights[19], lights[20], lights[21]
     n = prob.shape[0]
     n_cones = sin2.shape[0]
-    valid = np.zeros(m, dtype=np.bool_)
-    choice = np.zeros(m, dtype=np.int64)
-    chosen = np.zeros(m)
-    directions = np.zeros((3, m))
-    distance = np.full(m, np.inf)
-    for i in range(m):
-        total = 0.0
-        for k in range(n):
-            total += prob[k, i]
-        if not total > 0.0:
-            continue
-        target, cdf, c = u[0, i] * total, 0.0, 0
-        for k in range(n):
-            cdf += prob[k, i]
-            if cdf < target:
-                c += 1
-        c = min(c, n - 1)
-        valid[i], choice[i], chosen[i] = True, c, prob[c, i]
-        u1, u2 = u[1, i], u[2, i]
-        if c < n_cones:
-            s = u1 * sin2[c, i]
-            sin_t = 2.0 * math.sqrt(s * (1.0 - s))
-            phi = u2 * 2.0 * math.pi
-            wx, wy, wz = frame_to_world(sin_t * math.cos(phi), sin_t * math.sin(phi), 1.0 - 2.0 * s,
-                                         cone_axes[c, 0, i], cone_axes[c, 1, i], cone_axes[c, 2, i])
-        elif c < n_smooth:
-            j = c - n_cones
-            if plane_shape[j] == _DISK:
-                x, y = concentric_disk(u1, u2)
-                lx, ly = plane_size[j, 0] * x, plane_size[j, 0] * y
-            else:
-                lx, ly = (u1 - 0.5) * plane_size[j, 0], (u2 - 0.5) * plane_size[j, 1]
-            lin = plane_linear[j]
-            dx = lin[0, 0] * lx + lin[0, 1] * ly + plane_offset[j, 0] - points[0, i]
-            dy = lin[1, 0] * lx + lin[1, 1] * ly + plane_offset[j, 1] - points[1, i]
-            dz = lin[2, 0] * lx + lin[2, 1] * ly + plane_offset[j, 2] - points[2, i]
-            length = math.sqrt(dx * dx + dy * dy + dz * dz)
-            wx, wy, wz = dx / length, dy / length, dz / length
+    total = 0.0
+    for k in range(n):
+        total += prob[k, i]
+    if not total > 0.0:
+        return False, 0, 0.0, 0.0, 0.0, 0.0, np.inf
+    target, cdf, c = u0 * total, 0.0, 0
+    for k in range(n):
+        cdf += prob[k, i]
+        if cdf < target:
+            c += 1
+    c = min(c, n - 1)
+    distance = np.inf
+    if c < n_cones:
+        s = u1 * sin2[c, i]
+        sin_t = 2.0 * math.sqrt(s * (1.0 - s))
+        phi = u2 * 2.0 * math.pi
+        wx, wy, wz = frame_to_world(sin_t * math.cos(phi), sin_t * math.sin(phi), 1.0 - 2.0 * s,
+                                    cone_axes[c, 0, i], cone_axes[c, 1, i], cone_axes[c, 2, i])
+    elif c < n_smooth:
+        j = c - n_cones
+        if plane_shape[j] == _DISK:
+            x, y = concentric_disk(u1, u2)
+            lx, ly = plane_size[j, 0] * x, plane_size[j, 0] * y
         else:
-            j = c - n_smooth
-            wx, wy, wz = delta_w[j, 0, i], delta_w[j, 1, i], delta_w[j, 2, i]
-            distance[i] = delta_r[j, i]
-        directions[0, i], directions[1, i], directions[2, i] = wx, wy, wz
-    return valid, choice, chosen, directions, distance
+            lx, ly = (u1 - 0.5) * plane_size[j, 0], (u2 - 0.5) * plane_size[j, 1]
+        lin = plane_linear
+        dx = lin[j, 0, 0] * lx + lin[j, 0, 1] * ly + plane_offset[j, 0] - px
+        dy = lin[j, 1, 0] * lx + lin[j, 1, 1] * ly + plane_offset[j, 1] - py
+        dz = lin[j, 2, 0] * lx + lin[j, 2, 1] * ly + plane_offset[j, 2] - pz
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        wx, wy, wz = dx / length, dy / length, dz / length
+    else:
+        j = c - n_smooth
+        wx, wy, wz = delta_w[j, 0, i], delta_w[j, 1, i], delta_w[j, 2, i]
+        distance = delta_r[j, i]
+    return True, c, prob[c, i], wx, wy, wz, distance
+
+
+@ray_loop
+def _select_all(lights, points, axis, acceptance, with_deltas, prob, cone_axes, sin2, plane_omega, delta_w,
+                delta_r, delta_f):
+    for i in range(points.shape[1]):
+        select_at(lights, i, points[0, i], points[1, i], points[2, i], axis[0, i], axis[1, i], axis[2, i],
+                  acceptance[i], with_deltas, prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f)
+
+
+@ray_loop
+def _pdf_all(lights, points, directions, prob, cone_axes, sin2, out):
+    for i in range(points.shape[1]):
+        out[i] = pdf_at(lights, i, points[0, i], points[1, i], points[2, i], directions[0, i], directions[1, i],
+                        directions[2, i], prob, cone_axes, sin2)
+
+
+@ray_loop
+def _draw_all(lights, n_smooth, u, points, prob, cone_axes, sin2, delta_w, delta_r, valid, choice, chosen,
+              directions, distance):
+    for i in range(points.shape[1]):
+        valid[i], choice[i], chosen[i], directions[0, i], directions[1, i], directions[2, i], distance[i] = \
+            draw_at(lights, n_smooth, i, u[0, i], u[1, i], u[2, i], points[0, i], points[1, i], points[2, i],
+                    prob, cone_axes, sin2, delta_w, delta_r)
 
 
 def _floats(a, shape=None):
@@ -328,49 +334,47 @@ class LightSampler:
 
         p = len(self.planes)
         spots = point_lights.spots
-        self._cone_table = (table(spheres.centres, (-1, 3)), table(spheres.radii, (-1,)),
-                            table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)),
-                            table(np.concatenate([spheres.scale, suns.scale]), (-1,)))
-        self._plane_table = (table([t.centre for t in self.planes], (p, 3)),
-                             table([t.normal for t in self.planes], (p, 3)),
-                             table([t.area for t in self.planes], (p,)),
-                             table([t.bounding_radius for t in self.planes], (p,)),
-                             table([t.scale for t in self.planes], (p,)),
-                             table([t.two_sided for t in self.planes], (p,), np.bool_))
-        self._plane_shapes = (table([_DISK if isinstance(t.shape, Disk) else _RECTANGLE for t in self.planes],
-                                    (p,), np.int64),
-                              table([(t.shape.radius, 0.0) if isinstance(t.shape, Disk)
-                                     else (t.shape.width, t.shape.height) for t in self.planes], (p, 2)))
-        self._plane_frames = (table([t.transform.linear for t in self.planes], (p, 3, 3)),
-                              table([t.transform.offset for t in self.planes], (p, 3)),
-                              table([t.transform.inverse_linear for t in self.planes], (p, 3, 3)))
-        # Spots as 1 - cos(half-angle) (-1: an isotropic point light) and their blend.
-        self._delta_table = (table(point_lights.positions, (-1, 3)), table(point_lights.axes, (-1, 3)),
-                             table([-1.0 if s is None else warps.one_minus_cos(s.half_angle) for s in spots],
-                                   (-1,)),
-                             table([0.0 if s is None else s.blend for s in spots], (-1,)),
-                             table(point_lights.intensity, (-1, self.bins)),
-                             table(delta_suns.axes, (-1, 3)), table(delta_suns.irradiance, (-1, self.bins)))
         #: Per delta light (points, then suns) its bin values: I (W/sr/nm) or E (W/m^2/nm).
         self._delta_values = np.concatenate([point_lights.intensity, delta_suns.irradiance])
-
-    @cached_property
-    def tables(self):
-        """Every table the kernels read, as one tuple for the integrator's kernels: the cone (5), flat
-        emitter (6) and delta (7) tables of :func:`select_candidates`, the flat emitters' shapes (2) and
-        frames (3), and the delta lights' bin values (deltas, bins)."""
-        return (*self._cone_table, *self._plane_table, *self._delta_table, *self._plane_shapes,
-                *self._plane_frames, _floats(self._delta_values.reshape(-1, self.bins)))
+        # Spots as 1 - cos(half-angle) (-1: an isotropic point light) and their blend; delta lights'
+        # largest bin values weight their selection.
+        #: Every table the kernels read, one tuple (positions: the module's _SPHERE_CENTRE, ...).
+        self.tables = (
+            table(spheres.centres, (-1, 3)), table(spheres.radii, (-1,)), table(suns.axes, (-1, 3)),
+            table(suns.sin2_half, (-1,)), table(np.concatenate([spheres.scale, suns.scale]), (-1,)),
+            table([t.centre for t in self.planes], (p, 3)), table([t.normal for t in self.planes], (p, 3)),
+            table([t.area for t in self.planes], (p,)), table([t.bounding_radius for t in self.planes], (p,)),
+            table([t.scale for t in self.planes], (p,)), table([t.two_sided for t in self.planes], (p,), np.bool_),
+            table(point_lights.positions, (-1, 3)), table(point_lights.axes, (-1, 3)),
+            table([-1.0 if s is None else warps.one_minus_cos(s.half_angle) for s in spots], (-1,)),
+            table([0.0 if s is None else s.blend for s in spots], (-1,)),
+            table(np.asarray(point_lights.intensity, dtype=np.float64).reshape(len(spots), self.bins).max(
+                axis=1, initial=0.0), (-1,)),
+            table(delta_suns.axes, (-1, 3)),
+            table(np.asarray(delta_suns.irradiance, dtype=np.float64).reshape(-1, self.bins).max(
+                axis=1, initial=0.0), (-1,)),
+            table([_DISK if isinstance(t.shape, Disk) else _RECTANGLE for t in self.planes], (p,), np.int64),
+            table([(t.shape.radius, 0.0) if isinstance(t.shape, Disk) else (t.shape.width, t.shape.height)
+                   for t in self.planes], (p, 2)),
+            table([t.transform.linear for t in self.planes], (p, 3, 3)),
+            table([t.transform.offset for t in self.planes], (p, 3)),
+            table([t.transform.inverse_linear for t in self.planes], (p, 3, 3)),
+            table(self._delta_values, (-1, self.bins)))
 
     @property
     def empty(self):
         return self.n_smooth + self.n_deltas == 0
 
     def _select(self, points, axis, acceptance, with_deltas):
-        """The :func:`select_candidates` kernel's arrays at ``points`` (3, m) for an acceptance cone."""
+        """The selection arrays of :func:`select_at` at ``points`` (3, m) for an acceptance cone."""
         m = points.shape[1]
-        return select_candidates(_floats(points), _axes(axis, m), _floats(acceptance, (m,)), bool(with_deltas),
-                       *self._cone_table, *self._plane_table, *self._delta_table)
+        n = self.n_smooth + (self.n_deltas if with_deltas else 0)
+        arrays = (np.zeros((n, m)), np.empty((self.n_cones, 3, m)), np.empty((self.n_cones, m)),
+                  np.zeros((len(self.planes), m)), np.empty((self.n_deltas, 3, m)), np.empty((self.n_deltas, m)),
+                  np.empty((self.n_deltas, m)))
+        _select_all(self.tables, _floats(points), _axes(axis, m), _floats(acceptance, (m,)), bool(with_deltas),
+                    *arrays)
+        return arrays
 
     def delta_geometry(self, points):
         """Per delta light: unit directions (3, m), distances (m,) and incident value (bins, m).
@@ -390,9 +394,10 @@ class LightSampler:
         (A |cos theta_e|) for flat emitters (:meth:`PlanarTarget.pdf`), with the selection probabilities
         that :meth:`sample` used at those points.
         """
-        return selection_pdf(selection.prob, selection.cone_axes, selection.sin2, selection.points,
-                    _floats(directions), *self._plane_table[:3],
-                    self._plane_table[5], *self._plane_shapes, *self._plane_frames[1:])
+        pdf = np.empty(selection.points.shape[1])
+        _pdf_all(self.tables, selection.points, _floats(directions), selection.prob, selection.cone_axes,
+                 selection.sin2, pdf)
+        return pdf
 
     def sample(self, u, points, axis, acceptance, with_deltas=True):
         """Sample one emitter per point and a direction towards it.
@@ -405,10 +410,11 @@ class LightSampler:
         points = _floats(points)
         prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = self._select(
             points, axis, acceptance, with_deltas)
-        valid, choice, chosen, directions, distance = draw_directions(
-            _floats(u), points, prob, cone_axes, sin2, delta_w, delta_r,
-            self.n_smooth, *self._plane_shapes, *self._plane_frames[:2])
         m = points.shape[1]
+        valid, choice, chosen = np.zeros(m, dtype=np.bool_), np.zeros(m, dtype=np.int64), np.zeros(m)
+        directions, distance = np.zeros((3, m)), np.full(m, np.inf)
+        _draw_all(self.tables, self.n_smooth, _floats(u), points, prob, cone_axes, sin2, delta_w, delta_r, valid,
+                  choice, chosen, directions, distance)
         delta_value = np.zeros((self.bins, m))
         is_delta = valid & (choice >= self.n_smooth)
         if is_delta.any():
