@@ -38,17 +38,27 @@ class Accelerator:
     """
 
     def __init__(self, placements):
-        placements = list(placements)
-        linear = self._linear = np.array([t.linear for _, t in placements]).reshape(-1, 3, 3)
-        self._offset = np.array([t.offset for _, t in placements]).reshape(-1, 3)
-        self._centre = np.array([mesh.centre for mesh, _ in placements]).reshape(-1, 3)
-        self._inverse = np.array([t.inverse_linear for _, t in placements]).reshape(-1, 3, 3)
+        # One pass gathers the datablocks and the placement matrices; every table below is built stacked
+        # from them (no per-placement objects or copies: a placement costs its rows).
+        meshes, which, matrices = {}, [], []
+        for mesh, transform in placements:
+            which.append(meshes.setdefault(id(mesh), (len(meshes), mesh))[0])
+            matrices.append(transform.matrix)
+        self._datablocks = unique = [mesh for _, mesh in meshes.values()]
+        self._datablock = which = np.array(which, dtype=np.int64)
+        matrices = np.array(matrices).reshape(-1, 4, 4)
+        linear = self._linear = np.ascontiguousarray(matrices[:, :3, :3])
+        self._offset = np.ascontiguousarray(matrices[:, :3, 3])
+        self._centre = np.array([mesh.centre for mesh in unique]).reshape(-1, 3)[which]
+        self._inverse = np.linalg.inv(linear)
+        max_scale = np.linalg.norm(linear, ord=2, axis=(1, 2))
         # World centres of the meshes' bounding spheres (their bounding-box centres), radius mesh_r times
         # the largest stretch. A placement's size is mesh_r times its smallest stretch, bounded below by
         # 1 / |L^-1|_F (the Frobenius norm bounds the spectral one).
         centres = self._placed_centre = np.einsum("kij,kj->ki", linear, self._centre) + self._offset
-        mesh_r = np.array([mesh.bounding_sphere[1] for mesh, _ in placements])
-        radii = mesh_r * np.array([t.max_scale for _, t in placements])
+        mesh_r = np.array([mesh.bounding_sphere[1] for mesh in unique])[which]
+        radii = mesh_r * max_scale
+        self.largest_radius = float(radii.max()) if len(radii) else 0.0
         sizes = mesh_r / np.linalg.norm(self._inverse, axis=(1, 2))
         # Largest placements first: the longest run whose bounding box keeps S <= MAX_SPREAD * size (S the
         # box's half-diagonal, sizes decreasing), then any later placement lying inside that box and
@@ -60,7 +70,7 @@ class Accelerator:
         run = int(np.argmin(spread <= MAX_SPREAD * sizes[order])) if len(order) else 0
         if len(order) and spread[-1] <= MAX_SPREAD * sizes[order[-1]]:
             run = len(order)
-        traced = np.zeros(len(placements), dtype=bool)
+        traced = np.zeros(len(which), dtype=bool)
         traced[order[:run]] = True
         if run:
             lo, hi, spread = lo[run - 1], hi[run - 1], spread[run - 1]
@@ -69,23 +79,17 @@ class Accelerator:
             shift = 0.5 * (lo + hi)
         self.traced = np.flatnonzero(traced)
         self.exact = np.flatnonzero(~traced)
-        self._placements = placements
         if len(self.traced):
             self.shift, self.radius = shift, spread * (1 + 1e-6)
         # Tables over every placement (traced or not), indexed by its position in ``placements``: the
         # instance IDs of the Embree scene, and the rows :meth:`normal` and :meth:`offset_length` gather.
-        meshes = {}
-        for mesh, _ in placements:
-            meshes.setdefault(id(mesh), (len(meshes), mesh))
-        unique = [mesh for _, mesh in meshes.values()]
         starts = np.cumsum([0] + [len(mesh.triangles) for mesh in unique])
         self._normals = np.ascontiguousarray(np.hstack([m._normals for m in unique])) if unique else np.zeros((3, 0))
         self._plane = np.concatenate([m._plane for m in unique]) if unique else np.zeros(0)
-        self._first = np.array([starts[meshes[id(mesh)][0]] for mesh, _ in placements], dtype=np.int64)
-        self._identity = np.array([t.is_identity for _, t in placements], dtype=np.bool_)
-        self._normal_matrix = np.array([t.normal_matrix for _, t in placements]).reshape(-1, 3, 3)
-        self._max_scale = np.array([t.max_scale for _, t in placements])
-        self._extent = np.array([mesh.extent for mesh, _ in placements])
+        self._first = starts[which].astype(np.int64)
+        self._identity = np.all(matrices == np.eye(4), axis=(1, 2))
+        self._max_scale = max_scale
+        self._extent = np.array([mesh.extent for mesh in unique]).reshape(-1)[which]
         self._scene = None
         self._lock = threading.Lock()
 
@@ -97,6 +101,11 @@ class Accelerator:
     def __setstate__(self, state):
         self.__dict__.update(state, _scene=None, _lock=threading.Lock())
 
+    @property
+    def _normal_matrix(self):
+        """Each placement's M^-T (k, 3, 3): a view of the stacked inverses, not a table of its own."""
+        return self._inverse.transpose(0, 2, 1)
+
     def _embree_scene(self):
         with self._lock:
             if self._scene is None:
@@ -105,7 +114,7 @@ class Accelerator:
                 transforms[:, :, :3] = self._linear[self.traced]
                 transforms[:, :, 3] = self._placed_centre[self.traced] - self.shift
                 self._scene = embree.instance_scene(
-                    self.traced, [self._placements[k][0].embree_scene() for k in self.traced], transforms)
+                    self.traced, [self._datablocks[k].embree_scene() for k in self._datablock[self.traced]], transforms)
             return self._scene
 
     def intersect(self, origins, directions, t_max):

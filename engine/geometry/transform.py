@@ -10,7 +10,16 @@ import numpy as np
 
 
 class Transform:
-    """Local -> world affine map ``x_world = M @ x_local + b`` held as a 4x4 float64 matrix."""
+    """Local -> world affine map ``x_world = M @ x_local + b`` held as one read-only 4x4 float64 matrix.
+
+    A placement costs that matrix and nothing more: the linear part ``M`` and offset ``b`` are views of
+    it, and the inverse (for world -> local maps and normals) and the largest stretch are derived on
+    first use and kept. Scene-wide tables over many placements (the
+    :class:`~etendue.engine.geometry.accelerator.Accelerator`'s) derive them stacked instead, so ten
+    thousand instances hold ten thousand matrices, not ten thousand inverses.
+    """
+
+    __slots__ = ("matrix", "is_identity", "_inverse_linear", "_max_scale")
 
     def __init__(self, matrix=None):
         m = np.eye(4) if matrix is None else np.array(matrix, dtype=np.float64)
@@ -22,14 +31,46 @@ class Transform:
         det = np.linalg.det(linear)
         if not np.isfinite(det) or abs(det) <= 1e-300 or abs(det) < 1e-12 * np.abs(linear).max() ** 3:
             raise ValueError("transform matrix is singular (a zero scale collapses the object)")
-        self.matrix = m
-        self.linear = linear
-        self.offset = m[:3, 3].copy()
-        self.inverse_linear = np.linalg.inv(linear)
-        self.normal_matrix = self.inverse_linear.T
-        self.is_identity = bool(np.array_equal(m, np.eye(4)))
-        # The largest stretch of the map: bounds how local lengths grow in the world.
-        self.max_scale = float(np.linalg.norm(linear, ord=2))
+        self.__setstate__((m,))
+
+    def __getstate__(self):
+        return (self.matrix,)  # pickles (to cluster workers) carry the matrix only
+
+    def __setstate__(self, state):
+        (matrix,) = state
+        matrix.flags.writeable = False
+        self.matrix = matrix
+        self.is_identity = bool(np.array_equal(matrix, np.eye(4)))
+        self._inverse_linear = self._max_scale = None
+
+    @property
+    def linear(self):
+        """The linear part M (3, 3), a view of :attr:`matrix`."""
+        return self.matrix[:3, :3]
+
+    @property
+    def offset(self):
+        """The translation b (3,) (m), a view of :attr:`matrix`."""
+        return self.matrix[:3, 3]
+
+    @property
+    def inverse_linear(self):
+        """M^-1 (3, 3), computed on first use."""
+        if self._inverse_linear is None:
+            self._inverse_linear = np.linalg.inv(self.linear)
+        return self._inverse_linear
+
+    @property
+    def normal_matrix(self):
+        """The inverse transpose M^-T (3, 3) that maps normals."""
+        return self.inverse_linear.T
+
+    @property
+    def max_scale(self):
+        """The largest stretch of the map (its spectral norm): bounds how local lengths grow in the world."""
+        if self._max_scale is None:
+            self._max_scale = float(np.linalg.norm(self.linear, ord=2))
+        return self._max_scale
 
     def __matmul__(self, other):
         """Composition: ``(self @ other)`` applies ``other`` first."""
@@ -55,7 +96,8 @@ class Transform:
     def to_local_point(self, p):
         """World points (3, m) or (3,) -> local points."""
         p = np.asarray(p, dtype=np.float64)
-        return self.inverse_linear @ (p - (self.offset if p.ndim == 1 else self.offset[:, None]))
+        offset = self.offset
+        return self.inverse_linear @ (p - (offset if p.ndim == 1 else offset[:, None]))
 
     def to_local_vector(self, v):
         """World directions (3, m) -> local directions (not renormalised)."""

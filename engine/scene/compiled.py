@@ -89,8 +89,9 @@ class CompiledScene:
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler()
         self.has_environment = self.background is not None or bool(len(self.lights.suns))
-        meshes = [i for i, p in enumerate(self.primitives) if isinstance(p.shape, TriangleMesh)]
-        self._meshes = Accelerator([(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
+        meshes = np.flatnonzero(np.fromiter((isinstance(p.shape, TriangleMesh) for p in self.primitives), dtype=bool,
+                                            count=len(self.primitives)))
+        self._meshes = Accelerator((self.primitives[i].shape, self.primitives[i].transform) for i in meshes)
         # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays.
         self._mesh_index = np.full(len(self.primitives) + 1, -1, dtype=np.int64)
         self._mesh_index[meshes] = np.arange(len(meshes))
@@ -99,7 +100,9 @@ class CompiledScene:
         self._tracers = {}
         self.contents = self.describe()
         self.effects = analyse(self.contents)
-        scales = [p.world_bounding_sphere()[1] for p in self.primitives]
+        # The largest world bounding radius: the accelerator's stacked one over the mesh placements.
+        scales = [p.world_bounding_sphere()[1] for i, p in enumerate(self.primitives) if self._mesh_index[i] < 0]
+        scales += [self._meshes.largest_radius] if len(meshes) else []
         self.scale = max(scales) if scales else 1.0
 
     def describe(self):

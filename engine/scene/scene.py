@@ -26,11 +26,12 @@ from .materials import Material
 _SHAPES = (Sphere, Disk, Rectangle, TriangleMesh)
 
 
-@dataclass
+@dataclass(slots=True)
 class Primitive:
     """A shape placed in the world with a material.
 
-    ``target``: whether light sampling aims at this primitive (None: yes if it emits).
+    ``target``: whether light sampling aims at this primitive (None: yes if it emits). Slotted: an
+    instance of a shared mesh costs five references and its :class:`Transform`.
     """
 
     shape: object
