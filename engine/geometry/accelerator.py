@@ -49,6 +49,8 @@ class Accelerator:
         matrices = np.array(matrices).reshape(-1, 4, 4)
         linear = self._linear = np.ascontiguousarray(matrices[:, :3, :3])
         self._offset = np.ascontiguousarray(matrices[:, :3, 3])
+        self._identity = np.all(matrices == np.eye(4), axis=(1, 2))
+        del matrices
         self._centre = np.array([mesh.centre for mesh in unique]).reshape(-1, 3)[which]
         self._inverse = np.linalg.inv(linear)
         max_scale = np.linalg.norm(linear, ord=2, axis=(1, 2))
@@ -87,7 +89,6 @@ class Accelerator:
         self._normals = np.ascontiguousarray(np.hstack([m._normals for m in unique])) if unique else np.zeros((3, 0))
         self._plane = np.concatenate([m._plane for m in unique]) if unique else np.zeros(0)
         self._first = starts[which].astype(np.int64)
-        self._identity = np.all(matrices == np.eye(4), axis=(1, 2))
         self._max_scale = max_scale
         self._extent = np.array([mesh.extent for mesh in unique]).reshape(-1)[which]
         self._scene = None

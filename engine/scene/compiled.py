@@ -194,15 +194,15 @@ class CompiledScene:
         float64) for the primitives ``among`` (None: all), built once per subset."""
         key = None if among is None else tuple(int(i) for i in among)
         if key not in self._tracers:
-            chosen = range(len(self.primitives)) if key is None else key
-            meshes = [i for i in chosen if self._mesh_index[i] >= 0]
+            chosen = np.arange(len(self.primitives)) if key is None else np.array(key, dtype=np.int64)
+            meshes = chosen[self._mesh_index[chosen] >= 0]
             accelerator = self._meshes if key is None else Accelerator(
-                [(self.primitives[i].shape, self.primitives[i].transform) for i in meshes])
-            exact = sorted(set(chosen).difference(meshes).union(meshes[k] for k in accelerator.exact))
+                (self.primitives[i].shape, self.primitives[i].transform) for i in meshes)
+            exact = np.union1d(np.setdiff1d(chosen, meshes), meshes[accelerator.exact]).tolist()
             for i in exact:
                 if i not in self._placed:
                     self._placed[i] = _placed(self.primitives[i])
-            self._tracers[key] = accelerator, np.array(meshes, dtype=np.int64), exact
+            self._tracers[key] = accelerator, meshes, exact
         return self._tracers[key]
 
     def intersect(self, origins, directions, t_max=None, among=None):
