@@ -3,13 +3,16 @@
 Objects
     Evaluated meshes (modifiers applied) are read once per evaluated mesh datablock and instanced by
     transform: linked duplicates, collection instances and geometry-nodes instances share one
-    :class:`~etendue.engine.TriangleMesh` per material slot. ``Object.etendue.shape`` replaces the mesh
+    :class:`~etendue.engine.TriangleMesh` per material slot, and so do datablocks of the same evaluated
+    geometry (a geometry-nodes copy of an object's mesh). ``Object.etendue.shape`` replaces the mesh
     by an exact Sphere / Disk / Rectangle fitted to the local bounding box, ``Object.etendue.light_target``
     sets the primitive's ``target``. Objects whose ``etendue.observer.kind`` is not NONE are observers,
     never geometry. Volume objects become a box holding their medium (:mod:`.vdb`), per instance. A
     VIEWPORT depsgraph still holds objects disabled for rendering; they are skipped here (``hide_render``
     of the object, of its instancer, or of every collection holding it).
 """
+
+import hashlib
 
 import numpy as np
 
@@ -42,8 +45,12 @@ def _read_mesh(obj):
         obj.to_mesh_clear()
 
 
-def build_geometry(obj, name, warn):
-    """Shapes of one evaluated mesh datablock: a list of (material slot, shape, local Transform or None)."""
+def build_geometry(obj, name, warn, built):
+    """Shapes of one evaluated mesh datablock: a list of (material slot, shape, local Transform or None).
+
+    ``built``: the shapes already built, by :func:`geometry_key` and by content. Datablocks whose evaluated
+    geometry is the same (a geometry-nodes Object Info node hands Instance on Points a copy of the object's
+    mesh) get the same shapes: one TriangleMesh, not one per copy."""
     vertices, triangles, slots = _read_mesh(obj)
     if len(triangles) == 0:
         return []  # no faces (points, edges, empty geometry): nothing to trace, silently
@@ -54,6 +61,15 @@ def build_geometry(obj, name, warn):
         return []
     settings = etendue_settings(obj)
     shape = getattr(settings, "shape", "MESH") if settings is not None else "MESH"
+    content = ("CONTENT", shape, hashlib.blake2b(b"".join(np.ascontiguousarray(a).tobytes()
+                                                          for a in (vertices, triangles, slots))).digest())
+    if content not in built:
+        built[content] = _shapes(vertices, triangles, slots, shape, name, warn)
+    return built[content]
+
+
+def _shapes(vertices, triangles, slots, shape, name, warn):
+    """The shapes of :func:`build_geometry` from the datablock's arrays and its ``shape`` override."""
     if shape != "MESH":
         used = vertices[np.unique(triangles)]
         lo, hi = used.min(axis=0), used.max(axis=0)
@@ -106,13 +122,13 @@ _TARGET = {"AUTO": None, "YES": True, "NO": False}
 def instance_primitives(obj, matrix_world, metres_per_unit, name, geometry, material_of, warn):
     """The primitives of one instance of a mesh-like object, placed by its ``matrix_world`` (BU).
 
-    ``geometry``: the shapes already built, by :func:`geometry_key` (filled here: instances of one
-    evaluated datablock share its shapes); ``material_of(material)``: the engine Material of a Blender
+    ``geometry``: the shapes already built, by :func:`geometry_key` and by content (filled here: instances
+    of one evaluated datablock, or of datablocks of the same geometry, share its shapes); ``material_of(material)``: the engine Material of a Blender
     material (or None), converted once per material by the caller.
     """
     key = geometry_key(obj)
     if key not in geometry:
-        geometry[key] = build_geometry(obj, name, warn)
+        geometry[key] = build_geometry(obj, name, warn, geometry)
     parts = geometry[key]
     if not parts:
         return []

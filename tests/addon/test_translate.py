@@ -306,6 +306,46 @@ def test_geometry_nodes_instances_share_one_triangle_mesh(scene):
     assert len(prims[0].shape.triangles) == 12
 
 
+@pytest.mark.parametrize("as_instance", [False, True])
+def test_every_kind_of_instance_of_one_mesh_shares_one_triangle_mesh(scene, as_instance):
+    """One unit cube (12 triangles) placed six ways at once: the object, a linked duplicate (its mesh
+    datablock shared) at (3, 0, 0), a geometry-nodes Object Info -> Instance on Points over a 3-point line
+    (z = 0, 1, 2) under a holder at (0, -5, 0), and a collection instance of the cube's collection at
+    (0, 5, 0). Object Info hands the points either the object as an instance or (``As Instance`` off) a
+    copy of its mesh in a datablock of its own: both give six placements of one TriangleMesh, each at the
+    origin its construction here gives."""
+    cube = ([(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)],
+            [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)])
+    source = bpy.data.collections.new("Source")
+    scene.collection.children.link(source)
+    box = mesh_object("Box", *cube, collection=source)
+    duplicate = bpy.data.objects.new("Duplicate", box.data)
+    duplicate.location = (3.0, 0.0, 0.0)
+    scene.collection.objects.link(duplicate)
+    holder = mesh_object("Holder", [], [], location=(0.0, -5.0, 0.0))
+    tree = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    line = tree.nodes.new("GeometryNodeMeshLine")
+    line.inputs["Count"].default_value = 3
+    info = tree.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = box
+    info.inputs["As Instance"].default_value = as_instance
+    points = tree.nodes.new("GeometryNodeInstanceOnPoints")
+    tree.links.new(line.outputs[0], points.inputs["Points"])
+    tree.links.new(info.outputs["Geometry"], points.inputs["Instance"])
+    tree.links.new(points.outputs[0], tree.nodes.new("NodeGroupOutput").inputs[0])
+    holder.modifiers.new("Scatter", "NODES").node_group = tree
+    holder_of_collection = empty("Collection", location=(0.0, 5.0, 0.0))
+    holder_of_collection.instance_type, holder_of_collection.instance_collection = "COLLECTION", source
+    translation = tr.translate(depsgraph())
+    assert translation.warnings == []
+    prims = translation.scene.primitives
+    assert len({id(p.shape) for p in prims}) == 1
+    assert len(prims[0].shape.triangles) == 12
+    assert sorted(tuple(p.transform.origin) for p in prims) == sorted(
+        [(0.0, 0.0, 0.0), (3.0, 0.0, 0.0), (0.0, -5.0, 0.0), (0.0, -5.0, 1.0), (0.0, -5.0, 2.0), (0.0, 5.0, 0.0)])
+
+
 # ----------------------------------------------------------------------------------------------------
 # Lights (soft falloff off) seen by a 1 mm pixel facing up at the origin
 
