@@ -3,8 +3,9 @@ instances of one mesh, in Étendue and Raysect: ``python -m bench.scaling [--qui
 
 Each (tool, count, flat | instanced) case runs in a fresh process of its own, so that its memory is
 its own: the resident set grown by building the scene and a warm-up observation (Embree's or the
-kd-tree's memory included) is the scene's memory; Étendue first observes a one-box scene, so that the
-compiled kernels and the Embree device (the process's, not the scene's) are loaded before. The timed observation then runs for about
+kd-tree's memory included) is the scene's memory; Étendue first observes a one-box scene with the
+pilot's sample count, so that the compiled kernels, the Embree device and the ray batches' buffers (the
+process's, not the scene's) are loaded before. The timed observation then runs for about
 ``seconds`` (its sample count from a second, warm pilot's rate). Targets (issue 10): samples/s at 10,000
 objects >= 1/3 of one object's; instances < 1/10 of the flat copies' memory.
 """
@@ -20,6 +21,7 @@ from . import scenes
 
 COUNTS = (1, 100, 1000, 10_000)
 TOOLS = ("etendue", "raysect")
+PILOT_SAMPLES = 2000  # the warm-up observation whose resident set is the scene's memory
 
 
 def _rss_bytes():
@@ -30,10 +32,10 @@ def _rss_bytes():
 def _case(tool, count, instanced, seconds):
     """One case, in this process: a measurement dict (samples/s, rel. error, value, memory, times)."""
     spec = scenes.BoxField(count=count)
-    if tool == "etendue":  # the process's one-off memory (compiled kernels, Embree's device) is not the scene's
+    if tool == "etendue":  # the process's one-off memory (kernels, Embree's device, batch buffers) is not the scene's
         from . import etendue_side as E
 
-        E.observe(*E.box_field(scenes.BoxField(count=1), instanced), 100, None)
+        E.observe(*E.box_field(scenes.BoxField(count=1), instanced), PILOT_SAMPLES, None)
     rss0 = _rss_bytes()
     t = time.perf_counter()
     if tool == "etendue":
@@ -51,7 +53,7 @@ def _case(tool, count, instanced, seconds):
         def observe(n):
             return R.observe(obs, pipe, n)
     build = time.perf_counter() - t
-    pilot = observe(2000)
+    pilot = observe(PILOT_SAMPLES)
     memory = _rss_bytes() - rss0
     # The warm-up's rate includes one-off costs (kernels loaded from the JIT cache, Embree scenes built):
     # a second pilot sizes the timed run.
