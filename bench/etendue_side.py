@@ -105,15 +105,17 @@ def observe(scene, observer, samples, batch, threads=2, max_depth=1000, seed=0, 
 
 
 def box_field(spec: scenes.BoxField, instanced):
-    """(e): every box its own world-space mesh (flat copies), or one box mesh placed by translations."""
+    """(e): every box its own world-space mesh (flat copies), or one box mesh placed by translations
+    (``Scene.add_instances``: one stack of matrices)."""
     scene = et.Scene()
     material = et.lambertian(spec.reflectance)
     lower, size = spec.placements()
-    box = et.TriangleMesh(*scenes.box_mesh((0, 0, 0), size))
-    for corner in lower:
-        if instanced:
-            scene.add(box, material, et.translate(*corner))
-        else:
+    if instanced:
+        matrices = np.tile(np.eye(4), (len(lower), 1, 1))
+        matrices[:, :3, 3] = lower
+        scene.add_instances(et.TriangleMesh(*scenes.box_mesh((0, 0, 0), size)), material, matrices)
+    else:
+        for corner in lower:
             scene.add(et.TriangleMesh(*scenes.box_mesh(corner, corner + size)), material)
     scene.add(et.Sphere(spec.lamp_radius), et.emitter(spec.lamp_radiance), et.translate(*spec.lamp_centre))
     observer = et.Pixel(spec.pixel_size, spec.pixel_size, transform=et.translate(0, 0, spec.pixel_height))

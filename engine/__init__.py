@@ -42,7 +42,7 @@ from .scene.materials import (
     lambertian,
     mirror,
 )
-from .scene.scene import Primitive, Scene, sphere_light
+from .scene.scene import Instances, Primitive, Scene, sphere_light
 from .spectral.spectrum import (
     Band,
     BlackbodySpectrum,
@@ -63,7 +63,7 @@ from .surfaces.transparent import Transparent
 __all__ = [
     "BSDF", "BoundModel", "Band", "BlackbodySpectrum", "CCDArray", "CancelToken", "Conductor", "ConstantSpectrum",
     "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Fluorescence",
-    "HenyeyGreenstein", "Lambertian", "Light", "Lobe", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
+    "HenyeyGreenstein", "Instances", "Lambertian", "Light", "Lobe", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
     "Material", "Mirror", "Mix", "Observer", "Principled",
     "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "RayBatch", "Reading", "Rectangle", "Scene",
     "Session", "SightLine", "SpectralFunction", "Sphere", "SpotProfile", "TabulatedSpectrum", "ThinLambertian",

@@ -30,23 +30,39 @@ MAX_SPREAD = 1024.0
 
 
 class Accelerator:
-    """The scene-wide structure over ``placements``, a list of (mesh, transform) (local -> world).
+    """The scene-wide structure over ``placements``, (mesh, transform) pairs (local -> world), then over
+    ``instances``, (mesh, matrices) pairs: one mesh at each of a (k, 4, 4) stack of local -> world matrices.
+    Placements are numbered in that order.
 
     :attr:`traced` lists the placements in the Embree scene, :attr:`exact` those left to their own
-    float64-shifted frames (see the module docstring). The Embree scene is built on the first
-    :meth:`intersect` in each process and is not pickled.
+    float64-shifted frames (see the module docstring). The Embree scene is built with the tables (in the
+    compiling thread); it is not pickled, and a process that unpickles one builds its own on the first
+    :meth:`intersect`.
     """
 
-    def __init__(self, placements):
+    def __init__(self, placements, instances=()):
+        self._tables(placements, instances)
+        self._scene = None
+        self._lock = threading.Lock()
+        if len(self.traced):  # built here, in the compiling thread, once the tables' temporaries are freed
+            self._embree_scene()
+
+    def _tables(self, placements, instances):
+        """The stacked per-placement tables, the traced / exact split and the Embree frame."""
         # One pass gathers the datablocks and the placement matrices; every table below is built stacked
         # from them (no per-placement objects or copies: a placement costs its rows).
         meshes, which, matrices = {}, [], []
         for mesh, transform in placements:
             which.append(meshes.setdefault(id(mesh), (len(meshes), mesh))[0])
             matrices.append(transform.matrix)
+        blocks, which = [np.array(matrices).reshape(-1, 4, 4)], [np.array(which, dtype=np.int64)]
+        for mesh, stack in instances:
+            blocks.append(stack)
+            which.append(np.full(len(stack), meshes.setdefault(id(mesh), (len(meshes), mesh))[0], dtype=np.int64))
         self._datablocks = unique = [mesh for _, mesh in meshes.values()]
-        self._datablock = which = np.array(which, dtype=np.int64)
-        matrices = np.array(matrices).reshape(-1, 4, 4)
+        self._datablock = which = np.concatenate(which)
+        nonempty = [block for block in blocks if len(block)]
+        matrices = nonempty[0] if len(nonempty) == 1 else np.concatenate(blocks)
         linear = self._linear = np.ascontiguousarray(matrices[:, :3, :3])
         self._offset = np.ascontiguousarray(matrices[:, :3, 3])
         self._identity = np.all(matrices == np.eye(4), axis=(1, 2))
@@ -57,7 +73,7 @@ class Accelerator:
         # World centres of the meshes' bounding spheres (their bounding-box centres), radius mesh_r times
         # the largest stretch. A placement's size is mesh_r times its smallest stretch, bounded below by
         # 1 / |L^-1|_F (the Frobenius norm bounds the spectral one).
-        centres = self._placed_centre = np.einsum("kij,kj->ki", linear, self._centre) + self._offset
+        centres = self._placed_centres()
         mesh_r = np.array([mesh.bounding_sphere[1] for mesh in unique])[which]
         radii = mesh_r * max_scale
         self.largest_radius = float(radii.max()) if len(radii) else 0.0
@@ -91,8 +107,6 @@ class Accelerator:
         self._first = starts[which].astype(np.int64)
         self._max_scale = max_scale
         self._extent = np.array([mesh.extent for mesh in unique]).reshape(-1)[which]
-        self._scene = None
-        self._lock = threading.Lock()
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -107,13 +121,18 @@ class Accelerator:
         """Each placement's M^-T (k, 3, 3): a view of the stacked inverses, not a table of its own."""
         return self._inverse.transpose(0, 2, 1)
 
+    def _placed_centres(self):
+        """World centres (k, 3) of the placed meshes' bounding boxes, L c + b (m)."""
+        return np.einsum("kij,kj->ki", self._linear, self._centre) + self._offset
+
     def _embree_scene(self):
         with self._lock:
             if self._scene is None:
                 # Recentred mesh frame -> Embree frame: x = L (x_rc + c) + b - shift.
+                rows = self.traced if len(self.traced) < len(self._linear) else slice(None)  # a slice: no copies
                 transforms = np.empty((len(self.traced), 3, 4))
-                transforms[:, :, :3] = self._linear[self.traced]
-                transforms[:, :, 3] = self._placed_centre[self.traced] - self.shift
+                transforms[:, :, :3] = self._linear[rows]
+                np.subtract(self._placed_centres()[rows], self.shift, out=transforms[:, :, 3])
                 self._scene = embree.instance_scene(
                     self.traced, [self._datablocks[k].embree_scene() for k in self._datablock[self.traced]], transforms)
             return self._scene

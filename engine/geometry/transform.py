@@ -9,6 +9,28 @@ Batches of vectors are structure-of-arrays, shape (3, m); a single vector may be
 import numpy as np
 
 
+def affine_matrices(matrices, name="transform matrix"):
+    """``matrices`` (..., 4, 4) as float64, checked: finite, affine (last row 0, 0, 0, 1) and not singular
+    (|det M| above 1e-300 and above 1e-12 max|M_ij|^3: no zero scale collapses the object). A stack's
+    error names the first bad one, ``name[k]``."""
+    m = np.asarray(matrices, dtype=np.float64)
+    if m.ndim not in (2, 3) or m.shape[-2:] != (4, 4):
+        raise ValueError(f"{name} must be a finite 4x4 array (or a stack of them), got shape {m.shape}")
+    linear = m[..., :3, :3]
+    with np.errstate(invalid="ignore", over="ignore"):
+        det = np.linalg.det(linear) if np.all(np.isfinite(linear)) else np.full(m.shape[:-2], np.nan)
+        faults = (("must be a finite 4x4 array", ~np.all(np.isfinite(m), axis=(-2, -1))),
+                  ("must be affine (last row 0, 0, 0, 1)",
+                   ~np.all(np.abs(m[..., 3, :] - (0.0, 0.0, 0.0, 1.0)) <= 1e-12, axis=-1)),
+                  ("is singular (a zero scale collapses the object)",
+                   ~(np.isfinite(det) & (np.abs(det) > 1e-300)
+                     & ~(np.abs(det) < 1e-12 * np.abs(linear).max(axis=(-2, -1)) ** 3))))
+    for what, bad in faults:
+        if np.any(bad):
+            raise ValueError(f"{name}{'' if m.ndim == 2 else f'[{int(np.argmax(bad))}]'} {what}")
+    return m
+
+
 class Transform:
     """Local -> world affine map ``x_world = M @ x_local + b`` held as one read-only 4x4 float64 matrix.
 
@@ -23,15 +45,9 @@ class Transform:
 
     def __init__(self, matrix=None):
         m = np.eye(4) if matrix is None else np.array(matrix, dtype=np.float64)
-        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+        if m.shape != (4, 4):
             raise ValueError("transform matrix must be a finite 4x4 array")
-        if not np.allclose(m[3], (0.0, 0.0, 0.0, 1.0), rtol=0, atol=1e-12):
-            raise ValueError("transform matrix must be affine (last row 0, 0, 0, 1)")
-        linear = m[:3, :3]
-        det = np.linalg.det(linear)
-        if not np.isfinite(det) or abs(det) <= 1e-300 or abs(det) < 1e-12 * np.abs(linear).max() ** 3:
-            raise ValueError("transform matrix is singular (a zero scale collapses the object)")
-        self.__setstate__((m,))
+        self.__setstate__((affine_matrices(m),))
 
     def __getstate__(self):
         return (self.matrix,)  # pickles (to cluster workers) carry the matrix only

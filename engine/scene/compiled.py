@@ -54,13 +54,14 @@ class CompiledScene:
         self.flat = bool(flat)
         self.bins = 1 if self.flat else band.bins
         self._bins = Binning(band, self.flat)
-        self.primitives = list(scene.primitives)
+        self.primitives = _Primitives(scene.primitives, scene.instances)
         materials = []
-        self.material_index = np.zeros(len(self.primitives), dtype=np.int64)
-        for i, p in enumerate(self.primitives):
+        entry_material = np.zeros(len(self.primitives.entries), dtype=np.int64)
+        for i, p in enumerate(self.primitives.entries):
             if p.material not in materials:
                 materials.append(p.material)
-            self.material_index[i] = materials.index(p.material)
+            entry_material[i] = materials.index(p.material)
+        self.material_index = np.repeat(entry_material, self.primitives.counts)
         nm = max(len(materials), 1)
         self.emission = np.zeros((nm, self.bins))
         self.two_sided = np.zeros(nm, dtype=bool)
@@ -89,10 +90,14 @@ class CompiledScene:
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler()
         self.has_environment = self.background is not None or bool(len(self.lights.suns))
-        meshes = np.flatnonzero(np.fromiter((isinstance(p.shape, TriangleMesh) for p in self.primitives), dtype=bool,
-                                            count=len(self.primitives)))
-        self._meshes = Accelerator((self.primitives[i].shape, self.primitives[i].transform) for i in meshes)
-        # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays.
+        singles = scene.primitives
+        meshes = np.flatnonzero(np.fromiter((isinstance(p.shape, TriangleMesh) for p in singles), dtype=bool,
+                                            count=len(singles)))
+        self._meshes = Accelerator(((singles[i].shape, singles[i].transform) for i in meshes),
+                                   [(group.shape, group.matrices) for group in scene.instances])
+        # Each primitive's placement in self._meshes (-1: analytic), one -1 past the end for escaped rays:
+        # the added meshes, then every placement of every group of instances.
+        meshes = np.concatenate([meshes, np.arange(len(singles), len(self.primitives))])
         self._mesh_index = np.full(len(self.primitives) + 1, -1, dtype=np.int64)
         self._mesh_index[meshes] = np.arange(len(meshes))
         # The primitives intersected one by one (analytic shapes, meshes left off the shared frame), by index.
@@ -101,7 +106,7 @@ class CompiledScene:
         self.contents = self.describe()
         self.effects = analyse(self.contents)
         # The largest world bounding radius: the accelerator's stacked one over the mesh placements.
-        scales = [p.world_bounding_sphere()[1] for i, p in enumerate(self.primitives) if self._mesh_index[i] < 0]
+        scales = [p.world_bounding_sphere()[1] for i, p in enumerate(singles) if self._mesh_index[i] < 0]
         scales += [self._meshes.largest_radius] if len(meshes) else []
         self.scale = max(scales) if scales else 1.0
 
@@ -177,7 +182,7 @@ class CompiledScene:
         """
         if names is None:
             return self.lights
-        emitting = {p.name for p in self.primitives if p.material.emission is not None}
+        emitting = {p.name for p in self.primitives.entries if p.material.emission is not None}
         unknown = set(names) - emitting
         if unknown:
             raise ValueError(f"targets {sorted(unknown)} are not emitting primitives of the scene")
@@ -185,8 +190,8 @@ class CompiledScene:
 
     def _light_sampler(self, names=None):
         """The sampler of the targeted emitting primitives (or those ``names``) and every scene light."""
-        targets = [SurfaceEmitter(p) for p in self.primitives if p.material.emission is not None
-                   and (p.target if names is None else p.name in names)]
+        targets = [SurfaceEmitter(p) for p in self.primitives.where(
+            lambda p: p.material.emission is not None and (p.target if names is None else p.name in names))]
         return LightSampler.bind(targets + self._scene_lights, self._emission_bins, self.bins)
 
     def _tracer(self, among):
@@ -287,6 +292,42 @@ class CompiledScene:
             inside = in_cone(directions, axis, np.full(m, sin2_half))
             value[:, inside] += radiance[:, None]
         return value
+
+
+class _Primitives:
+    """The compiled scene's primitives by index: the scene's own, then each group of
+    :class:`~etendue.engine.scene.scene.Instances` placement by placement. A group holds matrices, not
+    primitives: its placements are built as :class:`~etendue.engine.scene.scene.Primitive` only when asked
+    for (a light target, a mesh traced on its own)."""
+
+    def __init__(self, primitives, instances):
+        self.entries = list(primitives) + list(instances)
+        self._singles = len(primitives)
+        self._groups = list(instances)
+        # Index of each group's first placement, then the total.
+        self._starts = np.cumsum([len(primitives)] + [len(group) for group in instances])
+        self.counts = np.array([1] * len(primitives) + [len(group) for group in instances], dtype=np.int64)
+
+    def __len__(self):
+        return int(self._starts[-1])
+
+    def __getitem__(self, i):
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"primitive {i} of {len(self)}")
+        i = int(i) % len(self)
+        if i < self._singles:
+            return self.entries[i]
+        group = int(np.searchsorted(self._starts, i, side="right")) - 1
+        return self._groups[group].placement(i - int(self._starts[group]))
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    def where(self, test):
+        """The primitives, in index order, of the entries (primitives or groups) that pass ``test``."""
+        for k, entry in enumerate(self.entries):
+            if test(entry):
+                yield from (entry,) if k < self._singles else (entry.placement(j) for j in range(len(entry)))
 
 
 def _placed(primitive):

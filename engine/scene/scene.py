@@ -1,4 +1,5 @@
-"""The scene: primitives (shape + material + transform), non-surface lights and a uniform background.
+"""The scene: primitives (shape + material + transform), instances (one mesh + material at a stack of
+matrices), non-surface lights and a uniform background.
 
 :meth:`Scene.compile` turns the description into a :class:`CompiledScene` for one wavelength band:
 material properties become bin-average arrays, emitters become light-sampling candidates, and the
@@ -14,7 +15,7 @@ import numpy as np
 
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Disk, Rectangle, Sphere
-from ..geometry.transform import Transform
+from ..geometry.transform import Transform, affine_matrices
 from ..lights.base import Light
 from ..lights.surface import SurfaceEmitter
 from ..media.fluorescence import CompiledFluorescence
@@ -55,6 +56,41 @@ class Primitive:
         return self.transform.point(centre), radius * self.transform.max_scale
 
 
+class Instances:
+    """One triangle mesh placed many times with one material: a stack of local -> world matrices.
+
+    The instancing of a Blender scene (collection instances, geometry-nodes scatters) without a
+    :class:`Primitive` and a :class:`Transform` per placement: ``matrices`` (k, 4, 4) float64, read-only,
+    is all a placement costs here, and the compiled scene reads its rows straight into its stacked tables.
+    Each placement is a primitive of the compiled scene all the same (hits, light sampling, names):
+    :meth:`placement` gives it as one. ``target`` and ``name`` as :class:`Primitive`'s, for every placement.
+    """
+
+    __slots__ = ("shape", "material", "matrices", "target", "name")
+
+    def __init__(self, shape, material, transforms, target=None, name=""):
+        if not isinstance(shape, TriangleMesh):
+            raise ValueError(f"instances place a TriangleMesh, got {shape!r}")
+        if not isinstance(material, Material):
+            raise ValueError(f"material must be a Material, got {material!r}")
+        if not isinstance(transforms, np.ndarray):
+            transforms = [t.matrix if isinstance(t, Transform) else t for t in transforms] or np.zeros((0, 4, 4))
+        matrices = np.array(transforms, dtype=np.float64)  # a copy of the caller's, read-only
+        if matrices.ndim != 3:
+            raise ValueError(f"transforms must be a (k, 4, 4) stack of matrices, got shape {matrices.shape}")
+        affine_matrices(matrices, "transforms")
+        matrices.flags.writeable = False
+        self.shape, self.material, self.matrices, self.name = shape, material, matrices, name
+        self.target = material.emission is not None if target is None else target
+
+    def __len__(self):
+        return len(self.matrices)
+
+    def placement(self, k):
+        """Placement ``k`` as a :class:`Primitive` of its own (built on demand, e.g. as a light target)."""
+        return Primitive(self.shape, self.material, Transform(self.matrices[k]), self.target, self.name)
+
+
 def sphere_light(intensity, radius, transform=None, name="", target=True):
     """A spherical point emitter: a Lambertian sphere of radius ``radius`` (m) radiating ``intensity``.
 
@@ -68,7 +104,8 @@ def sphere_light(intensity, radius, transform=None, name="", target=True):
 
 
 class Scene:
-    """Primitives, point/spot/distant lights, a uniform background radiance and a world medium.
+    """Primitives, groups of instances of one mesh (:meth:`add_instances`), point/spot/distant lights, a
+    uniform background radiance and a world medium.
 
     ``medium``: the :class:`~etendue.engine.media.medium.Medium` filling space outside every closed boundary
     (None: clear).
@@ -76,6 +113,7 @@ class Scene:
 
     def __init__(self, primitives=(), lights=(), background=None, medium=None):
         self.primitives = []
+        self.instances = []
         self.lights = []
         self.background = None if background is None else as_spectrum(background, "background")
         if medium is not None and not isinstance(medium, Medium):
@@ -92,6 +130,18 @@ class Scene:
         self.primitives.append(primitive)
         return primitive
 
+    def add_instances(self, mesh, material, transforms, target=None, name=""):
+        """Place ``mesh`` with ``material`` at each of ``transforms`` (a (k, 4, 4) array of local -> world
+        matrices, or Transforms); returns the :class:`Instances`. Their primitives come after every
+        :meth:`add`-ed one in the compiled scene, group by group."""
+        instances = Instances(mesh, material, transforms, target, name)
+        self.instances.append(instances)
+        return instances
+
+    def surfaces(self):
+        """Every primitive, then every group of :class:`Instances` (each with a shape and a material)."""
+        return self.primitives + self.instances
+
     def add_primitive(self, primitive):
         if not isinstance(primitive, Primitive):
             raise ValueError("primitives must be Primitive instances")
@@ -105,7 +155,7 @@ class Scene:
 
     def spectral_functions(self):
         """Every spectral function the scene uses (to decide whether it is spectrally flat)."""
-        for p in self.primitives:
+        for p in self.surfaces():
             if p.material.emission is not None:
                 yield p.material.emission
             if p.material.bsdf is not None:
@@ -120,7 +170,7 @@ class Scene:
     def media(self):
         """Every distinct medium of the scene, the world's first."""
         found = [] if self.medium is None else [self.medium]
-        for p in self.primitives:
+        for p in self.surfaces():
             for medium in (p.material.interior, p.material.exterior):
                 if medium is not None and not any(medium is f for f in found):
                     found.append(medium)
@@ -133,7 +183,7 @@ class Scene:
     @property
     def has_emitters(self):
         return bool(self.lights) or self.background is not None or any(
-            p.material.emission is not None for p in self.primitives
+            p.material.emission is not None for p in self.surfaces()
         ) or any(medium.emission is not None for medium in self.media())
 
     def compile(self, band, emission_weight=None, fluorescence=True):

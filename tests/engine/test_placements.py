@@ -69,3 +69,102 @@ def test_instances_cost_their_rows_not_copies():
     assert per_placement < 1000, f"{per_placement:.0f} B per placement"
     assert len(compiled._meshes.traced) == count
     assert all(p.transform._inverse_linear is None for p in scene.primitives[:count])
+
+
+def _grid(stacked, per_side=6):
+    """per_side^2 grey 0.5 x 0.5 x 0.2 m boxes on a 1 m grid (top faces at z = 0.2) and two emitting
+    0.2 m boxes at z = 3 (light-sampling targets), placed as two stacks of matrices or one primitive per
+    placement; returns the scene and the grey boxes' (x, y) centres."""
+    scene = et.Scene()
+    box, lamp = et.TriangleMesh.box((0.5, 0.5, 0.2)), et.TriangleMesh.box((0.2, 0.2, 0.2))
+    grey, glow = et.lambertian(0.5), et.emitter(3.0, two_sided=True)
+    centres = (np.stack(np.meshgrid(np.arange(per_side), np.arange(per_side), indexing="ij"), -1).reshape(-1, 2)
+               - 0.5 * (per_side - 1))
+    boxes = [et.translate(x, y, 0.1) for x, y in centres]
+    lamps = [et.translate(-0.5, 0.0, 3.0), et.translate(0.5, 0.0, 3.0)]
+    if stacked:
+        scene.add_instances(box, grey, np.array([t.matrix for t in boxes]), name="boxes")
+        scene.add_instances(lamp, glow, lamps, name="lamps")
+    else:
+        for t in boxes:
+            scene.add(box, grey, t, name="boxes")
+        for t in lamps:
+            scene.add(lamp, glow, t, name="lamps")
+    return scene, centres
+
+
+def test_instances_trace_and_observe_as_their_placements_one_by_one():
+    """A stack of placements is the same scene as one primitive per placement: vertical rays from z = 2
+    (below the lamps) hit grey box k's top face at t = 2 - 0.2 where |x - x_k|, |y - y_k| < 0.25 (computed here from the
+    grid; rays within 1e-6 m of a footprint's edge left out), the same primitive, t and normal bit for
+    bit either way, and after a pickle round trip (what a cluster worker receives). A fixed-seed pixel
+    reading under the two emitting instances (light-sampling targets) is bit-identical too."""
+    (stacked, centres), (single, _) = _grid(True), _grid(False)
+    band = et.Band(400, 500, 1)
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(-3.5, 3.5, (3000, 2))
+    gap = np.abs(xy[:, None, :] - centres[None, :, :]) - 0.25
+    inside, keep = (gap < 0).all(axis=2), np.abs(gap).min(axis=(1, 2)) > 1e-6
+    xy, inside = xy[keep], inside[keep]
+    origins = np.column_stack([xy, np.full(len(xy), 2.0)]).T.copy()
+    down = np.tile([0.0, 0.0, -1.0], (len(xy), 1)).T.copy()
+    expected = np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
+    reference = single.compile(band).intersect(origins, down)
+    np.testing.assert_array_equal(reference.prim, expected)
+    np.testing.assert_allclose(reference.t[expected >= 0], 1.8, rtol=0, atol=1e-14)
+    for scene in (stacked, pickle.loads(pickle.dumps(stacked))):
+        hits = scene.compile(band).intersect(origins, down)
+        for name in ("prim", "t", "part", "normal"):
+            np.testing.assert_array_equal(getattr(hits, name), getattr(reference, name))
+    pixel = et.Pixel(0.05, 0.05, sampling="cosine", transform=et.translate(0.0, 0.0, 0.2001))
+    a, b = (et.observe(s, pixel, 4000, band=band, seed=9) for s in (stacked, single))
+    assert a.power_W > 0 and a.rel_error < 0.2
+    assert (a.power_W, a.power_error_W) == (b.power_W, b.power_error_W)
+
+
+def test_bad_instances_are_refused_and_leave_the_scene_as_it_was():
+    """A singular, non-affine or malformed placement, or a shape that is not a mesh, is an error naming
+    the setting (and the first bad placement); the scene keeps what it held."""
+    scene, _ = _grid(True, per_side=2)
+    box = et.TriangleMesh.box((1.0, 1.0, 1.0))
+    stack = np.tile(np.eye(4), (4, 1, 1))
+    stack[2, 1, 1] = 0.0
+    with pytest.raises(ValueError, match=r"transforms\[2\] is singular"):
+        scene.add_instances(box, et.lambertian(0.5), stack)
+    stack[2, 1, 1], stack[3, 3, 0] = 1.0, 0.5
+    with pytest.raises(ValueError, match=r"transforms\[3\] must be affine"):
+        scene.add_instances(box, et.lambertian(0.5), stack)
+    with pytest.raises(ValueError, match=r"transforms must be a \(k, 4, 4\) stack"):
+        scene.add_instances(box, et.lambertian(0.5), np.eye(4))
+    with pytest.raises(ValueError, match="instances place a TriangleMesh"):
+        scene.add_instances(et.Sphere(1.0), et.lambertian(0.5), np.eye(4)[None])
+    assert [len(group) for group in scene.instances] == [4, 2] and scene.primitives == []
+    stack[3, 3, 0] = 0.0
+    placed = scene.add_instances(box, et.lambertian(0.5), stack)
+    stack[0, 0, 3] = 7.0  # the caller's array is copied: changing it later moves nothing
+    assert placed.matrices[0, 0, 3] == 0.0 and not placed.matrices.flags.writeable
+
+
+def test_a_stack_of_instances_costs_its_matrix_and_table_rows():
+    """2,000 placements as one stack, compiled and traced: under 500 B each on the Python side (the
+    4x4 float64 matrix, 128 B, and the ~300 B of table rows counted in
+    test_instances_cost_their_rows_not_copies; no Primitive or Transform objects)."""
+    count = 2000
+    box, grey = et.TriangleMesh.box((1.0, 1.0, 1.0)), et.lambertian(0.5)
+    matrices = np.tile(np.eye(4), (count, 1, 1))
+    matrices[:, 0, 3], matrices[:, 1, 3] = 2.0 * (np.arange(count) % 45), 2.0 * (np.arange(count) // 45)
+    origins, down = np.array([[0.0, 0.0, 5.0]]).T.repeat(4, axis=1), np.array([[0.0, 0.0, -1.0]]).T.repeat(4, axis=1)
+    et.Scene().add_instances(box, grey, matrices[:10])  # one-off imports outside the count
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        scene = et.Scene()
+        scene.add_instances(box, grey, matrices)
+        compiled = scene.compile(et.Band(400, 500, 1))
+        hits = compiled.intersect(origins, down)
+        per_placement = (tracemalloc.get_traced_memory()[0] - before) / count
+    finally:
+        tracemalloc.stop()
+    np.testing.assert_allclose(hits.t, 4.5, rtol=0, atol=1e-14)
+    assert np.all(hits.prim == 0) and len(compiled._meshes.traced) == count
+    assert per_placement < 500, f"{per_placement:.0f} B per placement"
