@@ -1,0 +1,170 @@
+"""Placements are cheap: a Transform holds one matrix and derives the rest on demand, and the instances of
+one mesh cost their rows in the scene-wide tables, not per-object copies (issue 10's memory target)."""
+
+import pickle
+import tracemalloc
+
+import numpy as np
+import pytest
+from etendue import engine as et
+
+
+def test_transform_derives_its_inverse_and_stretch_on_first_use():
+    """T = translate(1, 2, 3) R_z(0.3) diag(2, 3, 4): closed forms M^-1 = diag(1/2, 1/3, 1/4) R_z(-0.3)
+    (R_z orthogonal) and largest stretch 4 (the singular values of R diag(s) are s). The matrix is read-only
+    (every derived value stays true), and a pickle (what a cluster worker receives) carries it alone."""
+    t = et.translate(1, 2, 3) @ et.rotate_z(0.3) @ et.scale(2.0, 3.0, 4.0)
+    assert t._inverse_linear is None and t._max_scale is None  # nothing derived before it is asked for
+    c, s = np.cos(0.3), np.sin(0.3)
+    inverse = np.diag([0.5, 1 / 3, 0.25]) @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(t.inverse_linear, inverse, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(t.normal_matrix, inverse.T, rtol=0, atol=1e-15)
+    assert t.max_scale == pytest.approx(4.0, rel=1e-15)
+    np.testing.assert_array_equal(t.offset, [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="read-only"):
+        t.matrix[0, 3] = 5.0
+    clone = pickle.loads(pickle.dumps(t))
+    assert clone._inverse_linear is None and not clone.is_identity and et.Transform().is_identity
+    np.testing.assert_array_equal(clone.matrix, t.matrix)
+    np.testing.assert_array_equal(clone.inverse_linear, t.inverse_linear)
+    with pytest.raises(ValueError, match="read-only"):
+        clone.offset[0] = 0.0
+
+
+def _instanced_field(count):
+    """One 12-triangle box placed ``count`` times on a 2 m grid (rotated about z by k mrad) and a lamp."""
+    scene = et.Scene()
+    box, grey = et.TriangleMesh.box((1.0, 1.0, 1.0)), et.lambertian(0.5)
+    side = int(np.ceil(np.sqrt(count)))
+    for k in range(count):
+        scene.add(box, grey, et.translate(2.0 * (k % side), 2.0 * (k // side), 0.0)
+                  @ et.rotate_z(1e-3 * k))
+    scene.add(et.Sphere(0.5), et.emitter(1.0), et.translate(0, 0, 50))
+    return scene
+
+
+def test_instances_cost_their_rows_not_copies():
+    """2,000 placements of one box, compiled and traced: the Python-side memory per placement (tracemalloc:
+    numpy tables and objects, not Embree's own) stays under 1,000 B. What a placement must hold, counted:
+    in the scene its 4x4 float64 matrix (128 B of data, ~110 B of array object), its Transform and Primitive
+    objects and a list slot (~150 B); in the compiled tables the stacked rows the tracer reads (linear part
+    72, inverse 72, offset, mesh centre and placed centre 3 x 24, triangle start, scales, ids, per-primitive
+    indices ~80 B): ~730 B measured on CPython 3.11 and 3.13. Per-placement inverses, normal matrices and
+    (mesh, transform) lists (the old layout: ~1.5 kB) do not fit. Each Transform's own inverse stays
+    underived: the tables derive theirs stacked."""
+    count = 2000
+    origins, down = np.array([[0.0, 0.0, 5.0]]).T.repeat(4, axis=1), np.array([[0.0, 0.0, -1.0]]).T.repeat(4, axis=1)
+    _instanced_field(10).compile(et.Band(400, 500, 1)).intersect(origins, down)  # one-off: kernels, caches
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        scene = _instanced_field(count)
+        compiled = scene.compile(et.Band(400, 500, 1))
+        hits = compiled.intersect(origins, down)
+        per_placement = (tracemalloc.get_traced_memory()[0] - before) / count
+    finally:
+        tracemalloc.stop()
+    np.testing.assert_allclose(hits.t, 4.5, rtol=0, atol=1e-14)  # the top face of the box at the origin
+    assert np.all(hits.prim == 0)
+    assert per_placement < 1000, f"{per_placement:.0f} B per placement"
+    assert len(compiled._meshes.traced) == count
+    assert all(p.transform._inverse_linear is None for p in scene.primitives[:count])
+
+
+def _grid(stacked, per_side=6):
+    """per_side^2 grey 0.5 x 0.5 x 0.2 m boxes on a 1 m grid (top faces at z = 0.2) and two emitting
+    0.2 m boxes at z = 3 (light-sampling targets), placed as two stacks of matrices or one primitive per
+    placement; returns the scene and the grey boxes' (x, y) centres."""
+    scene = et.Scene()
+    box, lamp = et.TriangleMesh.box((0.5, 0.5, 0.2)), et.TriangleMesh.box((0.2, 0.2, 0.2))
+    grey, glow = et.lambertian(0.5), et.emitter(3.0, two_sided=True)
+    centres = (np.stack(np.meshgrid(np.arange(per_side), np.arange(per_side), indexing="ij"), -1).reshape(-1, 2)
+               - 0.5 * (per_side - 1))
+    boxes = [et.translate(x, y, 0.1) for x, y in centres]
+    lamps = [et.translate(-0.5, 0.0, 3.0), et.translate(0.5, 0.0, 3.0)]
+    if stacked:
+        scene.add_instances(box, grey, np.array([t.matrix for t in boxes]), name="boxes")
+        scene.add_instances(lamp, glow, lamps, name="lamps")
+    else:
+        for t in boxes:
+            scene.add(box, grey, t, name="boxes")
+        for t in lamps:
+            scene.add(lamp, glow, t, name="lamps")
+    return scene, centres
+
+
+def test_instances_trace_and_observe_as_their_placements_one_by_one():
+    """A stack of placements is the same scene as one primitive per placement: vertical rays from z = 2
+    (below the lamps) hit grey box k's top face at t = 2 - 0.2 where |x - x_k|, |y - y_k| < 0.25 (computed here from the
+    grid; rays within 1e-6 m of a footprint's edge left out), the same primitive, t and normal bit for
+    bit either way, and after a pickle round trip (what a cluster worker receives). A fixed-seed pixel
+    reading under the two emitting instances (light-sampling targets) is bit-identical too."""
+    (stacked, centres), (single, _) = _grid(True), _grid(False)
+    band = et.Band(400, 500, 1)
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(-3.5, 3.5, (3000, 2))
+    gap = np.abs(xy[:, None, :] - centres[None, :, :]) - 0.25
+    inside, keep = (gap < 0).all(axis=2), np.abs(gap).min(axis=(1, 2)) > 1e-6
+    xy, inside = xy[keep], inside[keep]
+    origins = np.column_stack([xy, np.full(len(xy), 2.0)]).T.copy()
+    down = np.tile([0.0, 0.0, -1.0], (len(xy), 1)).T.copy()
+    expected = np.where(inside.any(axis=1), inside.argmax(axis=1), -1)
+    reference = single.compile(band).intersect(origins, down)
+    np.testing.assert_array_equal(reference.prim, expected)
+    np.testing.assert_allclose(reference.t[expected >= 0], 1.8, rtol=0, atol=1e-14)
+    for scene in (stacked, pickle.loads(pickle.dumps(stacked))):
+        hits = scene.compile(band).intersect(origins, down)
+        for name in ("prim", "t", "part", "normal"):
+            np.testing.assert_array_equal(getattr(hits, name), getattr(reference, name))
+    pixel = et.Pixel(0.05, 0.05, sampling="cosine", transform=et.translate(0.0, 0.0, 0.2001))
+    a, b = (et.observe(s, pixel, 4000, band=band, seed=9) for s in (stacked, single))
+    assert a.power_W > 0 and a.rel_error < 0.2
+    assert (a.power_W, a.power_error_W) == (b.power_W, b.power_error_W)
+
+
+def test_bad_instances_are_refused_and_leave_the_scene_as_it_was():
+    """A singular, non-affine or malformed placement, or a shape that is not a mesh, is an error naming
+    the setting (and the first bad placement); the scene keeps what it held."""
+    scene, _ = _grid(True, per_side=2)
+    box = et.TriangleMesh.box((1.0, 1.0, 1.0))
+    stack = np.tile(np.eye(4), (4, 1, 1))
+    stack[2, 1, 1] = 0.0
+    with pytest.raises(ValueError, match=r"transforms\[2\] is singular"):
+        scene.add_instances(box, et.lambertian(0.5), stack)
+    stack[2, 1, 1], stack[3, 3, 0] = 1.0, 0.5
+    with pytest.raises(ValueError, match=r"transforms\[3\] must be affine"):
+        scene.add_instances(box, et.lambertian(0.5), stack)
+    with pytest.raises(ValueError, match=r"transforms must be a \(k, 4, 4\) stack"):
+        scene.add_instances(box, et.lambertian(0.5), np.eye(4))
+    with pytest.raises(ValueError, match="instances place a TriangleMesh"):
+        scene.add_instances(et.Sphere(1.0), et.lambertian(0.5), np.eye(4)[None])
+    assert [len(group) for group in scene.instances] == [4, 2] and scene.primitives == []
+    stack[3, 3, 0] = 0.0
+    placed = scene.add_instances(box, et.lambertian(0.5), stack)
+    stack[0, 0, 3] = 7.0  # the caller's array is copied: changing it later moves nothing
+    assert placed.matrices[0, 0, 3] == 0.0 and not placed.matrices.flags.writeable
+
+
+def test_a_stack_of_instances_costs_its_matrix_and_table_rows():
+    """2,000 placements as one stack, compiled and traced: under 500 B each on the Python side (the
+    4x4 float64 matrix, 128 B, and the ~300 B of table rows counted in
+    test_instances_cost_their_rows_not_copies; no Primitive or Transform objects)."""
+    count = 2000
+    box, grey = et.TriangleMesh.box((1.0, 1.0, 1.0)), et.lambertian(0.5)
+    matrices = np.tile(np.eye(4), (count, 1, 1))
+    matrices[:, 0, 3], matrices[:, 1, 3] = 2.0 * (np.arange(count) % 45), 2.0 * (np.arange(count) // 45)
+    origins, down = np.array([[0.0, 0.0, 5.0]]).T.repeat(4, axis=1), np.array([[0.0, 0.0, -1.0]]).T.repeat(4, axis=1)
+    et.Scene().add_instances(box, grey, matrices[:10])  # one-off imports outside the count
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        scene = et.Scene()
+        scene.add_instances(box, grey, matrices)
+        compiled = scene.compile(et.Band(400, 500, 1))
+        hits = compiled.intersect(origins, down)
+        per_placement = (tracemalloc.get_traced_memory()[0] - before) / count
+    finally:
+        tracemalloc.stop()
+    np.testing.assert_allclose(hits.t, 4.5, rtol=0, atol=1e-14)
+    assert np.all(hits.prim == 0) and len(compiled._meshes.traced) == count
+    assert per_placement < 500, f"{per_placement:.0f} B per placement"
