@@ -53,6 +53,13 @@ def per_ray(function):
     return kernel(function, _nrt=False, inline="always")
 
 
+def per_ray_call(function):
+    """Like :func:`per_ray`, but called rather than inlined: for a large function (the Embree traversal)
+    whose work dwarfs the cost of a call, inlined copies of which would multiply the compile time of
+    every kernel that uses it."""
+    return kernel(function, _nrt=False)
+
+
 def ray_loop(function=None, **options):
     """Decorate a kernel that loops over rays or vertices calling :func:`per_ray` functions: compiled
     without reference counting, so it allocates nothing: its caller passes every array it reads or

@@ -32,26 +32,54 @@ MAX_SPREAD = 1024.0
 
 
 class Accelerator:
-    """The Embree frames over ``placements``, a list of (mesh, transform) (local -> world).
+    """The Embree frames over ``placements``, (mesh, transform) pairs (local -> world), then over
+    ``instances``, (mesh, matrices) pairs: one mesh at each of a (k, 4, 4) stack of local -> world matrices.
+    Placements are numbered in that order.
 
-    :attr:`frames` lists each frame's placements (indices into ``placements``); the kernels read the
-    frames as :attr:`to_frame` ((frames, 3, 4): world -> frame affine maps, float64) and
-    :attr:`frame_radius` (m), and every placement through the tables :meth:`tables` returns. The Embree
-    scenes are built on first use in each process and are not pickled.
+    :attr:`frames` lists each frame's placements; the kernels read the frames as :attr:`to_frame`
+    ((frames, 3, 4): world -> frame affine maps, float64) and :attr:`frame_radius` (m), and every
+    placement through the tables :meth:`tables` returns. The Embree scenes are built with the tables (in
+    the compiling thread); they are not pickled, and a process that unpickles one builds its own on first
+    use.
     """
 
-    def __init__(self, placements):
-        placements = list(placements)
-        linear = self._linear = np.array([t.linear for _, t in placements]).reshape(-1, 3, 3)
-        self._offset = np.array([t.offset for _, t in placements]).reshape(-1, 3)
-        self._centre = np.array([mesh.centre for mesh, _ in placements]).reshape(-1, 3)
-        self._inverse = np.array([t.inverse_linear for _, t in placements]).reshape(-1, 3, 3)
+    def __init__(self, placements, instances=()):
+        self._tables(placements, instances)
+        self._scenes = self._kernel_tables = None
+        self._lock = threading.Lock()
+        if len(self.frames):  # built here, in the compiling thread, once the tables' temporaries are freed
+            self._embree_scenes()
+
+    def _tables(self, placements, instances):
+        """The stacked per-placement tables, the traced / exact split and the Embree frame."""
+        # One pass gathers the datablocks and the placement matrices; every table below is built stacked
+        # from them (no per-placement objects or copies: a placement costs its rows).
+        meshes, which, matrices = {}, [], []
+        for mesh, transform in placements:
+            which.append(meshes.setdefault(id(mesh), (len(meshes), mesh))[0])
+            matrices.append(transform.matrix)
+        blocks, which = [np.array(matrices).reshape(-1, 4, 4)], [np.array(which, dtype=np.int64)]
+        for mesh, stack in instances:
+            blocks.append(stack)
+            which.append(np.full(len(stack), meshes.setdefault(id(mesh), (len(meshes), mesh))[0], dtype=np.int64))
+        self._datablocks = unique = [mesh for _, mesh in meshes.values()]
+        self._datablock = which = np.concatenate(which)
+        nonempty = [block for block in blocks if len(block)]
+        matrices = nonempty[0] if len(nonempty) == 1 else np.concatenate(blocks)
+        linear = self._linear = np.ascontiguousarray(matrices[:, :3, :3])
+        self._offset = np.ascontiguousarray(matrices[:, :3, 3])
+        self._identity = np.all(matrices == np.eye(4), axis=(1, 2))
+        del matrices
+        self._centre = np.array([mesh.centre for mesh in unique]).reshape(-1, 3)[which]
+        self._inverse = np.linalg.inv(linear)
+        max_scale = np.linalg.norm(linear, ord=2, axis=(1, 2))
         # World centres of the meshes' bounding spheres (their bounding-box centres), radius mesh_r times
         # the largest stretch. A placement's size is mesh_r times its smallest stretch, bounded below by
         # 1 / |L^-1|_F (the Frobenius norm bounds the spectral one).
-        centres = self._placed_centre = np.einsum("kij,kj->ki", linear, self._centre) + self._offset
-        mesh_r = np.array([mesh.bounding_sphere[1] for mesh, _ in placements])
-        radii = mesh_r * np.array([t.max_scale for _, t in placements])
+        centres = self._placed_centres()
+        mesh_r = np.array([mesh.bounding_sphere[1] for mesh in unique])[which]
+        radii = mesh_r * max_scale
+        self.largest_radius = float(radii.max()) if len(radii) else 0.0
         sizes = mesh_r / np.linalg.norm(self._inverse, axis=(1, 2))
         self.frames, to_frame, frame_radius = [], [], []
         left = np.argsort(-sizes, kind="stable")
@@ -61,7 +89,7 @@ class Accelerator:
                 affine = np.hstack([np.eye(3), -shift[:, None]])
             else:  # even alone too stretched for a world frame: its mesh's own recentred frame
                 k = left[0]
-                members, spread = np.array([k]), mesh_r[k]
+                members, spread = left[:1], mesh_r[k]
                 affine = np.hstack([self._inverse[k], -(self._inverse[k] @ self._offset[k] + self._centre[k])[:, None]])
             self.frames.append(np.sort(members))
             to_frame.append(affine)
@@ -69,59 +97,57 @@ class Accelerator:
             left = left[~np.isin(left, members)]
         self.to_frame = np.array(to_frame).reshape(-1, 3, 4)
         self.frame_radius = np.array(frame_radius)
-        self._placements = placements
-        # Tables over every placement, indexed by its position in ``placements`` (its instance ID in its
-        # frame), that the kernels gather.
-        meshes = {}
-        for mesh, _ in placements:
-            meshes.setdefault(id(mesh), (len(meshes), mesh))
-        unique = [mesh for _, mesh in meshes.values()]
+        # Tables over every placement, indexed by its number (its instance ID in its frame), that the
+        # kernels gather.
         starts = np.cumsum([0] + [len(mesh.triangles) for mesh in unique])
         self._normals = np.ascontiguousarray(np.hstack([m._normals for m in unique])) if unique else np.zeros((3, 0))
         self._plane = np.concatenate([m._plane for m in unique]) if unique else np.zeros(0)
-        self._first = np.array([starts[meshes[id(mesh)][0]] for mesh, _ in placements], dtype=np.int64)
-        self._identity = np.array([t.is_identity for _, t in placements], dtype=np.bool_)
-        self._normal_matrix = np.array([t.normal_matrix for _, t in placements]).reshape(-1, 3, 3)
-        self._max_scale = np.array([t.max_scale for _, t in placements])
-        self._extent = np.array([mesh.extent for mesh, _ in placements])
-        self._scenes = None
-        self._lock = threading.Lock()
+        self._first = starts[which].astype(np.int64)
+        self._max_scale = max_scale
+        self._extent = np.array([mesh.extent for mesh in unique]).reshape(-1)[which]
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        del state["_scenes"], state["_lock"]
+        del state["_scenes"], state["_kernel_tables"], state["_lock"]
         return state
 
     def __setstate__(self, state):
-        self.__dict__.update(state, _scenes=None, _lock=threading.Lock())
+        self.__dict__.update(state, _scenes=None, _kernel_tables=None, _lock=threading.Lock())
+
+    def _placed_centres(self):
+        """World centres (k, 3) of the placed meshes' bounding boxes, L c + b (m)."""
+        return np.einsum("kij,kj->ki", self._linear, self._centre) + self._offset
 
     def _embree_scenes(self):
         """Each frame's Embree scene of instances, built once per process."""
         with self._lock:
             if self._scenes is None:
-                scenes = []
+                scenes, centres = [], self._placed_centres()
                 for members, affine in zip(self.frames, self.to_frame):
                     # Recentred mesh frame -> frame: x = A (L (x_rc + c) + b) = (A L) x_rc + A (L c + b) + a.
                     transforms = np.empty((len(members), 3, 4))
                     transforms[:, :, :3] = np.einsum("ij,kjl->kil", affine[:, :3], self._linear[members])
-                    transforms[:, :, 3] = self._placed_centre[members] @ affine[:, :3].T + affine[:, 3]
+                    transforms[:, :, 3] = centres[members] @ affine[:, :3].T + affine[:, 3]
                     scenes.append(embree.instance_scene(
-                        members, [self._placements[k][0].embree_scene() for k in members], transforms))
+                        members, [self._datablocks[k].embree_scene() for k in self._datablock[members]], transforms))
                 self._scenes = scenes
             return self._scenes
 
     def tables(self):
-        """The tables :func:`closest_mesh_hit`, :func:`mesh_normal` and :func:`mesh_offset` read (a tuple;
-        it holds the Embree scenes' handles: keep this accelerator alive while it is in use)."""
-        embree.library()  # the kernels' machine code calls into it, even with no frame to trace
-        handles = np.array([scene.handle for scene in self._embree_scenes()], dtype=np.uintp)
-        return (handles, np.ascontiguousarray(self.to_frame), self.frame_radius, self._identity, self._inverse,
-                self._offset, self._centre, self._first, self._normals, self._plane, self._normal_matrix,
-                self._max_scale, self._extent)
+        """The tables :func:`closest_mesh_hit`, :func:`mesh_normal` and :func:`mesh_offset` read (a tuple,
+        built once per process; it holds the Embree scenes' handles: keep this accelerator alive while it
+        is in use)."""
+        if self._kernel_tables is None:
+            embree.library()  # the kernels' machine code calls into it, even with no frame to trace
+            handles = np.array([scene.handle for scene in self._embree_scenes()], dtype=np.uintp)
+            self._kernel_tables = (handles, np.ascontiguousarray(self.to_frame), self.frame_radius, self._identity,
+                                   self._inverse, self._offset, self._centre, self._first, self._normals,
+                                   self._plane, self._max_scale, self._extent)
+        return self._kernel_tables
 
     def intersect(self, origins, directions, t_max):
         """Closest hits of world rays (3, m) with t < ``t_max`` (m,): t (inf where none), the placement's
-        index into the constructor's list (-1 where none) and the hit triangle (0 where none)."""
+        number (-1 where none) and the hit triangle (0 where none)."""
         m = origins.shape[1]
         t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
         _intersect(self.tables(), np.ascontiguousarray(origins), np.ascontiguousarray(directions),
@@ -166,15 +192,15 @@ def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
 def mesh_normal(meshes, e, k):
     """Unit world geometric normal of triangle ``k`` of placement ``e`` (the float64 triangle normal,
     through the placement's inverse transpose)."""
-    identity, normals, first, normal_matrix = meshes[3], meshes[8], meshes[7], meshes[10]
+    identity, inverse, normals, first = meshes[3], meshes[4], meshes[8], meshes[7]
     j = first[e] + k
     nx, ny, nz = normals[0, j], normals[1, j], normals[2, j]
     if identity[e]:
         return nx, ny, nz
-    m = normal_matrix[e]
-    wx = m[0, 0] * nx + m[0, 1] * ny + m[0, 2] * nz
-    wy = m[1, 0] * nx + m[1, 1] * ny + m[1, 2] * nz
-    wz = m[2, 0] * nx + m[2, 1] * ny + m[2, 2] * nz
+    m = inverse[e]  # the normal matrix is its transpose
+    wx = m[0, 0] * nx + m[1, 0] * ny + m[2, 0] * nz
+    wy = m[0, 1] * nx + m[1, 1] * ny + m[2, 1] * nz
+    wz = m[0, 2] * nx + m[1, 2] * ny + m[2, 2] * nz
     length = np.sqrt(wx * wx + wy * wy + wz * wz)
     return wx / length, wy / length, wz / length
 
@@ -184,7 +210,7 @@ def mesh_offset(meshes, e, px, py, pz):
     """Spawn offset (m) of a hit at world point ``p`` on placement ``e``: :func:`float32_offset` of the
     point's largest coordinate in the recentred mesh frame, times the placement's largest stretch."""
     identity, inverse, offset, centre, max_scale, extent = meshes[3], meshes[4], meshes[5], meshes[6], \
-        meshes[11], meshes[12]
+        meshes[10], meshes[11]
     if not identity[e]:
         m = inverse[e]
         qx, qy, qz = px - offset[e, 0], py - offset[e, 1], pz - offset[e, 2]

@@ -26,22 +26,25 @@ _EPS64 = np.finfo(np.float64).eps
 
 
 class Aggregate:
-    """Every shape of ``placements``: a list of (primitive index, shape, transform); ``count`` is the
-    number of primitives in the caller's numbering (indices lie in [0, count)).
+    """Every shape of ``placements``, a list of (primitive index, shape, transform), and of ``instances``,
+    (mesh, (k, 4, 4) local -> world matrices) pairs whose placements are the last primitives, numbered in
+    order; ``count`` is the number of primitives in the caller's numbering (indices lie in [0, count)).
 
     Spheres under similarity transforms are intersected in world coordinates (centre and radius in m);
     every other analytic shape in its local frame. The tables for the kernels come from :meth:`tables`.
     """
 
-    def __init__(self, placements, count):
-        placements = list(placements)
+    def __init__(self, placements, count, instances=()):
+        placements, instances = list(placements), list(instances)
         meshes = [(i, s, t) for i, s, t in placements if isinstance(s, TriangleMesh)]
         analytic = [(i, s, t) for i, s, t in placements if not isinstance(s, TriangleMesh)]
-        self.accelerator = Accelerator([(s, t) for _, s, t in meshes])
-        self.mesh_prims = np.array([i for i, _, _ in meshes], dtype=np.int64)
+        self.accelerator = Accelerator([(s, t) for _, s, t in meshes], instances)
+        placed = sum(len(matrices) for _, matrices in instances)
+        self.mesh_prims = np.concatenate([np.array([i for i, _, _ in meshes], dtype=np.int64),
+                                          np.arange(count - placed, count, dtype=np.int64)])
         # slot[prim]: its placement in the accelerator (>= 0) or -1 - its row in the analytic table.
         self.slot = np.zeros(count + 1, dtype=np.int64)
-        self.slot[self.mesh_prims] = np.arange(len(meshes))
+        self.slot[self.mesh_prims] = np.arange(len(self.mesh_prims))
         n = len(analytic)
         self.slot[[i for i, _, _ in analytic]] = -1 - np.arange(n)
         self.prim = np.array([i for i, _, _ in analytic], dtype=np.int64)

@@ -84,41 +84,61 @@ def scatter(geometry, emission, sampler, light_sampling, point, front, offset, r
 def _vertices(geometry, emission, lights, n_smooth, light_sampling, point, front, offset, rho, u, prob, cone_axes,
               sin2, plane_omega, delta_w, delta_r, delta_f, contribution, direction, pdf, counts, seen, ray, ids,
               address):
-    """Per vertex: the light selection, sample, ray and contribution, then the cosine-sampled direction
-    (see :func:`scatter`; ``delta_*`` and ``seen`` (bins,) scratch)."""
-    bins = rho.shape[0]
-    delta_values = lights[23]
+    """:func:`vertex` at each of the k vertices (see :func:`scatter`; ``delta_*`` and ``seen`` (bins,)
+    scratch)."""
     for i in range(point.shape[1]):
-        px, py, pz = point[0, i], point[1, i], point[2, i]
-        nx, ny, nz = front[0, i], front[1, i], front[2, i]
-        ox, oy, oz = px + nx * offset[i], py + ny * offset[i], pz + nz * offset[i]
-        for b in range(bins):
-            contribution[b, i] = 0.0
-        select_at(lights, i, px, py, pz, nx, ny, nz, 0.5 * math.pi, True, prob, cone_axes, sin2, plane_omega,
-                  delta_w, delta_r, delta_f)
-        valid, c, chosen, wx, wy, wz, distance = draw_at(lights, n_smooth, i, u[0, i], u[1, i], u[2, i], px, py,
-                                                          pz, prob, cone_axes, sin2, delta_w, delta_r)
-        cos = wx * nx + wy * ny + wz * nz
-        if light_sampling and valid and cos > 0.0:
-            f = cos / math.pi
-            if c < n_smooth:
-                light_pdf = pdf_at(lights, i, px, py, pz, wx, wy, wz, prob, cone_axes, sin2)
-                if light_pdf > 0.0:
-                    counts[0] += 1
-                    t, prim, part = closest_hit(geometry, ox, oy, oz, wx, wy, wz, np.inf, ray, ids, address)
-                    if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, wx, wy, wz, seen):
-                        scale = f * power_heuristic(light_pdf, f) / light_pdf
-                        for b in range(bins):
-                            contribution[b, i] = rho[b, i] * seen[b] * scale
-            else:
-                counts[1] += 1
-                t_max = distance * (1.0 - 1e-9) if math.isfinite(distance) else np.inf
-                _, prim, _ = closest_hit(geometry, ox, oy, oz, wx, wy, wz, t_max, ray, ids, address)
-                if prim < 0:
-                    j = c - n_smooth
-                    scale = f * delta_f[j, i] / chosen
-                    for b in range(bins):
-                        contribution[b, i] = rho[b, i] * delta_values[j, b] * scale
-        lx, ly, lz = cosine_hemisphere(u[3, i], u[4, i])
-        direction[0, i], direction[1, i], direction[2, i] = frame_to_world(lx, ly, lz, nx, ny, nz)
-        pdf[i] = lz / math.pi
+        dx, dy, dz, pdf[i], light_rays, shadow_rays = vertex(
+            geometry, emission, lights, n_smooth, light_sampling, point[0, i], point[1, i], point[2, i], front[0, i],
+            front[1, i], front[2, i], offset[i], rho, i, u, i, i,
+            (prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f), contribution, seen, (ray, ids, address))
+        direction[0, i], direction[1, i], direction[2, i] = dx, dy, dz
+        counts[0] += light_rays
+        counts[1] += shadow_rays
+
+
+@per_ray
+def vertex(geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, rho, r, u, j, i,
+           selection, contribution, seen, storage):
+    """One Lambertian vertex at p with front normal n and spawn offset (m), reflectance column ``r`` of
+    ``rho`` (bins, .), uniforms ``u[0:5, j]``: writes the light selection into column ``i`` of the
+    ``selection`` arrays (prob, cone axes, sin2, plane omegas, delta directions, distances, factors) and
+    the light-sampled contribution into column ``i`` of ``contribution`` (bins, .); returns the
+    cosine-sampled direction (x, y, z), its pdf (1/sr) and the light and shadow rays traced (0 or 1
+    each). ``storage``: :func:`~etendue.engine.geometry.embree.ray_storage`."""
+    prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = selection
+    ray, ids, address = storage
+    u0, u1, u2, u3, u4 = u[0, j], u[1, j], u[2, j], u[3, j], u[4, j]
+    bins = contribution.shape[0]
+    delta_values = lights[23]
+    ox, oy, oz = px + nx * offset, py + ny * offset, pz + nz * offset
+    for b in range(bins):
+        contribution[b, i] = 0.0
+    light_rays, shadow_rays = 0, 0
+    select_at(lights, i, px, py, pz, nx, ny, nz, 0.5 * math.pi, True, prob, cone_axes, sin2, plane_omega, delta_w,
+              delta_r, delta_f)
+    valid, c, chosen, wx, wy, wz, distance = draw_at(lights, n_smooth, i, u0, u1, u2, px, py, pz, prob, cone_axes,
+                                                      sin2, delta_w, delta_r)
+    cos = wx * nx + wy * ny + wz * nz
+    smooth = c < n_smooth
+    light_pdf = pdf_at(lights, i, px, py, pz, wx, wy, wz, prob, cone_axes, sin2) if smooth else 0.0
+    if light_sampling and valid and cos > 0.0 and (light_pdf > 0.0 or not smooth):
+        # A light ray sees what it meets first; a delta light's shadow ray stops just short of it.
+        t_max = np.inf if smooth or not math.isfinite(distance) else distance * (1.0 - 1e-9)
+        t, prim, part = closest_hit(geometry, ox, oy, oz, wx, wy, wz, t_max, ray, ids, address)
+        f = cos / math.pi
+        if smooth:
+            light_rays = 1
+            if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, wx, wy, wz, seen):
+                scale = f * power_heuristic(light_pdf, f) / light_pdf
+                for b in range(bins):
+                    contribution[b, i] = rho[b, r] * seen[b] * scale
+        else:
+            shadow_rays = 1
+            if prim < 0:
+                e = c - n_smooth
+                scale = f * delta_f[e, i] / chosen
+                for b in range(bins):
+                    contribution[b, i] = rho[b, r] * delta_values[e, b] * scale
+    lx, ly, lz = cosine_hemisphere(u3, u4)
+    dx, dy, dz = frame_to_world(lx, ly, lz, nx, ny, nz)
+    return dx, dy, dz, lz / math.pi, light_rays, shadow_rays
