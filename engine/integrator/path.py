@@ -39,7 +39,7 @@ from ..media import fluorescence
 from ..sampling import warps
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SCATTER
 from ..surfaces.local import COSINE
-from . import lambertian, segments
+from . import lambertian, rounds, segments
 
 HEMISPHERE = np.pi / 2
 
@@ -341,6 +341,8 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
     ``counters`` (a Counter) receives ray counts per stage.
     """
     counters = Counter() if counters is None else counters
+    if rounds.eligible(cs):  # every vertex a fast path, no media: the whole bounce loop in one kernel
+        return rounds.radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters)
     m = origins.shape[1]
     L = np.zeros((cs.bins, m))
     truncated = np.zeros(m, dtype=bool)

@@ -24,7 +24,7 @@ from functools import cached_property
 import numpy as np
 
 from .. import arguments
-from ..integrator import path
+from ..integrator import path, rounds
 from ..sampling import qmc
 from ..sampling.random import stream
 from ..spectral.spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
@@ -217,10 +217,12 @@ class Session:
 
         The accumulator holds per pixel a mean and M2 per traced bin and eight per-pixel scalars
         (P (16 B + 64) bytes, times R randomisations for quasi-random sampling); each running task
-        (one per thread) about 128 B per ray and traced bin plus 512 B per ray (the integrator's
+        (one per thread) about 128 B per ray and traced bin (56 B where the whole bounce loop runs in
+        one kernel, :mod:`~etendue.engine.integrator.rounds`: it keeps only L, the throughput and the
+        task's weighted values per bin) plus 512 B per ray (the integrator's
         spectral throughputs and its per-ray geometry; measured with tracemalloc on scattering
         scenes: 40-110 B and ~2-4 kB per ray at 40 bins); up to the runner's window of finished tasks
-        wait to be merged; the reading adds about (4 B + 2 B_band + 6) doubles per pixel.
+        wait to be merged; quasi-random tasks add their points (3 x 8 B per dimension and ray); the reading adds about (4 B + 2 B_band + 6) doubles per pixel.
         """
         batch = self.batch if batch is None else batch
         pixels, bins, band_bins = self.observer.n_pixels, self.compiled.bins, self.band.bins
@@ -230,9 +232,13 @@ class Session:
         parts = self.randomisations if self.quasi_random else 1
         accumulator = parts * pixels * (16 * bins + 64)
         reading = 8 * pixels * (4 * bins + 2 * band_bins + 6) * (3 if self.quasi_random else 1)
-        tasks = self.threads * batch * (128 * bins + 512)
+        per_bin = 56 if rounds.eligible(self.compiled) else 128
+        tasks = self.threads * batch * (per_bin * bins + 512)
         waiting = 2 * self.threads * min(pixels, batch) * (16 * bins + 64)
-        return accumulator + reading + tasks + waiting
+        # Quasi-random tasks hold their points, shifted per pixel, and the dither: ~3 copies of
+        # dimensions doubles per ray.
+        points = self.threads * batch * 24 * self.observer.dimensions if self.quasi_random else 0
+        return accumulator + reading + tasks + waiting + points
 
     def _fit_batch(self, batch):
         """``batch``, halved (down to MIN_BATCH rays) while the run's memory estimate exceeds the budget;

@@ -38,7 +38,7 @@ def _peak(session, samples, **options):
 ])
 def test_estimate_bounds_the_measured_peak(observer, bins, samples, options):
     """The estimate is at least the peak tracemalloc measures and at most 5 times it (it assumes every
-    ray scatters with all bins; measured 1.6-3.9x)."""
+    ray scatters with all bins; measured 1.1-4.9x)."""
     session = et.Session(_scene(), observer, band=et.Band(400, 700, bins), threads=2, **options)
     peak = _peak(session, samples)
     assert peak <= session.memory_estimate(samples) <= 5 * peak
