@@ -23,7 +23,7 @@ import numpy as np
 
 from ..geometry.aggregate import closest_hit, surface_at
 from ..geometry.embree import ray_storage
-from ..jit import per_ray, ray_loop
+from ..jit import per_ray, per_ray_call, ray_loop
 from ..lights.sampler import draw_at, pdf_at, select_at
 from ..sampling.scalar import cosine_hemisphere, frame_to_world, power_heuristic
 
@@ -96,7 +96,7 @@ def _vertices(geometry, emission, lights, n_smooth, light_sampling, point, front
         counts[1] += shadow_rays
 
 
-@per_ray
+@per_ray_call
 def vertex(geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, rho, r, u, j, i,
            selection, contribution, seen, storage):
     """One Lambertian vertex at p with front normal n and spawn offset (m), reflectance column ``r`` of

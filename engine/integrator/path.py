@@ -22,7 +22,7 @@ sample each):
 
 Emission seen by the observer's own ray or after a delta lobe (mirror, smooth metal or glass,
 transparency) has weight 1. Refraction carries (n_o / n_i)^2 of the radiance (in the BSDF weight).
-Russian roulette starts at depth 3 with survival probability q = max(floor, min(1, max_bins beta));
+Russian roulette starts at depth 5 (:data:`~etendue.engine.integrator.rounds.ROULETTE_DEPTH`) with survival probability q = max(floor, min(1, max_bins beta));
 survivors are divided by q, so roulette adds variance, not bias. A path still going at ``max_depth``
 is cut and counted as truncated (that is the only bias).
 """
@@ -411,7 +411,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
 
         depth += 1
         alive = np.ones(rows.size, dtype=bool)
-        if depth >= 3:
+        if depth >= rounds.ROULETTE_DEPTH:
             q = np.clip(new_beta.max(axis=0), roulette_floor, 1.0)
             alive = rng.random(rows.size) < q
             new_beta /= q

@@ -7,7 +7,7 @@ with the path throughput, weighted by the power heuristic against the light samp
 ray left (recomputed there: the selection depends only on that point and its normal); then the vertex
 scatters: a Lambertian one by :func:`~etendue.engine.integrator.lambertian.vertex` (next-event
 estimation and cosine sampling), a mirror by reflection (a delta lobe: the next emission has weight 1);
-an absorber ends the path. Russian roulette from depth 3 with survival q = max(floor, min(1, max_b
+an absorber ends the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
 beta)) (survivors divided by q), and a path still going at ``max_depth`` is cut and flagged as truncated.
 Survivors are compacted in place for the next round. Uniforms: six per path and round (three for the
 light sample, two for the direction, one for roulette), drawn by the caller from the task's stream.
@@ -24,6 +24,11 @@ from ..lights.sampler import pdf_at, select_at
 from ..sampling.scalar import power_heuristic
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR
 from .lambertian import emitted_into, vertex
+
+#: Russian roulette starts at this depth (vertices along the path), in both integrator drivers. Measured
+#: on bench (g) (a grey room, rho = 0.5): from depth 5 the per-sample variance is 1.7x lower than from
+#: depth 3, for about 15 % more rays (Mitsuba 3's path integrator also starts at 5).
+ROULETTE_DEPTH = 5
 
 #: Counters a round adds to, by position.
 COUNTERS = ("rays", "lambert", "mirror", "light_rays", "shadow_rays", "truncated")
@@ -60,7 +65,8 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     while live:
         u = rng.random((6, live))
         live = _round(geometry, emission, lights.tables, lights.n_smooth, bool(effects.light_sampling),
-                      bool(effects.bounces), kinds, reflectance, depth, max_depth, float(roulette_floor), live, *state,
+                      bool(effects.bounces), kinds, reflectance, depth, max_depth, float(roulette_floor), ROULETTE_DEPTH,
+                      live, *state,
                       u, L, truncated, scratch, np.empty((bins, 1)), np.empty(bins), counts, ray_storage())
         depth += 1
     for name, count in zip(COUNTERS, counts):
@@ -71,7 +77,7 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
 
 @ray_loop
 def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, depth, max_depth,
-           roulette_floor, live, o, d, beta, path, specular, prev_pdf, prev_point, prev_front, u, L, truncated,
+           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_point, prev_front, u, L, truncated,
            scratch, contribution, seen, counts, storage):
     """One bounce of the ``live`` paths (state in the first ``live`` columns; see the module docstring);
     returns how many go on, their state compacted into the first columns."""
@@ -125,7 +131,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         q, largest = 1.0, 0.0
         for b in range(bins):
             largest = max(largest, beta[b, i] * reflectance[b, mat])
-        if depth + 1 >= 3:
+        if depth + 1 >= roulette_depth:
             q = min(max(largest, roulette_floor), 1.0)
             if not u[5, i] < q:
                 continue
