@@ -6,13 +6,17 @@ Lights (Cycles' radiometric definitions; P = energy 2^exposure times the colour,
       L = P / (4 pi^2 r^2) (P / pi with normalize off). Blender lights are invisible to camera rays by
       default; the engine's emitters are always visible, which is reported when visible_camera is off.
     * point, r > 0, soft falloff on (Blender's default): approximated by a delta point light of the
-      same intensity (pi r^2 L), with a warning.
+      same intensity (pi r^2 L), with a warning of its measured size.
     * spot: ``PointLight`` with ``SpotProfile(spot_size / 2, spot_blend)``; the intensity is the point
-      light's (the cone is not renormalised). A radius > 0 is ignored (warning).
+      light's (the cone is not renormalised). A radius > 0 is ignored (warning of its measured size).
     * area (SQUARE, RECTANGLE, DISK, ELLIPSE): a one-sided emitting Rectangle or Disk (an ellipse is a
       disk scaled by the transform) facing the light's local -Z, of radiance L = P / (pi A), A in m^2
       (sizes x object scale x scale_length; pi/4 for round shapes), or P / pi with normalize off.
-      spread < pi is not supported: treated as Lambertian (warning).
+      spread < pi is not supported: treated as Lambertian (warning of its measured size).
+    * Measured sizes (stated in the warnings, asserted in tests/addon/test_cycles_parity.py): the image
+      regions of a Cycles parity scene, a grey floor and sphere under the light 2 m above: soft falloff
+      of radius 0.3 m -8 % to +5 %; a spot of radius 0.2 m -29 % to +4 %; spread 120 deg -49 % to -16 %.
+      Every other mapping here agrees with Cycles per region within noise (4 sigma).
     * sun: ``DistantLight`` of irradiance E = strength 2^exposure along the light's -Z with angular
       radius angle / 2 (E pi sin^2(angle / 2) with normalize off and angle > 0).
     * Temperature (use_temperature): the colour is multiplied by Blender's ``Light.temperature_color``
@@ -92,7 +96,7 @@ def _point(e):
     radiance, intensity = _intensity(e, radius)
     if radius > 0 and getattr(e.light, "use_soft_falloff", False):
         e.warn(f"{e.owner}: soft falloff approximated by a point light (turn Soft Falloff off for an "
-               "emitting sphere)")
+               "emitting sphere; radius 0.3 m, 2 m above a floor: parity regions -8 % to +5 %)")
     elif radius > 0:
         if not e.visible:
             e.warn(f"{e.owner}: the emitting sphere is visible to camera rays (Blender's light is not)")
@@ -107,7 +111,8 @@ def _spot(e):
     radius = _radius_m(e)
     _, intensity = _intensity(e, radius)
     if radius > 0:
-        e.warn(f"{e.owner}: spot radius {e.light.shadow_soft_size:g} ignored (traced as a point spot)")
+        e.warn(f"{e.owner}: spot radius {e.light.shadow_soft_size:g} ignored (traced as a point spot; radius "
+               "0.2 m, 2 m above a floor: parity regions -29 % to +4 %)")
     spot = SpotProfile(0.5 * float(e.light.spot_size), float(e.light.spot_blend))
     return [PointLight(spectral(intensity, e.colour), e.transform, spot=spot)], []
 
@@ -133,7 +138,8 @@ def _area(e):
     if size_x <= 0 or size_y <= 0:
         return [], []
     if float(getattr(light, "spread", np.pi)) < np.pi - 1e-6:
-        e.warn(f"{e.owner}: area spread below 180 deg is not supported (traced as Lambertian)")
+        e.warn(f"{e.owner}: area spread below 180 deg is not supported (traced as Lambertian; spread 120 deg, "
+               "2 m above a floor: parity regions -49 % to -16 %)")
     columns = np.linalg.norm(e.transform.linear[:, :2], axis=0)
     area = size_x * size_y * columns[0] * columns[1]  # m^2: transform already holds scale_length
     if shape in ("DISK", "ELLIPSE"):

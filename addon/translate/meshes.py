@@ -6,7 +6,10 @@ Objects
     :class:`~etendue.engine.TriangleMesh` per material slot. ``Object.etendue.shape`` replaces the mesh
     by an exact Sphere / Disk / Rectangle fitted to the local bounding box, ``Object.etendue.light_target``
     sets the primitive's ``target``. Objects whose ``etendue.observer.kind`` is not NONE are observers,
-    never geometry. Volume objects become a box holding their medium (:mod:`.vdb`), per instance. A
+    never geometry. Smooth-shaded faces are traced flat (the engine has no interpolated shading normals;
+    one warning per mesh: a smooth 32 x 16 UV sphere of Blender's default material, parity image regions
+    -2 % to +1 % against Cycles, within noise; facets show pixel by pixel). Volume objects become a box
+    holding their medium (:mod:`.vdb`), per instance. A
     VIEWPORT depsgraph still holds objects disabled for rendering; they are skipped here (``hide_render``
     of the object, of its instancer, or of every collection holding it).
 """
@@ -22,11 +25,12 @@ MESH_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 
 
 def _read_mesh(obj):
-    """(vertices (n, 3) float64 BU, triangles (m, 3) int, material indices (m,)) of an evaluated object."""
+    """(vertices (n, 3) float64 BU, triangles (m, 3) int, material indices (m,), whether any triangle is
+    smooth-shaded) of an evaluated object."""
     mesh = obj.to_mesh()
     try:
         if mesh is None:
-            return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
+            return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), False
         nv = len(mesh.vertices)
         if len(mesh.polygons) and not len(mesh.loop_triangles):
             mesh.calc_loop_triangles()
@@ -37,14 +41,16 @@ def _read_mesh(obj):
         mesh.loop_triangles.foreach_get("vertices", tris)
         slots = np.empty(nt, dtype=np.int32)
         mesh.loop_triangles.foreach_get("material_index", slots)
-        return co.reshape(nv, 3).astype(np.float64), tris.reshape(nt, 3).astype(np.int64), slots
+        smooth = np.empty(nt, dtype=bool)
+        mesh.loop_triangles.foreach_get("use_smooth", smooth)
+        return co.reshape(nv, 3).astype(np.float64), tris.reshape(nt, 3).astype(np.int64), slots, bool(smooth.any())
     finally:
         obj.to_mesh_clear()
 
 
 def build_geometry(obj, name, warn):
     """Shapes of one evaluated mesh datablock: a list of (material slot, shape, local Transform or None)."""
-    vertices, triangles, slots = _read_mesh(obj)
+    vertices, triangles, slots, smooth = _read_mesh(obj)
     if len(triangles) == 0:
         return []  # no faces (points, edges, empty geometry): nothing to trace, silently
     broken = ~np.all(np.isfinite(vertices[np.unique(triangles)]), axis=1)
@@ -70,6 +76,9 @@ def build_geometry(obj, name, warn):
             warn(f"object '{name}': its bounding box is flat or empty, no {shape.lower()} fits: skipped")
             return []
         return [(int(slots[0]), surface, place)]
+    if smooth:
+        warn(f"object '{name}': smooth shading traced flat (no interpolated normals; a smooth 32 x 16 UV sphere: "
+             "parity regions -2 % to +1 %)")
     parts = []
     degenerate = 0
     for slot in np.unique(slots):

@@ -17,14 +17,17 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       m)(1 - t)) and the dielectric specular layer on a Lambert base weighted by 1 - the layer's
       albedo, Cycles' energy preservation where the distribution is Multiscatter GGX) from Base Color,
       Roughness, IOR (at least 1), Specular IOR Level, Specular Tint, Coat Weight, Coat Roughness, Coat
-      IOR (at least 1) and Coat Tint. Against Cycles (bpy, tests/addon/test_principled_parity.py) it
-      agrees per image region within noise (4 sigma). Glass: ``Dielectric(IOR, alpha)``, not under the
-      coat (a coat over transmission gives a warning); Cycles tints its transmission by sqrt(base
-      colour), the engine's dielectric has no tint: a non-white base colour gives a warning. Sheen is
-      not traced: one warning (Cycles' Sheen Weight 1 changes a default material's image regions by
-      -12 % to +16 %, measured). Warned (one line per node listing them) when not at their defaults,
-      and ignored: Diffuse Roughness, Subsurface Weight, Anisotropic, Transmission Dispersion Scale,
-      Thin Film Thickness and Thin Wall.
+      IOR (at least 1) and Coat Tint. Against Cycles (bpy, tests/addon/test_principled_parity.py and
+      test_cycles_parity.py) it agrees per image region within noise (4 sigma). Glass: ``Dielectric(IOR,
+      alpha)``, not under the coat (a coat over transmission gives a warning); Cycles tints its transmission
+      by sqrt(base colour) at each crossing, the engine's dielectric has no tint: a non-white base colour
+      gives a warning. Not traced, each with one warning stating its measured size (the image regions of a
+      Cycles parity scene, tests/addon/test_cycles_parity.py, where that size is asserted): Sheen (Weight 1 on
+      a default material: -13 % to +12 %), Diffuse Roughness (Cycles' Oren-Nayar; roughness 1: -44 % to
+      +22 %), the coat over the transmission (Coat Weight 1 over a smooth glass sphere: -23 % to +7 %) and the
+      base colour's transmission tint (0.5 grey: -1 % to +96 %). Warned (one line per node listing them) when
+      not at their defaults, and ignored: Subsurface Weight, Anisotropic, Transmission Dispersion Scale, Thin
+      Film Thickness and Thin Wall.
     * Metal colour fit (:func:`conductor_index`, for the Glossy BSDF): Gulbrandsen's (2014) n and k, wavelength by
       wavelength, from F0 and the edge tint F82 = Schlick's reflectance at cos = 1/7, as Cycles maps its
       own F82 metal to n and k for thin films. Cycles' Principled metal is Schlick's F0 + (1 - F0)
@@ -37,15 +40,18 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       reflectance over each bin (Gauss-Legendre, at least 16 points per bin), not n and k, so a bin's
       normal reflectance is the bin average of the colour's spectrum (the fit is exact point by point; the
       average within 1e-6 in 10 nm bins).
-    * Diffuse BSDF: Lambertian (a roughness > 0, Oren-Nayar in Cycles, is ignored with a warning).
+    * Diffuse BSDF: Lambertian (a roughness > 0, Oren-Nayar in Cycles, is ignored with a warning of its
+      measured size, as Principled's Diffuse Roughness).
     * Glossy BSDF: Cycles' Glossy has no Fresnel term (it reflects the colour at every angle). Roughness
       0: ``Mirror`` of the colour, as Cycles does. Roughness > 0: the engine has no GGX lobe without
       Fresnel, so a GGX conductor fitted to the colour (:func:`conductor_index`): the same normal
       reflectance, brighter towards grazing incidence (albedo up to 0.07 above the colour's), no
-      warning. Anisotropy is ignored (warning).
-    * Glass BSDF: ``Dielectric(IOR, alpha)``; a non-white colour is ignored with a warning.
-      Refraction BSDF: the same dielectric, with a warning: its Fresnel reflection is traced too (Cycles'
-      Refraction BSDF only refracts).
+      warning: a roughness 0.3 grey sphere's image regions agree with Cycles' Multiscatter GGX within
+      noise. Anisotropy is ignored (warning).
+    * Glass BSDF: ``Dielectric(IOR, alpha)``; a non-white colour is ignored with a warning (measured size
+      as for Principled). Refraction BSDF: the same dielectric, with a warning: its Fresnel reflection
+      is traced too (Cycles' Refraction BSDF only refracts; a smooth sphere of IOR 1.5: image regions
+      -8 % to +53 %).
     * Transparent BSDF: ``Transparent(colour)``; Translucent BSDF: ``ThinLambertian(0, colour)``.
     * Mix Shader (Fac clipped to [0, 1]: weights 1 - Fac and Fac) and Add Shader (1 and 1) of any of
       these, recursively, emission included; an unlinked shader input adds nothing.
@@ -146,7 +152,7 @@ def _emission(inputs):
 
 
 def _diffuse(inputs):
-    inputs.ignored(("Roughness", 0.0))
+    _diffuse_roughness(inputs, "Roughness")
     return _one(Lambertian(reflectance(inputs.colour("Color"))))
 
 
@@ -161,23 +167,32 @@ def _dielectric(inputs):
     return Dielectric(max(inputs.value("IOR", 1.5), 1e-5), alpha=roughness_alpha(inputs.value("Roughness")))
 
 
-def _untinted(inputs, name):
+def _diffuse_roughness(inputs, name):
+    """One note when the Oren-Nayar roughness ``name`` is > 0: traced Lambertian, with its measured size."""
+    roughness = inputs.value(name, 0.0)
+    if roughness > 0:
+        inputs.note(f"{name} {format_value(roughness)} not traced: Lambertian (Cycles' Oren-Nayar at {name} 1: "
+                    "parity regions -44 % to +22 %)")
+
+
+def _untinted(inputs, name, size):
+    """One note when ``name`` is not white: the glass is traced clear (``size``: its measured effect)."""
     colour = inputs.colour(name, WHITE)
     if not np.allclose(colour, WHITE, atol=1e-6):
         inputs.note(f"{name} {format_value(colour)} does not tint the glass (the engine's dielectric has no tint): "
-                    "traced as clear")
+                    f"traced as clear ({size})")
 
 
 def _glass(inputs):
     inputs.ignored(("Anisotropy", 0.0), ("Thin Film Thickness", 0.0))
-    _untinted(inputs, "Color")
+    _untinted(inputs, "Color", _TINT_SIZE)
     return _one(_dielectric(inputs))
 
 
 def _refraction(inputs):
     inputs.note("traced as a dielectric interface with its Fresnel reflection (Blender's Refraction BSDF "
-                "has none)")
-    _untinted(inputs, "Color")
+                "has none; a smooth sphere of IOR 1.5: parity regions -8 % to +53 %)")
+    _untinted(inputs, "Color", _TINT_SIZE)
     return _one(_dielectric(inputs))
 
 
@@ -190,9 +205,12 @@ def _translucent(inputs):
 
 
 # Principled inputs the tracer ignores, with their defaults (a warning lists those set otherwise).
-_PRINCIPLED_IGNORED = (("Diffuse Roughness", 0.0), ("Subsurface Weight", 0.0), ("Anisotropic", 0.0),
-                       ("Transmission Dispersion Scale", 0.0), ("Thin Film Thickness", 0.0), ("Thin Wall", 0.0))
-_SHEEN_SIZE = "Cycles' Sheen Weight 1 changes a default material's image regions by -12 % to +16 %"
+_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Anisotropic", 0.0), ("Transmission Dispersion Scale", 0.0),
+                       ("Thin Film Thickness", 0.0), ("Thin Wall", 0.0))
+# Measured sizes of what is not traced: image regions of the Cycles parity scenes (tests/addon/test_cycles_parity.py).
+_SHEEN_SIZE = "Cycles' Sheen Weight 1 on a default material: parity regions -13 % to +12 %"
+_TINT_SIZE = "a smooth glass sphere tinted 0.5 grey in Cycles: parity regions -1 % to +96 %"
+_COATED_GLASS_SIZE = "Coat Weight 1 over a smooth Principled glass sphere: parity regions -23 % to +7 %"
 
 
 def _fraction(inputs, name, default):
@@ -219,15 +237,17 @@ def _tint(inputs, name):
 def _principled(inputs):
     """a [(m + (1 - m)(1 - t)) Principled + (1 - m) t Glass] + (1 - a) Transparent(1), emission x a."""
     inputs.ignored(*_PRINCIPLED_IGNORED)
+    _diffuse_roughness(inputs, "Diffuse Roughness")
     a, m, t = (_fraction(inputs, name, default)
                for name, default in (("Alpha", 1.0), ("Metallic", 0.0), ("Transmission Weight", 0.0)))
     if inputs.value("Sheen Weight", 0.0) > 0:
         inputs.note(f"Sheen Weight {format_value(inputs.value('Sheen Weight', 0.0))} not traced ({_SHEEN_SIZE})")
     opaque, glass = m + (1.0 - m) * (1.0 - t), (1.0 - m) * t
     if glass > 0:
-        _untinted(inputs, "Base Color")
+        _untinted(inputs, "Base Color", _TINT_SIZE)
         if _fraction(inputs, "Coat Weight", 0.0) > 0:
-            inputs.note("the coat is traced over the opaque layers only, not over the transmission")
+            inputs.note(f"the coat is traced over the opaque layers only, not over the transmission "
+                        f"({_COATED_GLASS_SIZE})")
     surface = _Surface.of((a * opaque, lambda: _principled_layers(inputs, m / opaque)),
                           (a * glass, lambda: _dielectric(inputs)),
                           (1.0 - a, lambda: Transparent(1.0)))

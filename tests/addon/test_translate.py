@@ -925,7 +925,7 @@ def test_one_warning_per_material_and_unsupported_node(scene):
 
     assert one("'Painted'", "'Noise Texture'", "'Base Color'", "'Roughness'")
     assert one("'Painted'", "'Color Ramp'", "'Metallic'")
-    assert one("'Painted'", "Sheen Weight 0.2", "not traced", "-12 % to +16 %")  # the coat is traced
+    assert one("'Painted'", "Sheen Weight 0.2", "not traced", "-13 % to +12 %")  # the coat is traced
     assert one("'Mixed'", "'Noise Texture'", "input 'Color' of 'Diffuse BSDF'")
     assert one("'Mixed'", "'Toon BSDF'", "Lambertian grey")
     assert one("'Mixed'", "'Fresnel'", "of 'Mix Shader'")  # the Fac input is named 'Factor' in 5.x
