@@ -24,9 +24,9 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       gives a warning. Not traced, each with one warning stating its measured size (the image regions of a
       Cycles parity scene, tests/addon/test_cycles_parity.py, where that size is asserted): Sheen (Weight 1 on
       a default material: -13 % to +12 %), Diffuse Roughness (Cycles' Oren-Nayar; roughness 1: -44 % to
-      +22 %), the coat over the transmission (Coat Weight 1 over a smooth glass sphere: -23 % to +7 %) and the
-      base colour's transmission tint (0.5 grey: -1 % to +96 %). Warned (one line per node listing them) when
-      not at their defaults, and ignored: Subsurface Weight, Anisotropic, Transmission Dispersion Scale, Thin
+      +22 %, Blender 4.5: +27 %), the coat over the transmission (Coat Weight 1 over a smooth glass sphere:
+      -23 % to +7 %) and the base colour's transmission tint (0.5 grey: -1 % to +96 %). Warned (one line per
+      node listing them) when not at their defaults, and ignored: Subsurface Weight, Anisotropic, Transmission Dispersion Scale, Thin
       Film Thickness and Thin Wall.
     * Metal colour fit (:func:`conductor_index`, for the Glossy BSDF): Gulbrandsen's (2014) n and k, wavelength by
       wavelength, from F0 and the edge tint F82 = Schlick's reflectance at cos = 1/7, as Cycles maps its
@@ -77,6 +77,7 @@ import math
 from dataclasses import dataclass, field
 from functools import partial
 
+import bpy
 import numpy as np
 
 from ...engine import (BlackbodySpectrum, Conductor, ConstantSpectrum, Dielectric, Lambertian, Material, Mirror, Mix,
@@ -168,11 +169,13 @@ def _dielectric(inputs):
 
 
 def _diffuse_roughness(inputs, name):
-    """One note when the Oren-Nayar roughness ``name`` is > 0: traced Lambertian, with its measured size."""
+    """One note when the Oren-Nayar roughness ``name`` is > 0: traced Lambertian, with its measured size
+    (this Blender's Cycles: 4.5's Oren-Nayar brightens grazing views more than 5.x's)."""
     roughness = inputs.value(name, 0.0)
     if roughness > 0:
+        size = "-44 % to +22 %" if bpy.app.version >= (5, 0, 0) else "-44 % to +27 %"
         inputs.note(f"{name} {format_value(roughness)} not traced: Lambertian (Cycles' Oren-Nayar at {name} 1: "
-                    "parity regions -44 % to +22 %)")
+                    f"parity regions {size})")
 
 
 def _untinted(inputs, name, size):

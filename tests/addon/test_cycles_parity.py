@@ -127,7 +127,7 @@ LIGHTS = {
     "spot radius": ("SPOT", (0.0, 0.2, 2.0), _DOWN, {"energy": 400.0, "shadow_soft_size": 0.2,
                                                     "spot_size": np.radians(80.0), "spot_blend": 0.5}),
     "sun angle": ("SUN", (0.0, 0.0, 3.0), (np.radians(30.0), np.radians(20.0), 0.0), {"energy": 3.0,
-                                                                                      "angle": np.radians(10.0)}),
+                                                                                      "angle": np.radians(30.0)}),
     "area square": ("AREA", (0.8, -0.6, 2.0), _TILTED, {"energy": 200.0, "shape": "SQUARE", "size": 0.8}),
     "area rectangle": ("AREA", (0.8, -0.6, 2.0), _TILTED, {"energy": 200.0, "shape": "RECTANGLE", "size": 1.2,
                                                           "size_y": 0.4}),
@@ -139,7 +139,10 @@ LIGHTS = {
 
 
 def _lit(name):
-    return floor_and_sphere(_diffuse(), light=LIGHTS[name])
+    """A grey floor and sphere under the light ``name``; under the sun a mirror sphere, which shows the
+    sun's disk (its angle: a sun of angle 0 is not seen in a mirror)."""
+    sphere = _node("ShaderNodeBsdfGlossy", Color=GREY, Roughness=0.0) if name == "sun angle" else _diffuse()
+    return floor_and_sphere(sphere, floor=_diffuse(), light=LIGHTS[name])
 
 
 def _smooth(scene):
@@ -177,9 +180,10 @@ APPROXIMATE = {
 }
 """Scenes of what Étendue approximates; each warns, stating the size measured in its scene."""
 
-IMAGE_RATIOS = {  # measured whole-image ratios E / C (bpy 5.3 and 4.5)
-    "diffuse roughness": 1.049, "refraction": 1.050, "principled sheen": 1.064,
-    "principled diffuse roughness": 1.053, "principled transmission tinted": 1.067,
+_BLENDER_5 = bpy.app.version >= (5, 0, 0)
+IMAGE_RATIOS = {  # measured whole-image ratios E / C, the same for bpy 5.3 and 4.5 but Oren-Nayar's
+    "diffuse roughness": 1.049 if _BLENDER_5 else 1.082, "refraction": 1.050, "principled sheen": 1.064,
+    "principled diffuse roughness": 1.053 if _BLENDER_5 else 1.086, "principled transmission tinted": 1.067,
     "principled transmission coat": 0.981, "point soft falloff": 1.023, "spot radius": 1.028, "area spread": 0.571,
     "smooth shading": 1.003,
 }
@@ -188,9 +192,11 @@ IMAGE_RATIOS = {  # measured whole-image ratios E / C (bpy 5.3 and 4.5)
 @pytest.mark.parametrize("name", APPROXIMATE)
 def test_approximations_differ_by_their_documented_size(blank, name, tmp_path):
     """The translation warns once, stating the measured range of region ratios ("regions -13 % to +12 %");
-    the rendered range and the whole-image ratio match the documented ones within 5 standard errors of
-    the ratio (the documented value is itself one such measurement: sqrt 2 x 3.5 sigma) or 1 point,
-    whichever is larger, plus the documented value's rounding. So a change in either engine shows."""
+    the rendered range and the whole-image ratio match the documented ones within 5 standard errors (the
+    documented value is itself one such measurement: sqrt 2 x 3.5 sigma; for an end of the range the
+    largest error of the regions within 5 of their standard errors of it, any of which may be the extreme)
+    or 1 point, whichever is larger, plus the
+    documented value's rounding. So a change in either engine shows."""
     comparison = compare(APPROXIMATE[name], tmp_path)
     comparison.assert_resolved()
     from etendue.addon.translate import translate
@@ -198,9 +204,10 @@ def test_approximations_differ_by_their_documented_size(blank, name, tmp_path):
     sizes = [re.search(r"regions ([+-]\d+) % to ([+-]\d+) %", w) for w in
              translate(bpy.context.evaluated_depsgraph_get()).warnings]
     [documented] = [np.array([float(m[1]), float(m[2])]) for m in sizes if m]
-    ratio, error = comparison.ratio.ravel(), comparison.ratio_error.ravel()
-    ends = [np.argmin(ratio), np.argmax(ratio)]
-    measured, tolerance = 100.0 * (ratio[ends] - 1.0), 100.0 * np.maximum(5.0 * error[ends], 0.01) + 0.5
+    ratio, error = comparison.ratio, 5.0 * comparison.ratio_error
+    measured = 100.0 * (np.array([ratio.min(), ratio.max()]) - 1.0)
+    contenders = (ratio - error <= ratio.min(), ratio + error >= ratio.max())  # regions that may be the extreme
+    tolerance = 100.0 * np.maximum([error[c].max() for c in contenders], 0.01) + 0.5
     assert np.all(np.abs(measured - documented) < tolerance), (measured, documented, tolerance, comparison.report())
     image, image_error = comparison.image_ratio, comparison.image_ratio_error
     assert np.all(np.abs(image - IMAGE_RATIOS[name]) < np.maximum(5.0 * image_error, 0.01) + 5e-4), (image,
