@@ -13,10 +13,6 @@ Lights (Cycles' radiometric definitions; P = energy 2^exposure times the colour,
       disk scaled by the transform) facing the light's local -Z, of radiance L = P / (pi A), A in m^2
       (sizes x object scale x scale_length; pi/4 for round shapes), or P / pi with normalize off.
       spread < pi is not supported: treated as Lambertian (warning of its measured size).
-    * Measured sizes (stated in the warnings, asserted in tests/addon/test_cycles_parity.py): the image
-      regions of a Cycles parity scene, a grey floor and sphere under the light 2 m above: soft falloff
-      of radius 0.3 m -8 % to +5 %; a spot of radius 0.2 m -29 % to +4 %; spread 120 deg -49 % to -16 %.
-      Every other mapping here agrees with Cycles per region within noise (4 sigma).
     * sun: ``DistantLight`` of irradiance E = strength 2^exposure along the light's -Z with angular
       radius angle / 2 (E pi sin^2(angle / 2) with normalize off and angle > 0).
     * Temperature (use_temperature): the colour is multiplied by Blender's ``Light.temperature_color``
@@ -24,6 +20,11 @@ Lights (Cycles' radiometric definitions; P = energy 2^exposure times the colour,
       linear Rec.709 colour of a Planck spectrum over 380-780 nm scaled to luminance 1.
     * The point/spot radius is ``shadow_soft_size`` x scale_length (Cycles ignores the object scale
       for it).
+    * Measured sizes (stated in the warnings, asserted in tests/addon/test_cycles_parity.py): the image
+      regions of a Cycles parity scene, a grey floor and sphere under the light 2 m above: soft falloff
+      of radius 0.3 m -8 % to +5 %; a spot of radius 0.2 m -29 % to +4 %; spread 120 deg -49 % to -16 %.
+      Point (radius 0, or r > 0 with soft falloff off), spot with blend, sun with angle and the four area
+      shapes agree with Cycles per region within noise (4 sigma).
 
 A new light type is one converter taking the :class:`Emitter` and returning (lights, primitives), and
 one entry in :data:`LIGHTS`.

@@ -26,8 +26,8 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       a default material: -13 % to +12 %), Diffuse Roughness (Cycles' Oren-Nayar; roughness 1: -44 % to
       +22 %, Blender 4.5: +27 %), the coat over the transmission (Coat Weight 1 over a smooth glass sphere:
       -23 % to +7 %) and the base colour's transmission tint (0.5 grey: -1 % to +96 %). Warned (one line per
-      node listing them) when not at their defaults, and ignored: Subsurface Weight, Anisotropic, Transmission Dispersion Scale, Thin
-      Film Thickness and Thin Wall.
+      node listing them) when not at their defaults, and ignored: Subsurface Weight, Anisotropic,
+      Transmission Dispersion Scale, Thin Film Thickness and Thin Wall.
     * Metal colour fit (:func:`conductor_index`, for the Glossy BSDF): Gulbrandsen's (2014) n and k, wavelength by
       wavelength, from F0 and the edge tint F82 = Schlick's reflectance at cos = 1/7, as Cycles maps its
       own F82 metal to n and k for thin films. Cycles' Principled metal is Schlick's F0 + (1 - F0)

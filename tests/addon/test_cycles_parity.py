@@ -1,11 +1,19 @@
 """Parity with Cycles (bpy's own, on the CPU) of every mapped shader node and light type.
 
 One small scene per node or light (:mod:`cycles_parity`: 32 x 24 pixels, a 4 m floor and a flat-shaded
-sphere, 8 x 8 pixel regions, noise from two seeds of each engine). Exact mappings agree within 4 sigma
-in every region and channel; documented approximations are asserted at their measured size (a band
-around the measured whole-image ratio, so a change in either engine shows). Colours are grey: Étendue's
-spectral products of grey spectra are Cycles' RGB products (coloured products:
+sphere, mostly under a 1 m area light, 12 regions of 8 x 8 pixels, noise from two seeds of each engine:
+Cycles 256 and Étendue 128 samples per pixel). Colours are grey: Étendue's spectral products of grey
+spectra are then Cycles' RGB products (coloured products:
 test_principled_parity.test_coloured_tints_differ_as_products_of_spectra).
+
+Exact mappings (:data:`SHADERS`, the lights of :data:`LIGHTS` but three; an Emission sphere is the
+emissive-mesh light) agree within 4 sigma in every region and channel. Measured (bpy 5.3): every
+region within 2.5 sigma, whole images within 0.8 %. Glossy BSDF of roughness 0.3 (a fitted GGX
+conductor for Cycles' Multiscatter GGX without Fresnel) agrees within noise here too.
+
+Approximations (:data:`APPROXIMATE`) each give one warning stating the measured range of their region
+ratios; that range and the whole-image ratio (:data:`IMAGE_RATIOS`) are asserted, so a change in either
+engine shows.
 """
 
 import re
@@ -13,6 +21,8 @@ import re
 import bpy
 import numpy as np
 import pytest
+from etendue.addon.translate import translate
+
 from cycles_parity import (AREA_LIGHT, add_camera, add_light, add_plane, add_sphere, compare, floor_and_sphere,
                            new_material, shader_material, shader_node)
 
@@ -74,7 +84,7 @@ SHADERS = {
     "principled ior level": floor_and_sphere(_principled(Specular_IOR_Level=0.9, IOR=1.33, Roughness=0.4)),
     "principled coat": floor_and_sphere(_principled(Coat_Weight=1.0, Coat_Roughness=0.1, Coat_IOR=1.6,
                                                     Base_Color=(0.3, 0.3, 0.3, 1.0))),
-    "principled alpha": floor_and_sphere(_principled(Alpha=0.4), floor=_diffuse()),
+    "principled alpha emission": floor_and_sphere(_principled(Alpha=0.4, Emission_Strength=0.5), floor=_diffuse()),
 }
 
 
@@ -113,6 +123,8 @@ SHADERS |= {
     "volume absorption": _volume("ShaderNodeVolumeAbsorption", Color=(0.5, 0.5, 0.5, 1.0), Density=1.5),
     "volume scatter": _volume("ShaderNodeVolumeScatter", Color=GREY, Density=1.0, Anisotropy=0.3),
     "principled volume": _volume("ShaderNodeVolumePrincipled", Color=GREY, Density=1.0),
+    "volume coefficients": _volume("ShaderNodeVolumeCoefficients", Absorption_Coefficients=(0.5, 0.5, 0.5),
+                                   Scatter_Coefficients=(1.0, 1.0, 1.0), Emission_Coefficients=(0.3, 0.3, 0.3)),
 }
 
 _DOWN = (0.0, 0.0, 0.0)
@@ -169,7 +181,8 @@ APPROXIMATE = {
     "principled sheen": floor_and_sphere(_principled(Sheen_Weight=1.0)),
     "principled diffuse roughness": floor_and_sphere(_principled(Diffuse_Roughness=1.0)),
     "principled transmission tinted": floor_and_sphere(_principled(Transmission_Weight=1.0, Roughness=0.0,
-                                                                   Base_Color=(0.5, 0.5, 0.5, 1.0)), floor=_diffuse()),
+                                                                   Base_Color=(0.5, 0.5, 0.5, 1.0)),
+                                                       floor=_diffuse()),
     "principled transmission coat": floor_and_sphere(_principled(Transmission_Weight=1.0, Roughness=0.0,
                                                                  Coat_Weight=1.0, Base_Color=(1.0, 1.0, 1.0, 1.0)),
                                                      floor=_diffuse()),
@@ -194,13 +207,10 @@ def test_approximations_differ_by_their_documented_size(blank, name, tmp_path):
     """The translation warns once, stating the measured range of region ratios ("regions -13 % to +12 %");
     the rendered range and the whole-image ratio match the documented ones within 5 standard errors (the
     documented value is itself one such measurement: sqrt 2 x 3.5 sigma; for an end of the range the
-    largest error of the regions within 5 of their standard errors of it, any of which may be the extreme)
-    or 1 point, whichever is larger, plus the
-    documented value's rounding. So a change in either engine shows."""
+    largest error of the regions within 5 of their standard errors of it, any of which may be the
+    extreme) or 1 point, whichever is larger, plus the documented value's rounding."""
     comparison = compare(APPROXIMATE[name], tmp_path)
     comparison.assert_resolved()
-    from etendue.addon.translate import translate
-
     sizes = [re.search(r"regions ([+-]\d+) % to ([+-]\d+) %", w) for w in
              translate(bpy.context.evaluated_depsgraph_get()).warnings]
     [documented] = [np.array([float(m[1]), float(m[2])]) for m in sizes if m]
@@ -210,5 +220,5 @@ def test_approximations_differ_by_their_documented_size(blank, name, tmp_path):
     tolerance = 100.0 * np.maximum([error[c].max() for c in contenders], 0.01) + 0.5
     assert np.all(np.abs(measured - documented) < tolerance), (measured, documented, tolerance, comparison.report())
     image, image_error = comparison.image_ratio, comparison.image_ratio_error
-    assert np.all(np.abs(image - IMAGE_RATIOS[name]) < np.maximum(5.0 * image_error, 0.01) + 5e-4), (image,
-                                                                                                     image_error)
+    assert np.all(np.abs(image - IMAGE_RATIOS[name]) < np.maximum(5.0 * image_error, 0.01) + 5e-4), \
+        (image, image_error)
