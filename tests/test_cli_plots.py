@@ -92,7 +92,8 @@ def test_render_writes_plots_and_compares_with_the_previous_run(demo, tmp_path):
 
 def test_render_without_matplotlib_warns_and_still_writes_the_readings(demo, tmp_path):
     """With matplotlib unimportable: exit status 0, readings.json with the fibre and the CCD (no "plot"),
-    no PNG, and one warning on stderr saying how to get the plots."""
+    no PNG, and one warning on stderr saying how to get the plots (beside the demo's one scene warning: its
+    smooth-shaded glass ball is traced flat)."""
     out = tmp_path / "out"
     result = _render(demo / "demo.blend", out, "--observer", "Fibre", "--observer", "CCD", "--samples", "2000",
                      "--pixel-samples", "2", program=("-c", WITHOUT_MATPLOTLIB))
@@ -100,5 +101,7 @@ def test_render_without_matplotlib_warns_and_still_writes_the_readings(demo, tmp
     assert {o["name"] for o in observers} == {"Fibre", "CCD"} and all("plot" not in o for o in observers)
     assert not list(out.glob("*.png"))
     warnings = [line for line in result.stderr.splitlines() if line.startswith("etendue: warning")]
-    assert warnings == ["etendue: warning: no plots: matplotlib cannot be imported (No module named 'matplotlib'); "
+    assert warnings == ["etendue: warning: object 'Glass ball': smooth shading traced flat (no interpolated normals; "
+                        "a smooth 32 x 16 UV sphere: parity regions -2 % to +1 %)",
+                        "etendue: warning: no plots: matplotlib cannot be imported (No module named 'matplotlib'); "
                         "install it with pip install matplotlib (the Blender extension bundles it)"]
