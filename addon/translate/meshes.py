@@ -7,7 +7,10 @@ Objects
     geometry (a geometry-nodes copy of an object's mesh). ``Object.etendue.shape`` replaces the mesh
     by an exact Sphere / Disk / Rectangle fitted to the local bounding box, ``Object.etendue.light_target``
     sets the primitive's ``target``. Objects whose ``etendue.observer.kind`` is not NONE are observers,
-    never geometry. Volume objects become a box holding their medium (:mod:`.vdb`), per instance. A
+    never geometry. Smooth-shaded faces are traced flat (the engine has no interpolated shading normals;
+    one warning per mesh: a smooth 32 x 16 UV sphere of Blender's default material, parity image regions
+    -2 % to +1 % against Cycles, within noise; facets show pixel by pixel). Volume objects become a box
+    holding their medium (:mod:`.vdb`), per instance. A
     VIEWPORT depsgraph still holds objects disabled for rendering; they are skipped here (``hide_render``
     of the object, of its instancer, or of every collection holding it).
 """
@@ -25,11 +28,12 @@ MESH_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 
 
 def _read_mesh(obj):
-    """(vertices (n, 3) float64 BU, triangles (m, 3) int, material indices (m,)) of an evaluated object."""
+    """(vertices (n, 3) float64 BU, triangles (m, 3) int, material indices (m,), whether any triangle is
+    smooth-shaded) of an evaluated object."""
     mesh = obj.to_mesh()
     try:
         if mesh is None:
-            return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64)
+            return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), False
         nv = len(mesh.vertices)
         if len(mesh.polygons) and not len(mesh.loop_triangles):
             mesh.calc_loop_triangles()
@@ -40,7 +44,9 @@ def _read_mesh(obj):
         mesh.loop_triangles.foreach_get("vertices", tris)
         slots = np.empty(nt, dtype=np.int32)
         mesh.loop_triangles.foreach_get("material_index", slots)
-        return co.reshape(nv, 3).astype(np.float64), tris.reshape(nt, 3).astype(np.int64), slots
+        smooth = np.empty(nt, dtype=bool)
+        mesh.loop_triangles.foreach_get("use_smooth", smooth)
+        return co.reshape(nv, 3).astype(np.float64), tris.reshape(nt, 3).astype(np.int64), slots, bool(smooth.any())
     finally:
         obj.to_mesh_clear()
 
@@ -51,7 +57,7 @@ def build_geometry(obj, name, warn, built):
     ``built``: the shapes already built, by :func:`geometry_key` and by content. Datablocks whose evaluated
     geometry is the same (a geometry-nodes Object Info node hands Instance on Points a copy of the object's
     mesh) get the same shapes: one TriangleMesh, not one per copy."""
-    vertices, triangles, slots = _read_mesh(obj)
+    vertices, triangles, slots, smooth = _read_mesh(obj)
     if len(triangles) == 0:
         return []  # no faces (points, edges, empty geometry): nothing to trace, silently
     broken = ~np.all(np.isfinite(vertices[np.unique(triangles)]), axis=1)
@@ -61,15 +67,16 @@ def build_geometry(obj, name, warn, built):
         return []
     settings = etendue_settings(obj)
     shape = getattr(settings, "shape", "MESH") if settings is not None else "MESH"
-    content = ("CONTENT", shape, hashlib.blake2b(b"".join(np.ascontiguousarray(a).tobytes()
+    content = ("CONTENT", shape, smooth, hashlib.blake2b(b"".join(np.ascontiguousarray(a).tobytes()
                                                           for a in (vertices, triangles, slots))).digest())
     if content not in built:
-        built[content] = _shapes(vertices, triangles, slots, shape, name, warn)
+        built[content] = _shapes(vertices, triangles, slots, smooth, shape, name, warn)
     return built[content]
 
 
-def _shapes(vertices, triangles, slots, shape, name, warn):
-    """The shapes of :func:`build_geometry` from the datablock's arrays and its ``shape`` override."""
+def _shapes(vertices, triangles, slots, smooth, shape, name, warn):
+    """The shapes of :func:`build_geometry` from the datablock's arrays (``smooth``: any face
+    smooth-shaded) and its ``shape`` override."""
     if shape != "MESH":
         used = vertices[np.unique(triangles)]
         lo, hi = used.min(axis=0), used.max(axis=0)
@@ -86,6 +93,9 @@ def _shapes(vertices, triangles, slots, shape, name, warn):
             warn(f"object '{name}': its bounding box is flat or empty, no {shape.lower()} fits: skipped")
             return []
         return [(int(slots[0]), surface, place)]
+    if smooth:
+        warn(f"object '{name}': smooth shading traced flat (no interpolated normals; a smooth 32 x 16 UV sphere: "
+             "parity regions -2 % to +1 %)")
     parts = []
     degenerate = 0
     for slot in np.unique(slots):
