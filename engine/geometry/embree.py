@@ -27,7 +27,7 @@ import weakref
 import numpy as np
 from numba import types
 
-from ..jit import per_ray_call, ray_loop
+from ..jit import per_ray, ray_loop
 
 GEOMETRY_TRIANGLE = 0
 GEOMETRY_INSTANCE = 121
@@ -176,7 +176,7 @@ def ray_storage():
     return ray, ray.view(np.uint32), ray.ctypes.data
 
 
-@per_ray_call
+@per_ray
 def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, identity, inverse, offset, centre,
                      first, normals, plane, ray, ids, address):
     """Closest hit with t < ``t_max`` of one float64 ray (origin ``o``, direction ``d``, input frame) in an

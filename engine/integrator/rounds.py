@@ -48,9 +48,13 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     bins = cs.bins
     L = np.zeros((bins, m))
     truncated = np.zeros(m, dtype=np.bool_)
-    state = (np.array(origins, dtype=np.float64, order="C"), np.array(directions, dtype=np.float64, order="C"),
-             np.ones((bins, m)), np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m),
-             np.zeros((3, m)), np.zeros((3, m)))
+    effects = cs.effects
+    # The rays' state, compacted in place round by round (copies of the caller's arrays); a scene where
+    # nothing scatters ends every path at its first hit and writes none of it.
+    copy = np.array if effects.bounces else np.ascontiguousarray
+    state = (copy(origins, dtype=np.float64), copy(directions, dtype=np.float64), np.ones((bins, m)),
+             np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros((3, m)),
+             np.zeros((3, m)))
     lights = cs.lights
     n_cones, n_deltas = lights.n_cones, lights.n_deltas
     scratch = (np.zeros((lights.n_smooth + n_deltas, 1)), np.empty((n_cones, 3, 1)), np.empty((n_cones, 1)),
@@ -60,10 +64,9 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     geometry, emission = cs.aggregate().tables(), cs.emission_tables
     reflectance = np.ascontiguousarray(cs.reflectance_T)
     kinds = np.ascontiguousarray(cs.kind, dtype=np.int64)
-    effects = cs.effects
     live, depth = m, 0
     while live:
-        u = rng.random((6, live))
+        u = rng.random((6, live)) if effects.bounces else np.zeros((6, 0))  # read only at vertices
         live = _round(geometry, emission, lights.tables, lights.n_smooth, bool(effects.light_sampling),
                       bool(effects.bounces), kinds, reflectance, depth, max_depth, float(roulette_floor), ROULETTE_DEPTH,
                       live, *state,
