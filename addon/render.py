@@ -1,23 +1,27 @@
 """The ``ETENDUE`` render engine: the active camera as a pinhole observer, rendered into passes.
 
 Passes (float32; :mod:`.passes`): Combined = linear Rec.709 of the spectral estimate, ``Radiance``,
-``RelError`` and ``Samples``. The image refines pass by pass (``update_result``), progress and
+``RelError`` and ``Samples``. The image refines as tasks merge (``update_result``: the first task's
+pixels as soon as it has merged, then as often as :class:`.viewport.Refresh` allows), progress and
 statistics are reported (the final stats say how the render ended: complete, partial and why, the
 target error reached or not with the forecast, an error bar not trusted), ``Scene.etendue.time_limit``
 stops it, ``test_break`` cancels within one task (the partial image is kept), and engine errors reach the user through
 ``report`` and ``error_set``. Every path shares the engine :class:`~etendue.engine.Session` loop.
 """
 
+import threading
+
 import bpy
 
 from .. import engine
 from ..engine.run import cluster
+from ..engine.run.session import warm_up
 from ..engine.run.readings import describe
 from . import settings as run_settings
 from .observers import engine_camera
 from .passes import PASSES, float32_rows_bottom_up, images
 from .translate import translate
-from .viewport import ProgressiveRender, view_camera
+from .viewport import ProgressiveRender, Refresh, view_camera
 
 VIEWPORT_PIXELS = 320  # the viewport renders at most this many pixels across, then scales up
 def resolution(render):
@@ -124,17 +128,25 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
         band = run_settings.band(depsgraph.scene.etendue)
         cancel = engine.CancelToken()
         result = self.begin_result(0, 0, nx, ny)
+        refresh = Refresh()
+        shown = [None]  # the last reading shown: its error goes into the stats between showings
+
+        def show(p):
+            shown[0] = p.snapshot()
+            self._fill(result, shown[0], band)
+            self.update_result(result)
 
         def progress(p):
             if self.test_break():
                 cancel.cancel()
             self.update_progress(p.samples_done / p.samples_total)
-            trust = "" if p.error_trusted else " (error bar not trusted yet)"
+            if not cancel.cancelled:
+                refresh(p, lambda: show(p))
+            # The error of the image shown, not recomputed after every task (a pass over every pixel).
+            error = "error unknown yet" if shown[0] is None else f"error {shown[0].rel_error:.2%}" + (
+                "" if shown[0].error_trusted else " (error bar not trusted yet)")
             self.update_stats("Étendue", f"{p.samples_done / max(p.seconds, 1e-9):,.0f} samples/s, "
-                              f"error {p.rel_error:.2%}{trust}, {p.seconds_left:.1f} s left")
-            if p.pass_complete and not cancel.cancelled:
-                self._fill(result, p.snapshot(), band)
-                self.update_result(result)
+                              f"{error}, {p.seconds_left:.1f} s left")
 
         try:
             reading, band, warnings = render_camera(depsgraph, progress, cancel, passes=8)
@@ -158,9 +170,21 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
             layer.passes[name].rect.foreach_set(float32_rows_bottom_up(image))
 
 
+_warming = None  # the thread loading the kernels after register (engine.run.session.warm_up)
+
+
 def register():
+    """Register the engine and load the tracer's kernels on a background thread (warm_up), so the first
+    F12 or viewport render does not wait for them."""
+    global _warming
     bpy.utils.register_class(EtendueRenderEngine)
+    _warming = threading.Thread(target=warm_up, name="etendue-warm-up", daemon=True)
+    _warming.start()
 
 
 def unregister():
+    global _warming
+    if _warming is not None:  # never leave it compiling while the interpreter shuts down
+        _warming.join()
+        _warming = None
     bpy.utils.unregister_class(EtendueRenderEngine)

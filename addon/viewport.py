@@ -1,14 +1,22 @@
 """Rendered viewport shading: a progressive render on a worker thread, restarted on scene changes.
 
 :class:`ProgressiveRender` owns one engine :class:`~etendue.engine.Session` at a time, running on a
-daemon thread and refining pass by pass; :meth:`latest` returns the newest complete pass as a float32
+daemon thread and refining as tasks merge; :meth:`latest` returns the newest published image as a float32
 RGBA image (rows bottom to top, as GPU textures want) and :meth:`restart` cancels the running render
 and starts a new one (the render engine calls it from ``view_update`` when the depsgraph changes and
 from ``view_draw`` when the view moves). The viewport's camera comes from the 3D view's matrices
 (:func:`view_camera`). Everything here but the drawing is testable headless.
+
+When an image is shown again (:class:`Refresh`, for F12 and the viewport alike): as soon as the first
+task has merged (its tile of pixels: the first pixels, within a task's time of the start), then after
+tasks once the time since the last showing is at least ``spacing`` times what that showing cost (the
+Reading, the pass images and the copy into Blender: about 0.5 s for a 1920 x 1080 frame at 20 bins, a few
+ms for the viewport's 320 pixels across), and not sooner than ``interval`` s unless a pass has just
+completed. Showing then takes at most 1 / (1 + spacing) of the render's time.
 """
 
 import threading
+import time
 
 import numpy as np
 
@@ -32,8 +40,36 @@ def view_camera(view_matrix, window_matrix, size, metres_per_unit):
     return engine.PinholeCamera(size, fov_y, transform=transform, sensor_fit="vertical")
 
 
+class Refresh:
+    """Decides when a progressive render shows its image (module docstring): call it from the session's
+    progress callback with the :class:`~etendue.engine.run.session.Progress` and a function that shows
+    the image; it calls that function when due, times it, and returns whether it did.
+
+    ``interval`` (s): the least time between showings within a pass; ``spacing``: the least time between
+    showings as a multiple of the last showing's cost; ``clock``: seconds (``time.perf_counter``).
+    """
+
+    def __init__(self, interval=1.0, spacing=4.0, clock=time.perf_counter):
+        self.interval, self.spacing, self._clock = float(interval), float(spacing), clock
+        self._last = None  # when the last showing ended
+        self._cost = 0.0  # how long it took (s)
+        self.shown = 0
+
+    def __call__(self, progress, show):
+        now = self._clock()
+        if self._last is not None:
+            wait = max(self.spacing * self._cost, 0.0 if progress.pass_complete else self.interval)
+            if now - self._last < wait:
+                return False
+        show()
+        self._last = self._clock()
+        self._cost = self._last - now
+        self.shown += 1
+        return True
+
+
 class ProgressiveRender:
-    """The viewport's render: one engine session at a time, refined pass by pass on a thread."""
+    """The viewport's render: one engine session at a time, refined on a thread as its tasks merge."""
 
     def __init__(self, on_update=None):
         self._lock = threading.Lock()
@@ -49,11 +85,16 @@ class ProgressiveRender:
         self.stop()
         cancel = engine.CancelToken()
         band = session.band
+        refresh = Refresh()
+
+        def show(p):
+            reading = p.snapshot()
+            self._publish(reading, band, cancel)
+            self.status = f"{p.samples_done / max(p.seconds, 1e-9):,.0f} samples/s, error {reading.rel_error:.2%}"
 
         def progress(p):
-            if p.pass_complete and not cancel.cancelled:
-                self._publish(p.snapshot(), band, cancel)
-                self.status = f"{p.samples_done / max(p.seconds, 1e-9):,.0f} samples/s, error {p.rel_error:.2%}"
+            if not cancel.cancelled:
+                refresh(p, lambda: show(p))
 
         def work():
             reading = session.run(samples, progress=progress, cancel=cancel, passes=samples)

@@ -111,6 +111,20 @@ def headline(estimate):
     return rel, bool(v[good].sum() >= TRUSTED_IMAGE_SHARE * v.sum() and combined <= TRUSTED_VARIANCE_REL_ERROR)
 
 
+class Totals:
+    """The per-pixel statistics of an estimate's band totals, each computed once: ``count``, ``nonzero``,
+    ``total_mean``, ``total_error``, ``total_variance_rel_error``, ``total_peak_share`` (P,), as
+    :func:`headline` and a Reading read them. ``estimate``: an :class:`Accumulator` or
+    :class:`RandomisedEstimate`, whose properties recompute these on every access (each a pass over every
+    pixel: tens of ms for a megapixel image)."""
+
+    def __init__(self, estimate):
+        self.count, self.nonzero = np.asarray(estimate.count), np.asarray(estimate.nonzero)
+        self.total_mean, self.total_error = estimate.total_mean, estimate.total_error
+        self.total_variance_rel_error = estimate.total_variance_rel_error
+        self.total_peak_share = estimate.total_peak_share
+
+
 class Accumulator:
     """Per-pixel statistics of per-sample values (spectral (P, bins) and total (P,)).
 
@@ -219,8 +233,13 @@ class Accumulator:
         """sqrt(M2 / (n (n - 1))) per pixel; NaN (unknown) with fewer than 2 samples or no non-zero one."""
         known = ((self.count > 1) & (self.nonzero > 0)).reshape((-1,) + (1,) * (m2.ndim - 1))
         n = self.count.astype(np.float64).reshape(known.shape)
+        error = np.maximum(m2, 0.0)  # in place from here: one (P, bins) array, not five
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(known, np.sqrt(np.maximum(m2, 0.0) / (n * (n - 1))), np.nan) * self.scale
+            error /= n * (n - 1)
+        np.sqrt(error, out=error)
+        error *= self.scale
+        np.copyto(error, np.nan, where=~known)
+        return error
 
     @property
     def mean(self):

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .estimators import headline
+from .estimators import Totals, headline
 
 
 @dataclass
@@ -92,8 +92,9 @@ class Reading:
         """The reading of an observation (``info``, an :class:`ObservationInfo`) from its accumulated
         per-sample statistics ``acc`` (an :class:`~.estimators.Accumulator` or
         :class:`~.estimators.RandomisedEstimate`), for the run ``run`` (a :class:`Run`)."""
-        reading = cls._from_statistics(info, acc, run)
-        reading.rel_error, reading.error_trusted = headline(acc)
+        totals = Totals(acc)
+        reading = cls._from_statistics(info, acc, totals, run)
+        reading.rel_error, reading.error_trusted = headline(totals)
         reading.samples_requested, reading.stopped_by = run.samples_requested, run.stopped_by
         reading.time_limit_s, reading.target_rel_error = run.time_limit_s, run.target_rel_error
         if reading.pixel_samples is not None:
@@ -125,30 +126,33 @@ class Reading:
         self.total_power_error_W = float(np.sqrt(np.sum(np.square(error))))
 
     @classmethod
-    def _from_statistics(cls, info, acc, run):
-        """The reading's quantities from the per-pixel estimates of ``acc``: spectral (P, bins) and
-        total (P,) means and errors (NaN: unknown), and the per-pixel reliability of the totals' error
-        bars (P,)."""
-        band, count, mean = info.band, acc.count, acc.mean
+    def _from_statistics(cls, info, acc, totals, run):
+        """The reading's quantities from the per-pixel estimates of ``acc`` and its band ``totals``
+        (:class:`~.estimators.Totals`): spectral (P, bins) and total (P,) means and errors (NaN:
+        unknown), and the per-pixel reliability of the totals' error bars (P,)."""
+        band, count = info.band, totals.count
         shape = (info.pixels[1], info.pixels[0]) if info.imaging else ()
-        spectral = np.broadcast_to(mean, (mean.shape[0], band.bins))
-        spectral_err = np.broadcast_to(acc.error, spectral.shape)
 
         def image(a, per_bin):
             # No copy: a flat scene's bins stay a broadcast (read-only) view of its single bin.
             a = np.asarray(a, dtype=np.float64)
+            if per_bin:
+                a = np.broadcast_to(a, (a.shape[0], band.bins))
             return a.reshape(shape + ((band.bins,) if per_bin else ())) if shape else (
                 a[0] if per_bin else float(a[0]))
 
-        total, total_err = image(acc.total_mean, False), image(acc.total_error, False)
-        spec, spec_err = image(spectral, True), image(spectral_err, True)
+        mean, error = acc.mean, acc.error  # (P, traced bins): one bin for a flat scene
+        total, total_err = image(totals.total_mean, False), image(totals.total_error, False)
+        spec, spec_err = image(mean, True), image(error, True)
         if not shape and not np.isfinite(total_err):  # a single observer's unknown error: None
             total_err = spec_err = None
         if info.has_power:
             g = info.etendue_m2_sr
             power, power_err = total, total_err
             radiance, radiance_err = total / g, _scaled(total_err, 1.0 / g)
-            spec_rad, spec_rad_err = spec / g, _scaled(spec_err, 1.0 / g)
+            # Scaled before the bins are broadcast: a flat scene's copies stay views.
+            spec_rad = image(mean / g, True)
+            spec_rad_err = None if spec_err is None else image(error * (1.0 / g), True)
         else:
             power = power_err = spec_power = spec_power_err = None
             radiance, radiance_err, spec_rad, spec_rad_err = total, total_err, spec, spec_err
@@ -165,9 +169,10 @@ class Reading:
             radiance_error_W_m2_sr=radiance_err, spectral_radiance_W_m2_sr_nm=spec_rad,
             spectral_radiance_error_W_m2_sr_nm=spec_rad_err, units=info.units, quasi_random=info.quasi_random,
             effects=list(info.effects), effects_skipped=list(info.effects_skipped),
-            counters=counters, variance_rel_error=image(acc.total_variance_rel_error, False),
-            peak_share=image(acc.total_peak_share, False),
-            pixel_samples=np.asarray(count, dtype=np.int64).reshape(shape) if shape else None,
+            counters=counters, variance_rel_error=image(totals.total_variance_rel_error, False),
+            peak_share=image(totals.total_peak_share, False),
+            # A copy: a snapshot's counts must not follow the accumulator as later tasks merge.
+            pixel_samples=np.array(count, dtype=np.int64).reshape(shape) if shape else None,
         )
 
     def record(self, name):

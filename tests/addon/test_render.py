@@ -143,3 +143,29 @@ def test_quasi_random_render_also_with_a_target_error(blank, emission_material):
     per_randomisation = reading.samples // 16
     assert reading.rel_error <= 0.2 and reading.samples == 16 * per_randomisation
     assert per_randomisation & (per_randomisation - 1) == 0
+
+
+def test_f12_shows_the_first_task_before_its_first_pass_ends(blank, emission_material, monkeypatch):
+    """The first image update comes as soon as the first task has merged, not at the end of a pass.
+
+    A 32 x 24 frame at 8 samples per pixel renders in 8 passes of 1 sample; with 64 rays per task a pass
+    is 12 tasks, so the first image shown holds exactly the first task's 64 pixels (the first 64 in row
+    order) with 1 sample each and Radiance S (the emitter fills the view: zero variance), the other 704
+    with none (Radiance 0); the last image is the finished render, 8 samples everywhere.
+    """
+    from etendue.addon.render import EtendueRenderEngine
+
+    shown = []
+    fill = EtendueRenderEngine._fill
+    monkeypatch.setattr(EtendueRenderEngine, "_fill",
+                        staticmethod(lambda result, reading, band: (shown.append(reading), fill(result, reading, band))))
+    _camera_scene(blank, emission_material(3.0), plane_y=-50.0, size=(32, 24), samples=8)
+    blank.etendue.batch = 64
+    bpy.ops.render.render()
+    first, last = shown[0], shown[-1]
+    samples, radiance = first.pixel_samples.ravel(), np.asarray(first.radiance_W_m2_sr).ravel()
+    np.testing.assert_array_equal(samples[:64], 1)
+    np.testing.assert_array_equal(samples[64:], 0)
+    np.testing.assert_allclose(radiance[:64], 3.0, rtol=1e-6)
+    np.testing.assert_array_equal(radiance[64:], 0.0)
+    assert np.all(last.pixel_samples == 8) and last.status == "complete"

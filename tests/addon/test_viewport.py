@@ -101,3 +101,45 @@ def test_every_session_reads_the_same_scene_settings(blank):
     session = run_settings.session(_cavity(1.0), engine.Fibre(1e-3, 0.1), settings, observer, photons=True)
     assert (session.band.min_nm, session.band.max_nm, session.band.bins) == (500.0, 600.0, 2)
     assert session.quasi_random is True and session.photons is True and session.seed == 7
+
+
+def test_first_image_is_the_first_task_and_comes_before_the_render_ends():
+    """The viewport shows the first task's pixels as soon as it has merged: with 64 rays per task a
+    32 x 24 view's 1-sample pass is 12 tasks, so the first image has exactly 64 pixels at the cavity's
+    white (1, 1, 1; as in the test above) and the rest black, and later images follow it, the last
+    all white."""
+    band = engine.Band(380.0, 780.0, 4)
+    shots = []
+    render = ProgressiveRender(on_update=lambda: shots.append(render.latest().copy()))
+    render.restart(engine.Session(_cavity(1.0 / 400.0), engine.PinholeCamera((32, 24), 1.0), band=band, batch=64),
+                   samples=3)
+    _wait(render)
+    lit = np.all(np.abs(shots[0][..., :3] - 1.0) < 0.01, axis=-1)
+    black = np.all(shots[0][..., :3] == 0.0, axis=-1)
+    assert lit.sum() == 64 and black.sum() == 32 * 24 - 64
+    assert len(shots) >= 3
+    np.testing.assert_allclose(shots[-1][..., :3], 1.0, rtol=0.01)
+
+
+def test_refresh_shows_at_once_then_spaced_by_its_cost():
+    """Refresh's rule on a hand-driven clock (interval 1 s, spacing 4): the first progress is shown at
+    once; a showing that cost 0.5 s blocks the next for 4 x 0.5 = 2 s even at the end of a pass; a
+    0.01 s showing lets the next pass end show 0.04 s later, but a task within a pass waits the 1 s
+    interval."""
+    from etendue.addon.viewport import Refresh
+
+    now = [0.0]
+    refresh = Refresh(interval=1.0, spacing=4.0, clock=lambda: now[0])
+
+    def at(t, pass_complete, cost=0.0):
+        now[0] = t
+        return refresh(engine.Progress(1, 10, t, 0.0, pass_complete), lambda: now.__setitem__(0, t + cost))
+
+    assert at(0.0, False, cost=0.5)  # the first pixels; the showing ends at 0.5 s
+    assert not at(1.5, True)  # 1.0 s after it: < 2.0 s
+    assert not at(2.45, False)
+    assert at(2.55, False, cost=0.01)  # 2.05 s after: due; ends at 2.56 s
+    assert not at(2.58, True)  # 0.02 s < 0.04 s
+    assert at(2.61, True)  # 0.05 s: a pass end, due
+    assert not at(3.0, False)  # within a pass: 0.39 s < 1 s
+    assert at(3.62, False) and refresh.shown == 4
