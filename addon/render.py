@@ -15,8 +15,8 @@ import bpy
 
 from .. import engine
 from ..engine.run import cluster
-from ..engine.run.session import warm_up
 from ..engine.run.readings import describe
+from ..engine.run.session import warm_up
 from . import settings as run_settings
 from .observers import engine_camera
 from .passes import PASSES, float32_rows_bottom_up, images
@@ -132,7 +132,7 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
         shown = [None]  # the last reading shown: its error goes into the stats between showings
 
         def show(p):
-            shown[0] = p.snapshot()
+            shown[0] = p.snapshot(spectral_errors=False)
             self._fill(result, shown[0], band)
             self.update_result(result)
 

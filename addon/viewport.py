@@ -88,7 +88,7 @@ class ProgressiveRender:
         refresh = Refresh()
 
         def show(p):
-            reading = p.snapshot()
+            reading = p.snapshot(spectral_errors=False)
             self._publish(reading, band, cancel)
             self.status = f"{p.samples_done / max(p.seconds, 1e-9):,.0f} samples/s, error {reading.rel_error:.2%}"
 

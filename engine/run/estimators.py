@@ -183,8 +183,12 @@ class Accumulator:
 
     def _rescale(self, scale):
         """Express the statistics in units of ``scale`` (a power of two >= self.scale > 0): exact."""
-        if scale != self.scale:
-            ratio = self.scale / scale  # 0 when this accumulator held only zeros
+        if scale != self.scale and self.scale == 0:
+            # Only zeros so far: every statistic is 0 in any unit. Not multiplied by 0: a megapixel
+            # many-bin accumulator's first merge would touch all of its (still unmapped) memory.
+            self.scale = scale
+        elif scale != self.scale:
+            ratio = self.scale / scale
             self._mean *= ratio
             self._total_mean *= ratio
             self._m2 *= ratio * ratio

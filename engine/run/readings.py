@@ -88,12 +88,13 @@ class Reading:
     total_power_note: str = None
 
     @classmethod
-    def from_accumulator(cls, info, acc, run):
+    def from_accumulator(cls, info, acc, run, spectral_errors=True):
         """The reading of an observation (``info``, an :class:`ObservationInfo`) from its accumulated
         per-sample statistics ``acc`` (an :class:`~.estimators.Accumulator` or
-        :class:`~.estimators.RandomisedEstimate`), for the run ``run`` (a :class:`Run`)."""
+        :class:`~.estimators.RandomisedEstimate`), for the run ``run`` (a :class:`Run`).
+        ``spectral_errors=False``: the per-bin errors are left out (None), e.g. for a displayed image."""
         totals = Totals(acc)
-        reading = cls._from_statistics(info, acc, totals, run)
+        reading = cls._from_statistics(info, acc, totals, run, spectral_errors)
         reading.rel_error, reading.error_trusted = headline(totals)
         reading.samples_requested, reading.stopped_by = run.samples_requested, run.stopped_by
         reading.time_limit_s, reading.target_rel_error = run.time_limit_s, run.target_rel_error
@@ -126,10 +127,11 @@ class Reading:
         self.total_power_error_W = float(np.sqrt(np.sum(np.square(error))))
 
     @classmethod
-    def _from_statistics(cls, info, acc, totals, run):
+    def _from_statistics(cls, info, acc, totals, run, spectral_errors=True):
         """The reading's quantities from the per-pixel estimates of ``acc`` and its band ``totals``
         (:class:`~.estimators.Totals`): spectral (P, bins) and total (P,) means and errors (NaN:
-        unknown), and the per-pixel reliability of the totals' error bars (P,)."""
+        unknown; the spectral ones None without ``spectral_errors``), and the per-pixel reliability of
+        the totals' error bars (P,)."""
         band, count = info.band, totals.count
         shape = (info.pixels[1], info.pixels[0]) if info.imaging else ()
 
@@ -141,9 +143,10 @@ class Reading:
             return a.reshape(shape + ((band.bins,) if per_bin else ())) if shape else (
                 a[0] if per_bin else float(a[0]))
 
-        mean, error = acc.mean, acc.error  # (P, traced bins): one bin for a flat scene
+        mean = acc.mean  # (P, traced bins): one bin for a flat scene
+        error = acc.error if spectral_errors else None
         total, total_err = image(totals.total_mean, False), image(totals.total_error, False)
-        spec, spec_err = image(mean, True), image(error, True)
+        spec, spec_err = image(mean, True), None if error is None else image(error, True)
         if not shape and not np.isfinite(total_err):  # a single observer's unknown error: None
             total_err = spec_err = None
         if info.has_power:

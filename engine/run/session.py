@@ -61,7 +61,8 @@ class Progress:
     """What a progress callback receives after each merged task.
 
     ``snapshot()`` builds the reading of everything merged so far (status "partial"), e.g. to refine
-    a displayed image pass by pass; ``pass_complete`` is True when every pixel has the same number of
+    a displayed image as tasks merge; ``snapshot(spectral_errors=False)`` leaves the per-bin errors out
+    (None; a displayed image needs none, and they are most of a many-bin image's cost); ``pass_complete`` is True when every pixel has the same number of
     samples (the end of a refinement pass); ``error_trusted`` whether ``rel_error``'s error bar can be
     trusted yet (:func:`~etendue.engine.run.estimators.trusted`); ``seconds_left`` the least of the time to all samples,
     the forecast time to the target and the time limit's remainder. ``rel_error`` and
@@ -120,12 +121,18 @@ def default_memory_budget():
 _QMC_KEY = 2**62
 
 
+FIRST_TILE_FRACTION = 16  # a progressive run's first task is 1/16 of a tile (its first pixels come sooner)
+
+
 def _plan(n_pixels, samples, batch, passes=1):
     """Tasks covering ``samples`` samples of each of ``n_pixels`` pixels, about ``batch`` rays each.
 
     Tasks run pass by pass: each pass gives every pixel the same number of samples (at least
     ``passes`` passes when there are that many samples), so a partial result is a uniform image.
-    A generator: a long observation's tasks are made as they are needed.
+    With more than one pass (a progressive render) the first pass starts with smaller tiles, 1 /
+    FIRST_TILE_FRACTION of a tile, doubling up to the full tile: the first pixels are ready in a
+    sixteenth of a task's time, at the cost of four more tasks. A generator: a long observation's tasks
+    are made as they are needed.
     """
     per_pass = max(1, -(-samples // max(1, passes)))
     tile = min(n_pixels, max(1, batch // per_pass))
@@ -133,9 +140,10 @@ def _plan(n_pixels, samples, batch, passes=1):
     index = 0
     for s0 in range(0, samples, chunk):
         spp = min(chunk, samples - s0)
-        for p0 in range(0, n_pixels, tile):
-            yield _Task(index, p0, min(p0 + tile, n_pixels), spp)
-            index += 1
+        p0, size = 0, max(1, tile // FIRST_TILE_FRACTION) if s0 == 0 and passes > 1 else tile
+        while p0 < n_pixels:
+            yield _Task(index, p0, min(p0 + size, n_pixels), spp)
+            index, p0, size = index + 1, p0 + size, min(tile, 2 * size)
 
 
 def _plan_quasi_random(n_pixels, samples, batch, randomisations, nets=False):
@@ -387,9 +395,9 @@ class Session:
             points = int(counts.flat[0])
             return bool(np.all(counts == points)) and (points & (points - 1) == 0 or next_task is None)
 
-        def snapshot(a=acc, t=0.0):
+        def snapshot(a=acc, t=0.0, spectral_errors=True):
             return Reading.from_accumulator(self.info, a, Run("partial", None, samples, t, time_limit, target_rel_error,
-                                                             counters=dict(self.counters)))
+                                                             counters=dict(self.counters)), spectral_errors)
 
         try:
             while next_task is not None or pending:
@@ -429,7 +437,7 @@ class Session:
                     uniform = bool(acc.count.min() == acc.count.max())
                     known = (rel, trusted_now) if target_rel_error is not None else None
                     progress(Progress(done_samples, total_samples, elapsed, max(left, 0.0), uniform,
-                                      lambda a=acc, t=elapsed: snapshot(a, t),
+                                      lambda spectral_errors=True, a=acc, t=elapsed: snapshot(a, t, spectral_errors),
                                       (lambda k=known: k) if known is not None else (lambda a=acc: headline(a))))
         finally:
             runner.close()

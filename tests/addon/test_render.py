@@ -149,9 +149,10 @@ def test_f12_shows_the_first_task_before_its_first_pass_ends(blank, emission_mat
     """The first image update comes as soon as the first task has merged, not at the end of a pass.
 
     A 32 x 24 frame at 8 samples per pixel renders in 8 passes of 1 sample; with 64 rays per task a pass
-    is 12 tasks, so the first image shown holds exactly the first task's 64 pixels (the first 64 in row
-    order) with 1 sample each and Radiance S (the emitter fills the view: zero variance), the other 704
-    with none (Radiance 0); the last image is the finished render, 8 samples everywhere.
+    is tiles of 64 pixels, and a progressive render's first task is a sixteenth of one (the engine's
+    plan): the first image shown holds exactly the first 4 pixels in row order, with 1 sample each and
+    Radiance S (the emitter fills the view: zero variance), the other 764 with none (Radiance 0); the
+    last image is the finished render, 8 samples everywhere.
     """
     from etendue.addon.render import EtendueRenderEngine
 
@@ -164,8 +165,8 @@ def test_f12_shows_the_first_task_before_its_first_pass_ends(blank, emission_mat
     bpy.ops.render.render()
     first, last = shown[0], shown[-1]
     samples, radiance = first.pixel_samples.ravel(), np.asarray(first.radiance_W_m2_sr).ravel()
-    np.testing.assert_array_equal(samples[:64], 1)
-    np.testing.assert_array_equal(samples[64:], 0)
-    np.testing.assert_allclose(radiance[:64], 3.0, rtol=1e-6)
-    np.testing.assert_array_equal(radiance[64:], 0.0)
+    np.testing.assert_array_equal(samples[:4], 1)
+    np.testing.assert_array_equal(samples[4:], 0)
+    np.testing.assert_allclose(radiance[:4], 3.0, rtol=1e-6)
+    np.testing.assert_array_equal(radiance[4:], 0.0)
     assert np.all(last.pixel_samples == 8) and last.status == "complete"

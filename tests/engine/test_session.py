@@ -144,3 +144,26 @@ def test_sphere_light_intensity():
     reading = et.observe(scene, et.Pixel(1e-3, 1e-3, sampling="targeted"), 50_000, band=BAND)
     expected = 3.0 * 1e-6 / 4.0 * 100.0
     assert abs(reading.power_W - expected) < 4 * reading.power_error_W + 1e-6 * expected
+
+
+def test_progressive_plan_starts_small_and_covers_every_pixel_once_per_pass():
+    """A progressive run's plan (passes > 1): 1000 pixels, 8 samples in 4 passes of 2, 400 rays per task,
+    so tiles of 200 pixels; the first pass starts at a sixteenth of a tile (12 pixels) and doubles up
+    to a tile (12, 24, 48, 96, 192: 372 pixels, then 200, 200, 200 and the last 28); later passes are
+    whole tiles (5 each). Every pass gives every pixel its 2
+    samples exactly once, tasks are numbered in order, and a single pass (passes=1) keeps whole tiles."""
+    from etendue.engine.run.session import _plan
+
+    tasks = list(_plan(1000, 8, 400, passes=4))
+    assert [t.index for t in tasks] == list(range(len(tasks)))
+    sizes = [t.pixel_stop - t.pixel_start for t in tasks]
+    assert sizes[:9] == [12, 24, 48, 96, 192, 200, 200, 200, 28]
+    assert sizes[9:] == [200] * 15
+    counts = np.zeros((4, 1000), dtype=int)
+    done = np.zeros(1000, dtype=int)
+    for t in tasks:
+        assert t.samples_per_pixel == 2
+        counts[done[t.pixel_start], t.pixel_start:t.pixel_stop] += 1
+        done[t.pixel_start:t.pixel_stop] += 1
+    np.testing.assert_array_equal(counts, 1)
+    assert [t.pixel_stop - t.pixel_start for t in _plan(1000, 8, 400, passes=1)][:2] == [50, 50]
