@@ -29,6 +29,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 CASES = {"cold": ("new cache dir", False), "warm-at-once": ("warm cache, F12 at once", False),
@@ -84,10 +85,12 @@ class _F12Clock:
             original = getattr(owner, name)
 
             def wrapper(*args, **kwargs):
-                if mark_before and mark_before not in clock.marks:
+                # F12 runs its session on the main thread; the warm-up and the viewport run on others.
+                ours = threading.current_thread() is threading.main_thread()
+                if ours and mark_before and mark_before not in clock.marks:
                     clock.mark(mark_before)
                 out = original(*args, **kwargs)
-                if mark_after and mark_after not in clock.marks:
+                if ours and mark_after and mark_after not in clock.marks:
                     clock.mark(mark_after)
                 return out
 
@@ -114,8 +117,6 @@ class _F12Clock:
 
 def _viewport(bpy, depsgraph, camera, moved=False):
     """Seconds from a depsgraph update (translation) to the viewport's first image, and after a view move."""
-    import threading
-
     from etendue.addon import settings as run_settings
     from etendue.addon.translate import translate
     from etendue.addon.viewport import ProgressiveRender, view_camera

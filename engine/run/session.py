@@ -31,9 +31,10 @@ from ..integrator import path
 from ..observers.cameras import PinholeCamera
 from ..sampling import qmc
 from ..sampling.random import stream
-from ..scene.materials import emitter, lambertian
+from ..scene.materials import Material, emitter
 from ..scene.scene import Scene
 from ..spectral.spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
+from ..surfaces.principled import Principled
 from . import allocator
 from .estimators import Accumulator, RandomisedEstimate, headline
 from .readings import ObservationInfo, Reading, Run
@@ -497,19 +498,20 @@ def warm_up():
     """Load the tracer's compiled kernels into this process, by one tiny observation; returns the seconds
     it took.
 
-    A 4 x 4 pinhole camera, 4 samples per pixel, looking at a Lambert box (a triangle mesh) under an
-    emitting sphere: Embree's traversal and the light sampler's kernels run once, so they come from the
-    cache (or are compiled into it when it is cold) here rather than in the first render. The first
-    kernel call of a process also sets numba's own machinery up (about 0.5 s on the benchmark machine):
-    the add-on runs this on a background thread when it is registered, so F12 and the viewport do not
-    pay it.
+    A 4 x 4 pinhole camera, 4 samples per pixel, looking at a box (a triangle mesh) of Blender's default
+    material (a Principled BSDF) under an emitting sphere: Embree's traversal and the light sampler's
+    kernels run once, so they come from the cache (or are compiled into it when it is cold) here rather
+    than in the first render, and the Principled model's albedo tables are computed (once per process).
+    The first kernel call of a process also sets numba's own machinery up (about 0.5 s on the benchmark
+    machine; the tables 0.25 s): the add-on runs this on a background thread when it is registered, so
+    F12 and the viewport do not pay it.
     """
     start = time.perf_counter()
     corners = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-3.0, -2.0)])
     faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
                       [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
     scene = Scene()
-    scene.add(TriangleMesh(corners, faces), lambertian(0.5))
+    scene.add(TriangleMesh(corners, faces), Material(bsdf=Principled()))
     scene.add(Sphere(0.5), emitter(1.0), translate(0.0, 2.0, -1.0))
     Session(scene, PinholeCamera((4, 4), 1.0), band=Band(400.0, 700.0, 1), threads=1).run(4)
     return time.perf_counter() - start
