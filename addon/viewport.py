@@ -8,11 +8,12 @@ from ``view_draw`` when the view moves). The viewport's camera comes from the 3D
 (:func:`view_camera`). Everything here but the drawing is testable headless.
 
 When an image is shown again (:class:`Refresh`, for F12 and the viewport alike): as soon as the first
-task has merged (its tile of pixels: the first pixels, within a task's time of the start), then after
-tasks once the time since the last showing is at least ``spacing`` times what that showing cost (the
-Reading, the pass images and the copy into Blender: about 0.5 s for a 1920 x 1080 frame at 20 bins, a few
-ms for the viewport's 320 pixels across), and not sooner than ``interval`` s unless a pass has just
-completed. Showing then takes at most 1 / (1 + spacing) of the render's time.
+task has merged (its pixels are the first pixels; a progressive run's first task is a sixteenth of a
+tile, :func:`~etendue.engine.run.session._plan`), then after tasks once the time since the last showing is
+at least ``spacing`` times what that showing cost (the Reading, the pass images and the copy into
+Blender: 0.4-0.8 s for a 1920 x 1080 frame at 20 bins on the benchmark machine, a few ms for the
+viewport's 320 pixels across), and not sooner than ``interval`` s unless a pass has just completed.
+Showing then takes at most 1 / (1 + spacing) of the render's time.
 """
 
 import threading

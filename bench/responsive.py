@@ -14,9 +14,9 @@ materials (so the render is spectral: 20 bins), an area light, Blender's default
 * **warm, after the warm-up**: as an interactive user, who presses F12 once Blender is up.
 
 F12 is ``bpy.ops.render.render()`` through the ETENDUE engine: time from the engine's ``render`` call to
-the first image written into the render result (``update_result`` follows at once), with a breakdown (translation, the session:
-scene compile, the first task, building the first image) and the same again in the same process (a
-second F12). The viewport is :class:`~etendue.addon.viewport.ProgressiveRender`, the object
+the first image written into the render result (``update_result`` follows at once), with a breakdown
+(translation, the session: scene compile, the first task, building the first image) and the same again
+in the same process (a second F12). The viewport is :class:`~etendue.addon.viewport.ProgressiveRender`, the object
 ``view_draw`` sits on (bpy as a module has no event loop or GPU drawing): time from the depsgraph update
 (translation, as ``view_update``) to the first published image, 320 x 180 pixels, and after a view move
 (the same translation, a new camera and session, as ``view_draw``). Target (issue 10, item 5): first

@@ -63,8 +63,9 @@ class Progress:
 
     ``snapshot()`` builds the reading of everything merged so far (status "partial"), e.g. to refine
     a displayed image as tasks merge; ``snapshot(spectral_errors=False)`` leaves the per-bin errors out
-    (None; a displayed image needs none, and they are most of a many-bin image's cost); ``pass_complete`` is True when every pixel has the same number of
-    samples (the end of a refinement pass); ``error_trusted`` whether ``rel_error``'s error bar can be
+    (None; a displayed image needs none, and they are most of a many-bin image's cost);
+    ``pass_complete`` is True when every pixel has the same number of samples (the end of a refinement
+    pass); ``error_trusted`` whether ``rel_error``'s error bar can be
     trusted yet (:func:`~etendue.engine.run.estimators.trusted`); ``seconds_left`` the least of the time to all samples,
     the forecast time to the target and the time limit's remainder. ``rel_error`` and
     ``error_trusted`` are computed when first read, like ``snapshot()`` from what has been merged by
@@ -122,7 +123,7 @@ def default_memory_budget():
 _QMC_KEY = 2**62
 
 
-FIRST_TILE_FRACTION = 16  # a progressive run's first task is 1/16 of a tile (its first pixels come sooner)
+FIRST_TILE_FRACTION = 16  # a large progressive run's first task is 1/16 of a tile (its first pixels come sooner)
 
 
 def _plan(n_pixels, samples, batch, passes=1):
@@ -130,10 +131,11 @@ def _plan(n_pixels, samples, batch, passes=1):
 
     Tasks run pass by pass: each pass gives every pixel the same number of samples (at least
     ``passes`` passes when there are that many samples), so a partial result is a uniform image.
-    With more than one pass (a progressive render) the first pass starts with smaller tiles, 1 /
-    FIRST_TILE_FRACTION of a tile, doubling up to the full tile: the first pixels are ready in a
-    sixteenth of a task's time, at the cost of four more tasks. A generator: a long observation's tasks
-    are made as they are needed.
+    A progressive render (more than one pass) whose passes are at least FIRST_TILE_FRACTION tiles (a
+    large image: F12's frame) starts its first pass with smaller tiles, 1 / FIRST_TILE_FRACTION of a
+    tile, doubling up to the full tile: its first pixels are ready in a sixteenth of a task's time, at
+    the cost of four more tasks. (A pass of fewer tiles shows its first pixels within a small share of
+    the pass anyway.) A generator: a long observation's tasks are made as they are needed.
     """
     per_pass = max(1, -(-samples // max(1, passes)))
     tile = min(n_pixels, max(1, batch // per_pass))
@@ -141,7 +143,8 @@ def _plan(n_pixels, samples, batch, passes=1):
     index = 0
     for s0 in range(0, samples, chunk):
         spp = min(chunk, samples - s0)
-        p0, size = 0, max(1, tile // FIRST_TILE_FRACTION) if s0 == 0 and passes > 1 else tile
+        ramp = s0 == 0 and passes > 1 and n_pixels >= FIRST_TILE_FRACTION * tile
+        p0, size = 0, max(1, tile // FIRST_TILE_FRACTION) if ramp else tile
         while p0 < n_pixels:
             yield _Task(index, p0, min(p0 + size, n_pixels), spp)
             index, p0, size = index + 1, p0 + size, min(tile, 2 * size)

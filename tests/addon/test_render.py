@@ -148,25 +148,29 @@ def test_quasi_random_render_also_with_a_target_error(blank, emission_material):
 def test_f12_shows_the_first_task_before_its_first_pass_ends(blank, emission_material, monkeypatch):
     """The first image update comes as soon as the first task has merged, not at the end of a pass.
 
-    A 32 x 24 frame at 8 samples per pixel renders in 8 passes of 1 sample; with 64 rays per task a pass
-    is tiles of 64 pixels, and a progressive render's first task is a sixteenth of one (the engine's
-    plan): the first image shown holds exactly the first 4 pixels in row order, with 1 sample each and
-    Radiance S (the emitter fills the view: zero variance), the other 764 with none (Radiance 0); the
-    last image is the finished render, 8 samples everywhere.
+    A 32 x 24 frame at 8 samples per pixel renders in 8 passes of 1 sample; with 32 rays per task a pass
+    is 24 tiles of 32 pixels, and a progressive render of 16 tiles or more a pass starts at a sixteenth
+    of a tile (the engine's plan): the first image shown holds exactly the first 2 pixels in row order,
+    with 1 sample each and Radiance S (the emitter fills the view: zero variance), the other 766 with
+    none (Radiance 0); the last image is the finished render, 8 samples everywhere.
     """
     from etendue.addon.render import EtendueRenderEngine
 
     shown = []
     fill = EtendueRenderEngine._fill
-    monkeypatch.setattr(EtendueRenderEngine, "_fill",
-                        staticmethod(lambda result, reading, band: (shown.append(reading), fill(result, reading, band))))
+
+    def recording_fill(result, reading, band):
+        shown.append(reading)
+        fill(result, reading, band)
+
+    monkeypatch.setattr(EtendueRenderEngine, "_fill", staticmethod(recording_fill))
     _camera_scene(blank, emission_material(3.0), plane_y=-50.0, size=(32, 24), samples=8)
-    blank.etendue.batch = 64
+    blank.etendue.batch = 32
     bpy.ops.render.render()
     first, last = shown[0], shown[-1]
     samples, radiance = first.pixel_samples.ravel(), np.asarray(first.radiance_W_m2_sr).ravel()
-    np.testing.assert_array_equal(samples[:4], 1)
-    np.testing.assert_array_equal(samples[4:], 0)
-    np.testing.assert_allclose(radiance[:4], 3.0, rtol=1e-6)
-    np.testing.assert_array_equal(radiance[4:], 0.0)
+    np.testing.assert_array_equal(samples[:2], 1)
+    np.testing.assert_array_equal(samples[2:], 0)
+    np.testing.assert_allclose(radiance[:2], 3.0, rtol=1e-6)
+    np.testing.assert_array_equal(radiance[2:], 0.0)
     assert np.all(last.pixel_samples == 8) and last.status == "complete"

@@ -104,19 +104,20 @@ def test_every_session_reads_the_same_scene_settings(blank):
 
 
 def test_first_image_is_the_first_task_and_comes_before_the_render_ends():
-    """The viewport shows the first task's pixels as soon as it has merged: with 64 rays per task a
-    32 x 24 view's 1-sample pass is tiles of 64 pixels, the first task a sixteenth of one (a progressive
-    run's plan), so the first image has exactly 4 pixels at the cavity's white (1, 1, 1; as in the
-    test above) and the rest black, and later images follow it, the last all white."""
+    """The viewport shows the first task's pixels as soon as it has merged: with 32 rays per task a
+    32 x 24 view's 1-sample pass is 24 tiles of 32 pixels, the first task a sixteenth of one (the plan
+    of a progressive run of 16 tiles or more a pass), so the first image has exactly 2 pixels at the
+    cavity's white (1, 1, 1; as in the test above) and the rest black, and later images follow it, the
+    last all white."""
     band = engine.Band(380.0, 780.0, 4)
     shots = []
     render = ProgressiveRender(on_update=lambda: shots.append(render.latest().copy()))
-    render.restart(engine.Session(_cavity(1.0 / 400.0), engine.PinholeCamera((32, 24), 1.0), band=band, batch=64),
+    render.restart(engine.Session(_cavity(1.0 / 400.0), engine.PinholeCamera((32, 24), 1.0), band=band, batch=32),
                    samples=3)
     _wait(render)
     lit = np.all(np.abs(shots[0][..., :3] - 1.0) < 0.01, axis=-1)
     black = np.all(shots[0][..., :3] == 0.0, axis=-1)
-    assert lit.sum() == 4 and black.sum() == 32 * 24 - 4
+    assert lit.sum() == 2 and black.sum() == 32 * 24 - 2
     assert len(shots) >= 3
     np.testing.assert_allclose(shots[-1][..., :3], 1.0, rtol=0.01)
 

@@ -147,23 +147,25 @@ def test_sphere_light_intensity():
 
 
 def test_progressive_plan_starts_small_and_covers_every_pixel_once_per_pass():
-    """A progressive run's plan (passes > 1): 1000 pixels, 8 samples in 4 passes of 2, 400 rays per task,
-    so tiles of 200 pixels; the first pass starts at a sixteenth of a tile (12 pixels) and doubles up
-    to a tile (12, 24, 48, 96, 192: 372 pixels, then 200, 200, 200 and the last 28); later passes are
-    whole tiles (5 each). Every pass gives every pixel its 2
-    samples exactly once, tasks are numbered in order, and a single pass (passes=1) keeps whole tiles."""
+    """A large progressive run's plan: 4000 pixels, 8 samples in 4 passes of 2, 400 rays per task, so
+    tiles of 200 pixels, 20 a pass (>= 16): the first pass starts at a sixteenth of a tile (12 pixels)
+    and doubles up to a tile (12, 24, 48, 96, 192: 372 pixels, then 18 tiles and the last 28); later
+    passes are whole tiles (20 each). Every pass gives every pixel its 2 samples exactly once and tasks
+    are numbered in order. Whole tiles from the start with passes of fewer than 16 tiles (1000 pixels:
+    5) and for a single pass."""
     from etendue.engine.run.session import _plan
 
-    tasks = list(_plan(1000, 8, 400, passes=4))
+    tasks = list(_plan(4000, 8, 400, passes=4))
     assert [t.index for t in tasks] == list(range(len(tasks)))
     sizes = [t.pixel_stop - t.pixel_start for t in tasks]
-    assert sizes[:9] == [12, 24, 48, 96, 192, 200, 200, 200, 28]
-    assert sizes[9:] == [200] * 15
-    counts = np.zeros((4, 1000), dtype=int)
-    done = np.zeros(1000, dtype=int)
+    assert sizes[:5] == [12, 24, 48, 96, 192] and sizes[5:23] == [200] * 18 and sizes[23] == 28
+    assert sizes[24:] == [200] * 60
+    counts = np.zeros((4, 4000), dtype=int)
+    done = np.zeros(4000, dtype=int)
     for t in tasks:
         assert t.samples_per_pixel == 2
         counts[done[t.pixel_start], t.pixel_start:t.pixel_stop] += 1
         done[t.pixel_start:t.pixel_stop] += 1
     np.testing.assert_array_equal(counts, 1)
-    assert [t.pixel_stop - t.pixel_start for t in _plan(1000, 8, 400, passes=1)][:2] == [50, 50]
+    assert [t.pixel_stop - t.pixel_start for t in _plan(1000, 8, 400, passes=4)] == [200] * 20
+    assert [t.pixel_stop - t.pixel_start for t in _plan(4000, 8, 400, passes=1)][:2] == [50, 50]
