@@ -173,13 +173,23 @@ class EtendueRenderEngine(bpy.types.RenderEngine):
 _warming = None  # the thread loading the kernels after register (engine.run.session.warm_up)
 
 
-def register():
-    """Register the engine and load the tracer's kernels on a background thread (warm_up), so the first
-    F12 or viewport render does not wait for them."""
+def start_warm_up():
+    """Load the tracer's kernels on a background thread (:func:`~etendue.engine.run.session.warm_up`),
+    so that the first F12 or viewport render does not wait for them; returns the thread."""
     global _warming
+    if _warming is None:
+        _warming = threading.Thread(target=warm_up, name="etendue-warm-up", daemon=True)
+        _warming.start()
+    return _warming
+
+
+def register():
+    """Register the engine; with Blender's interface up (not ``bpy.app.background``: the command line,
+    ``blender -b``, bpy as a module, which render at once and would only race the warm-up), also start
+    the warm-up."""
     bpy.utils.register_class(EtendueRenderEngine)
-    _warming = threading.Thread(target=warm_up, name="etendue-warm-up", daemon=True)
-    _warming.start()
+    if not bpy.app.background:
+        start_warm_up()
 
 
 def unregister():

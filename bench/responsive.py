@@ -161,6 +161,7 @@ def _case(name):
     triangles = _scene(bpy)
     clock = _F12Clock(bpy, render_module, readings)
     etendue.register()
+    render_module.start_warm_up()  # as register does with Blender's interface up (bpy as a module is background)
     _render_settings(bpy.context.scene)
     out = {"case": name, "triangles": triangles, "import_s": imported, "loadavg_start": load}
     if CASES[name][1]:

@@ -64,7 +64,6 @@ sys.path.insert(0, kernel_dir)
 import tiny_kernel  # a kernel made with the extension's jit.kernel, after register set the cache directory
 from bl_ext.user_default.etendue.engine import jit
 twice = tiny_kernel.twice(1.5)
-render._warming.join()  # register's background warm-up may still be compiling the kernels it runs
 import embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil, numba, llvmlite, numpy
 files = {m.__name__: m.__file__ for m in (embreex, matplotlib, contourpy, kiwisolver, PIL, fontTools, dateutil,
                                           numba, llvmlite, numpy)}
