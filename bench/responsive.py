@@ -4,22 +4,24 @@
 The scene (built through ``bpy``, Blender as a Python module): a Suzanne with a level-3 subdivision
 surface, a level-6 icosphere and a 100 x 100 grid floor (103,456 triangles), three coloured Principled
 materials (so the render is spectral: 20 bins), an area light, Blender's default 1920 x 1080 frame at
-16 samples per pixel. Each case runs in a fresh process, as a new Blender session would:
+16 samples per pixel. Each case runs in a fresh process, as a new Blender session would, and starts the
+warm-up as register does with Blender's interface up (bpy as a module runs in background mode, where
+register does not):
 
 * **cold**: ``NUMBA_CACHE_DIR`` a new empty directory, F12 at once after the extension registers: the
   kernels compile (the background warm-up and the render wait for the same compilations); prints the
   compile time numba reports (``jit.COLD_START``) and the warm-up's own time.
 * **warm, F12 at once**: the machine code cached (a previous run), F12 right after register, the
-  warm-up still loading the kernels (a command-line render).
+  warm-up still loading the kernels (F12 pressed as Blender comes up).
 * **warm, after the warm-up**: as an interactive user, who presses F12 once Blender is up.
 
 F12 is ``bpy.ops.render.render()`` through the ETENDUE engine: time from the engine's ``render`` call to
 the first image written into the render result (``update_result`` follows at once), with a breakdown
 (translation, the session: scene compile, the first task, building the first image) and the same again
-in the same process (a second F12). The viewport is :class:`~etendue.addon.viewport.ProgressiveRender`, the object
-``view_draw`` sits on (bpy as a module has no event loop or GPU drawing): time from the depsgraph update
-(translation, as ``view_update``) to the first published image, 320 x 180 pixels, and after a view move
-(the same translation, a new camera and session, as ``view_draw``). Target (issue 10, item 5): first
+in the same process (a second F12). The viewport is :class:`~etendue.addon.viewport.ProgressiveRender`,
+the object ``view_draw`` sits on (bpy as a module has no event loop or GPU drawing): time from the
+depsgraph update (translation, as ``view_update``) to the first published image, 320 x 180 pixels, and
+after a view move (the same translation, a new camera and session, as ``view_draw``). Target (issue 10, item 5): first
 pixels within 1 s with a warm cache.
 """
 

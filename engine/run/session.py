@@ -132,10 +132,11 @@ def _plan(n_pixels, samples, batch, passes=1):
     Tasks run pass by pass: each pass gives every pixel the same number of samples (at least
     ``passes`` passes when there are that many samples), so a partial result is a uniform image.
     A progressive render (more than one pass) whose passes are at least FIRST_TILE_FRACTION tiles (a
-    large image: F12's frame) starts its first pass with smaller tiles, 1 / FIRST_TILE_FRACTION of a
-    tile, doubling up to the full tile: its first pixels are ready in a sixteenth of a task's time, at
-    the cost of four more tasks. (A pass of fewer tiles shows its first pixels within a small share of
-    the pass anyway.) A generator: a long observation's tasks are made as they are needed.
+    large image: F12's frame) or one sample per pixel each (the viewport's refinement) starts its first
+    pass with smaller tiles, 1 / FIRST_TILE_FRACTION of a tile, doubling up to the full tile: its first
+    pixels are ready in a sixteenth of a task's time, at the cost of four more tasks. (A pass of a few
+    tiles of several samples shows its first pixels within a small share of the pass anyway.) A
+    generator: a long observation's tasks are made as they are needed.
     """
     per_pass = max(1, -(-samples // max(1, passes)))
     tile = min(n_pixels, max(1, batch // per_pass))
@@ -143,7 +144,7 @@ def _plan(n_pixels, samples, batch, passes=1):
     index = 0
     for s0 in range(0, samples, chunk):
         spp = min(chunk, samples - s0)
-        ramp = s0 == 0 and passes > 1 and n_pixels >= FIRST_TILE_FRACTION * tile
+        ramp = s0 == 0 and passes > 1 and (n_pixels >= FIRST_TILE_FRACTION * tile or per_pass == 1)
         p0, size = 0, max(1, tile // FIRST_TILE_FRACTION) if ramp else tile
         while p0 < n_pixels:
             yield _Task(index, p0, min(p0 + size, n_pixels), spp)

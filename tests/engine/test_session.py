@@ -152,7 +152,8 @@ def test_progressive_plan_starts_small_and_covers_every_pixel_once_per_pass():
     and doubles up to a tile (12, 24, 48, 96, 192: 372 pixels, then 18 tiles and the last 28); later
     passes are whole tiles (20 each). Every pass gives every pixel its 2 samples exactly once and tasks
     are numbered in order. Whole tiles from the start with passes of fewer than 16 tiles (1000 pixels:
-    5) and for a single pass."""
+    5) and for a single pass; but one-sample passes (the viewport's) start small whatever their tiles
+    (1000 pixels, tiles of 400: 25, 50, 100, 200, 400 and the last 225, then 400, 400, 200 a pass)."""
     from etendue.engine.run.session import _plan
 
     tasks = list(_plan(4000, 8, 400, passes=4))
@@ -169,3 +170,5 @@ def test_progressive_plan_starts_small_and_covers_every_pixel_once_per_pass():
     np.testing.assert_array_equal(counts, 1)
     assert [t.pixel_stop - t.pixel_start for t in _plan(1000, 8, 400, passes=4)] == [200] * 20
     assert [t.pixel_stop - t.pixel_start for t in _plan(4000, 8, 400, passes=1)][:2] == [50, 50]
+    viewport = [t.pixel_stop - t.pixel_start for t in _plan(1000, 8, 400, passes=8)]
+    assert viewport == [25, 50, 100, 200, 400, 225] + [400, 400, 200] * 7
