@@ -24,10 +24,17 @@ from functools import cached_property
 import numpy as np
 
 from .. import arguments
+from ..geometry.mesh import TriangleMesh
+from ..geometry.shapes import Sphere
+from ..geometry.transform import translate
 from ..integrator import path
+from ..observers.cameras import PinholeCamera
 from ..sampling import qmc
 from ..sampling.random import stream
+from ..scene.materials import Material, emitter
+from ..scene.scene import Scene
 from ..spectral.spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
+from ..surfaces.principled import Principled
 from . import allocator
 from .estimators import Accumulator, RandomisedEstimate, headline
 from .readings import ObservationInfo, Reading, Run
@@ -55,8 +62,10 @@ class Progress:
     """What a progress callback receives after each merged task.
 
     ``snapshot()`` builds the reading of everything merged so far (status "partial"), e.g. to refine
-    a displayed image pass by pass; ``pass_complete`` is True when every pixel has the same number of
-    samples (the end of a refinement pass); ``error_trusted`` whether ``rel_error``'s error bar can be
+    a displayed image as tasks merge; ``snapshot(spectral_errors=False)`` leaves the per-bin errors out
+    (None; a displayed image needs none, and they are most of a many-bin image's cost);
+    ``pass_complete`` is True when every pixel has the same number of samples (the end of a refinement
+    pass); ``error_trusted`` whether ``rel_error``'s error bar can be
     trusted yet (:func:`~etendue.engine.run.estimators.trusted`); ``seconds_left`` the least of the time to all samples,
     the forecast time to the target and the time limit's remainder. ``rel_error`` and
     ``error_trusted`` are computed when first read, like ``snapshot()`` from what has been merged by
@@ -114,12 +123,20 @@ def default_memory_budget():
 _QMC_KEY = 2**62
 
 
+FIRST_TILE_FRACTION = 16  # a large progressive run's first task is 1/16 of a tile (its first pixels come sooner)
+
+
 def _plan(n_pixels, samples, batch, passes=1):
     """Tasks covering ``samples`` samples of each of ``n_pixels`` pixels, about ``batch`` rays each.
 
     Tasks run pass by pass: each pass gives every pixel the same number of samples (at least
     ``passes`` passes when there are that many samples), so a partial result is a uniform image.
-    A generator: a long observation's tasks are made as they are needed.
+    A progressive render (more than one pass) whose passes are at least FIRST_TILE_FRACTION tiles (a
+    large image: F12's frame) or one sample per pixel each (the viewport's refinement) starts its first
+    pass with smaller tiles, 1 / FIRST_TILE_FRACTION of a tile, doubling up to the full tile: its first
+    pixels are ready in a sixteenth of a task's time, at the cost of four more tasks. (A pass of a few
+    tiles of several samples shows its first pixels within a small share of the pass anyway.) A
+    generator: a long observation's tasks are made as they are needed.
     """
     per_pass = max(1, -(-samples // max(1, passes)))
     tile = min(n_pixels, max(1, batch // per_pass))
@@ -127,9 +144,11 @@ def _plan(n_pixels, samples, batch, passes=1):
     index = 0
     for s0 in range(0, samples, chunk):
         spp = min(chunk, samples - s0)
-        for p0 in range(0, n_pixels, tile):
-            yield _Task(index, p0, min(p0 + tile, n_pixels), spp)
-            index += 1
+        ramp = s0 == 0 and passes > 1 and (n_pixels >= FIRST_TILE_FRACTION * tile or per_pass == 1)
+        p0, size = 0, max(1, tile // FIRST_TILE_FRACTION) if ramp else tile
+        while p0 < n_pixels:
+            yield _Task(index, p0, min(p0 + size, n_pixels), spp)
+            index, p0, size = index + 1, p0 + size, min(tile, 2 * size)
 
 
 def _plan_quasi_random(n_pixels, samples, batch, randomisations, nets=False):
@@ -381,9 +400,9 @@ class Session:
             points = int(counts.flat[0])
             return bool(np.all(counts == points)) and (points & (points - 1) == 0 or next_task is None)
 
-        def snapshot(a=acc, t=0.0):
+        def snapshot(a=acc, t=0.0, spectral_errors=True):
             return Reading.from_accumulator(self.info, a, Run("partial", None, samples, t, time_limit, target_rel_error,
-                                                             counters=dict(self.counters)))
+                                                             counters=dict(self.counters)), spectral_errors)
 
         try:
             while next_task is not None or pending:
@@ -423,7 +442,7 @@ class Session:
                     uniform = bool(acc.count.min() == acc.count.max())
                     known = (rel, trusted_now) if target_rel_error is not None else None
                     progress(Progress(done_samples, total_samples, elapsed, max(left, 0.0), uniform,
-                                      lambda a=acc, t=elapsed: snapshot(a, t),
+                                      lambda spectral_errors=True, a=acc, t=elapsed: snapshot(a, t, spectral_errors),
                                       (lambda k=known: k) if known is not None else (lambda a=acc: headline(a))))
         finally:
             runner.close()
@@ -477,3 +496,26 @@ def observe(scene, observer, samples, band=DEFAULT_BAND, seed=0, time_limit=None
     session = Session(scene, observer, band=band, seed=seed, **options)
     return session.run(samples, time_limit=time_limit, target_rel_error=target_rel_error,
                        progress=progress, cancel=cancel, runner=runner)
+
+
+def warm_up():
+    """Load the tracer's compiled kernels into this process, by one tiny observation; returns the seconds
+    it took.
+
+    A 4 x 4 pinhole camera, 4 samples per pixel, looking at a box (a triangle mesh) of Blender's default
+    material (a Principled BSDF) under an emitting sphere: Embree's traversal and the light sampler's
+    kernels run once, so they come from the cache (or are compiled into it when it is cold) here rather
+    than in the first render, and the Principled model's albedo tables are computed (once per process).
+    The first kernel call of a process also sets numba's own machinery up (about 0.5 s on the benchmark
+    machine; the tables 0.25 s): the add-on runs this on a background thread when it is registered, so
+    F12 and the viewport do not pay it.
+    """
+    start = time.perf_counter()
+    corners = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-3.0, -2.0)])
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    scene = Scene()
+    scene.add(TriangleMesh(corners, faces), Material(bsdf=Principled()))
+    scene.add(Sphere(0.5), emitter(1.0), translate(0.0, 2.0, -1.0))
+    Session(scene, PinholeCamera((4, 4), 1.0), band=Band(400.0, 700.0, 1), threads=1).run(4)
+    return time.perf_counter() - start
