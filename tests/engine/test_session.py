@@ -144,3 +144,31 @@ def test_sphere_light_intensity():
     reading = et.observe(scene, et.Pixel(1e-3, 1e-3, sampling="targeted"), 50_000, band=BAND)
     expected = 3.0 * 1e-6 / 4.0 * 100.0
     assert abs(reading.power_W - expected) < 4 * reading.power_error_W + 1e-6 * expected
+
+
+def test_progressive_plan_starts_small_and_covers_every_pixel_once_per_pass():
+    """A large progressive run's plan: 4000 pixels, 8 samples in 4 passes of 2, 400 rays per task, so
+    tiles of 200 pixels, 20 a pass (>= 16): the first pass starts at a sixteenth of a tile (12 pixels)
+    and doubles up to a tile (12, 24, 48, 96, 192: 372 pixels, then 18 tiles and the last 28); later
+    passes are whole tiles (20 each). Every pass gives every pixel its 2 samples exactly once and tasks
+    are numbered in order. Whole tiles from the start with passes of fewer than 16 tiles (1000 pixels:
+    5) and for a single pass; but one-sample passes (the viewport's) start small whatever their tiles
+    (1000 pixels, tiles of 400: 25, 50, 100, 200, 400 and the last 225, then 400, 400, 200 a pass)."""
+    from etendue.engine.run.session import _plan
+
+    tasks = list(_plan(4000, 8, 400, passes=4))
+    assert [t.index for t in tasks] == list(range(len(tasks)))
+    sizes = [t.pixel_stop - t.pixel_start for t in tasks]
+    assert sizes[:5] == [12, 24, 48, 96, 192] and sizes[5:23] == [200] * 18 and sizes[23] == 28
+    assert sizes[24:] == [200] * 60
+    counts = np.zeros((4, 4000), dtype=int)
+    done = np.zeros(4000, dtype=int)
+    for t in tasks:
+        assert t.samples_per_pixel == 2
+        counts[done[t.pixel_start], t.pixel_start:t.pixel_stop] += 1
+        done[t.pixel_start:t.pixel_stop] += 1
+    np.testing.assert_array_equal(counts, 1)
+    assert [t.pixel_stop - t.pixel_start for t in _plan(1000, 8, 400, passes=4)] == [200] * 20
+    assert [t.pixel_stop - t.pixel_start for t in _plan(4000, 8, 400, passes=1)][:2] == [50, 50]
+    viewport = [t.pixel_stop - t.pixel_start for t in _plan(1000, 8, 400, passes=8)]
+    assert viewport == [25, 50, 100, 200, 400, 225] + [400, 400, 200] * 7
