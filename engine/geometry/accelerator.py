@@ -1,26 +1,28 @@
-"""One Embree scene over every mesh placement of a scene: cost per ray O(log objects).
+"""Embree scenes over every mesh placement of a scene: cost per ray O(log objects).
 
 Each :class:`~etendue.engine.geometry.mesh.TriangleMesh` datablock has one Embree scene of its own (its
 recentred float32 vertices), and each placement is an Embree *instance* of it: a 3x4 float32 transform,
 no copy of the triangles. Ten thousand placements of one mesh cost ten thousand transforms.
 
-Precision. Embree transforms the ray into each instance in float32, from the *Embree frame*: the world
-shifted by the centre of the traced placements. A ray origin is first moved (in float64) to where the ray
-enters the bounding sphere of those placements, so every float32 coordinate Embree sees is at most
-``S`` (that sphere's radius: the half-diagonal of their bounding box) in magnitude, and its rounding error a few 2**-24 S. Hits are then refined
-in float64 on the hit triangle (:func:`~etendue.engine.geometry.embree.trace`), so only the choice of
-triangle near edges and silhouettes carries that error. A placement is traced by Embree only if that
-error stays below ``2**-24 * MAX_SPREAD`` of its own size (its mesh's bounding radius times the
-placement's smallest stretch): ``S <= MAX_SPREAD * r``. The others, e.g. a 1 mm object 10 km from the
-rest of the scene, are listed in :attr:`Accelerator.exact`: the caller intersects them one by one, each
-ray shifted into the mesh's own frame in float64 first (:meth:`TriangleMesh.intersect`), as precise as a
-mesh alone. Nothing is dropped.
+Precision. Embree transforms the ray into each instance in float32, from a *frame*: an Embree scene of
+instances whose coordinates are the world's shifted by the centre of its placements. A ray origin is
+first moved (in float64) to where the ray enters the frame's bounding sphere, so every float32 coordinate
+Embree sees is at most ``S`` (that sphere's radius: the half-diagonal of the placements' bounding box)
+in magnitude, and its rounding error a few 2**-24 S. Hits are then refined in float64 on the hit
+triangle (:func:`~etendue.engine.geometry.embree.closest_in_frame`), so only the choice of triangle near
+edges and silhouettes carries that error. A placement joins a frame only if that error stays below
+``2**-24 * MAX_SPREAD`` of its own size (its mesh's bounding radius times the placement's smallest
+stretch): ``S <= MAX_SPREAD * r``. The placements are split into as few frames as that allows, largest
+first: usually one; a 1 mm object 10 km from the rest of the scene gets a frame of its own. A placement
+stretched so unevenly that even its own world frame fails the test (a ratio of stretches above ~600) is
+traced in its mesh's own recentred frame, the ray mapped there in float64 first. Nothing is dropped.
 """
 
 import threading
 
 import numpy as np
 
+from ..jit import per_ray, ray_loop
 from . import embree
 from .mesh import float32_offset
 
@@ -30,22 +32,23 @@ MAX_SPREAD = 1024.0
 
 
 class Accelerator:
-    """The scene-wide structure over ``placements``, (mesh, transform) pairs (local -> world), then over
+    """The Embree frames over ``placements``, (mesh, transform) pairs (local -> world), then over
     ``instances``, (mesh, matrices) pairs: one mesh at each of a (k, 4, 4) stack of local -> world matrices.
     Placements are numbered in that order.
 
-    :attr:`traced` lists the placements in the Embree scene, :attr:`exact` those left to their own
-    float64-shifted frames (see the module docstring). The Embree scene is built with the tables (in the
-    compiling thread); it is not pickled, and a process that unpickles one builds its own on the first
-    :meth:`intersect`.
+    :attr:`frames` lists each frame's placements; the kernels read the frames as :attr:`to_frame`
+    ((frames, 3, 4): world -> frame affine maps, float64) and :attr:`frame_radius` (m), and every
+    placement through the tables :meth:`tables` returns. The Embree scenes are built with the tables (in
+    the compiling thread); they are not pickled, and a process that unpickles one builds its own on first
+    use.
     """
 
     def __init__(self, placements, instances=()):
         self._tables(placements, instances)
-        self._scene = None
+        self._scenes = self._kernel_tables = None
         self._lock = threading.Lock()
-        if len(self.traced):  # built here, in the compiling thread, once the tables' temporaries are freed
-            self._embree_scene()
+        if len(self.frames):  # built here, in the compiling thread, once the tables' temporaries are freed
+            self._embree_scenes()
 
     def _tables(self, placements, instances):
         """The stacked per-placement tables, the traced / exact split and the Embree frame."""
@@ -78,29 +81,24 @@ class Accelerator:
         radii = mesh_r * max_scale
         self.largest_radius = float(radii.max()) if len(radii) else 0.0
         sizes = mesh_r / np.linalg.norm(self._inverse, axis=(1, 2))
-        # Largest placements first: the longest run whose bounding box keeps S <= MAX_SPREAD * size (S the
-        # box's half-diagonal, sizes decreasing), then any later placement lying inside that box and
-        # large enough for it. The rest stay exact.
-        order = np.argsort(-sizes, kind="stable")
-        lo = np.minimum.accumulate((centres - radii[:, None])[order], axis=0)
-        hi = np.maximum.accumulate((centres + radii[:, None])[order], axis=0)
-        spread = 0.5 * np.linalg.norm(hi - lo, axis=1)
-        run = int(np.argmin(spread <= MAX_SPREAD * sizes[order])) if len(order) else 0
-        if len(order) and spread[-1] <= MAX_SPREAD * sizes[order[-1]]:
-            run = len(order)
-        traced = np.zeros(len(which), dtype=bool)
-        traced[order[:run]] = True
-        if run:
-            lo, hi, spread = lo[run - 1], hi[run - 1], spread[run - 1]
-            traced |= np.all(centres - radii[:, None] >= lo, axis=1) & np.all(centres + radii[:, None] <= hi, axis=1) \
-                & (spread <= MAX_SPREAD * sizes)
-            shift = 0.5 * (lo + hi)
-        self.traced = np.flatnonzero(traced)
-        self.exact = np.flatnonzero(~traced)
-        if len(self.traced):
-            self.shift, self.radius = shift, spread * (1 + 1e-6)
-        # Tables over every placement (traced or not), indexed by its position in ``placements``: the
-        # instance IDs of the Embree scene, and the rows :meth:`normal` and :meth:`offset_length` gather.
+        self.frames, to_frame, frame_radius = [], [], []
+        left = np.argsort(-sizes, kind="stable")
+        while len(left):
+            members, shift, spread = _frame(left, centres, radii, sizes)
+            if len(members):
+                affine = np.hstack([np.eye(3), -shift[:, None]])
+            else:  # even alone too stretched for a world frame: its mesh's own recentred frame
+                k = left[0]
+                members, spread = left[:1], mesh_r[k]
+                affine = np.hstack([self._inverse[k], -(self._inverse[k] @ self._offset[k] + self._centre[k])[:, None]])
+            self.frames.append(np.sort(members))
+            to_frame.append(affine)
+            frame_radius.append(spread * (1 + 1e-6))
+            left = left[~np.isin(left, members)]
+        self.to_frame = np.array(to_frame).reshape(-1, 3, 4)
+        self.frame_radius = np.array(frame_radius)
+        # Tables over every placement, indexed by its number (its instance ID in its frame), that the
+        # kernels gather.
         starts = np.cumsum([0] + [len(mesh.triangles) for mesh in unique])
         self._normals = np.ascontiguousarray(np.hstack([m._normals for m in unique])) if unique else np.zeros((3, 0))
         self._plane = np.concatenate([m._plane for m in unique]) if unique else np.zeros(0)
@@ -110,73 +108,123 @@ class Accelerator:
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        del state["_scene"], state["_lock"]
+        del state["_scenes"], state["_kernel_tables"], state["_lock"]
         return state
 
     def __setstate__(self, state):
-        self.__dict__.update(state, _scene=None, _lock=threading.Lock())
-
-    @property
-    def _normal_matrix(self):
-        """Each placement's M^-T (k, 3, 3): a view of the stacked inverses, not a table of its own."""
-        return self._inverse.transpose(0, 2, 1)
+        self.__dict__.update(state, _scenes=None, _kernel_tables=None, _lock=threading.Lock())
 
     def _placed_centres(self):
         """World centres (k, 3) of the placed meshes' bounding boxes, L c + b (m)."""
         return np.einsum("kij,kj->ki", self._linear, self._centre) + self._offset
 
-    def _embree_scene(self):
+    def _embree_scenes(self):
+        """Each frame's Embree scene of instances, built once per process."""
         with self._lock:
-            if self._scene is None:
-                # Recentred mesh frame -> Embree frame: x = L (x_rc + c) + b - shift.
-                rows = self.traced if len(self.traced) < len(self._linear) else slice(None)  # a slice: no copies
-                transforms = np.empty((len(self.traced), 3, 4))
-                transforms[:, :, :3] = self._linear[rows]
-                np.subtract(self._placed_centres()[rows], self.shift, out=transforms[:, :, 3])
-                self._scene = embree.instance_scene(
-                    self.traced, [self._datablocks[k].embree_scene() for k in self._datablock[self.traced]], transforms)
-            return self._scene
+            if self._scenes is None:
+                scenes, centres = [], self._placed_centres()
+                for members, affine in zip(self.frames, self.to_frame):
+                    # Recentred mesh frame -> frame: x = A (L (x_rc + c) + b) = (A L) x_rc + A (L c + b) + a.
+                    transforms = np.empty((len(members), 3, 4))
+                    transforms[:, :, :3] = np.einsum("ij,kjl->kil", affine[:, :3], self._linear[members])
+                    transforms[:, :, 3] = centres[members] @ affine[:, :3].T + affine[:, 3]
+                    scenes.append(embree.instance_scene(
+                        members, [self._datablocks[k].embree_scene() for k in self._datablock[members]], transforms))
+                self._scenes = scenes
+            return self._scenes
+
+    def tables(self):
+        """The tables :func:`closest_mesh_hit`, :func:`mesh_normal` and :func:`mesh_offset` read (a tuple,
+        built once per process; it holds the Embree scenes' handles: keep this accelerator alive while it
+        is in use)."""
+        if self._kernel_tables is None:
+            embree.library()  # the kernels' machine code calls into it, even with no frame to trace
+            handles = np.array([scene.handle for scene in self._embree_scenes()], dtype=np.uintp)
+            self._kernel_tables = (handles, np.ascontiguousarray(self.to_frame), self.frame_radius, self._identity,
+                                   self._inverse, self._offset, self._centre, self._first, self._normals,
+                                   self._plane, self._max_scale, self._extent)
+        return self._kernel_tables
 
     def intersect(self, origins, directions, t_max):
-        """Closest hits among the traced placements of world rays (3, m) with t < ``t_max`` (m,).
-
-        Returns t (inf where none), the placement's index into the constructor's list (-1 where none)
-        and the hit triangle (0 where none). Only :attr:`traced` placements are tested.
-        """
+        """Closest hits of world rays (3, m) with t < ``t_max`` (m,): t (inf where none), the placement's
+        number (-1 where none) and the hit triangle (0 where none)."""
         m = origins.shape[1]
-        t, entry, part = np.full(m, np.inf), np.full(m, -1, dtype=np.int64), np.zeros(m, dtype=np.int64)
-        if not len(self.traced):
-            return t, entry, part
-        embree.trace(self._embree_scene().handle, self.shift, self.radius, np.ascontiguousarray(origins),
-                     np.ascontiguousarray(directions), np.ascontiguousarray(t_max, dtype=np.float64),
-                     self._identity, self._inverse, self._offset, self._centre, self._first, self._normals,
-                     self._plane, t, entry, part)
+        t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+        _intersect(self.tables(), np.ascontiguousarray(origins), np.ascontiguousarray(directions),
+                   np.ascontiguousarray(t_max, dtype=np.float64), t, entry, part, *embree.ray_storage())
         return t, entry, part
 
-    def _local(self, index, point):
-        """World points (3, k) of hits on placements ``index`` -> their meshes' original frames."""
-        local = point.copy()
-        moved = np.flatnonzero(~self._identity[index])
-        if moved.size:
-            rows = index[moved]
-            local[:, moved] = np.einsum("kij,jk->ik", self._inverse[rows], point[:, moved] - self._offset[rows].T)
-        return local, moved
 
-    def normal(self, index, part):
-        """Unit world geometric normals (3, k) of hits on placements ``index`` (k,), triangles ``part``
-        (the float64 triangle normal, through each placement's inverse transpose)."""
-        normal = self._normals[:, self._first[index] + part]
-        moved = np.flatnonzero(~self._identity[index])
-        if moved.size:
-            w = np.einsum("kij,jk->ik", self._normal_matrix[index[moved]], normal[:, moved])
-            normal[:, moved] = w / np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-        return normal
+def _frame(order, centres, radii, sizes):
+    """The placements (of ``order``, sizes decreasing) that share one frame with the first: the longest
+    run whose bounding box keeps S <= MAX_SPREAD * size (S the box's half-diagonal), then any later
+    placement inside that box and large enough for it. Returns (members, the box's centre, S); no
+    members if the first fails the test alone."""
+    lo = np.minimum.accumulate(centres[order] - radii[order, None], axis=0)
+    hi = np.maximum.accumulate(centres[order] + radii[order, None], axis=0)
+    spread = 0.5 * np.linalg.norm(hi - lo, axis=1)
+    fits = spread <= MAX_SPREAD * sizes[order]
+    run = len(order) if fits.all() else int(np.argmin(fits))
+    if not run:
+        return order[:0], None, None
+    lo, hi, spread = lo[run - 1], hi[run - 1], spread[run - 1]
+    inside = np.all(centres[order] - radii[order, None] >= lo, axis=1) \
+        & np.all(centres[order] + radii[order, None] <= hi, axis=1) & (spread <= MAX_SPREAD * sizes[order])
+    inside[:run] = True
+    return order[inside], 0.5 * (lo + hi), spread
 
-    def offset_length(self, index, point):
-        """Spawn offsets (m, (k,)) of hits ``point`` (3, k) on placements ``index``:
-        :meth:`TriangleMesh.offset_length` in each mesh's frame, times the placement's largest stretch."""
-        local, moved = self._local(index, point)
-        magnitude = np.abs(local - self._centre[index].T).max(axis=0)
-        offset = float32_offset(magnitude, self._extent[index])
-        offset[moved] *= self._max_scale[index[moved]]
-        return offset
+
+@per_ray
+def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
+    """Closest hit with t < ``t_max`` of one world ray among the placements of ``meshes``
+    (:meth:`Accelerator.tables`), frame by frame: (t (inf: none), placement (-1: none), triangle)."""
+    t_best, entry, part = t_max, -1, 0
+    for f in range(meshes[0].shape[0]):
+        t, e, k = embree.closest_in_frame(meshes[0][f], meshes[1], f, meshes[2][f], ox, oy, oz, dx, dy, dz, t_best,
+                                          meshes[3], meshes[4], meshes[5], meshes[6], meshes[7], meshes[8],
+                                          meshes[9], ray, ids, address)
+        if e >= 0 and t < t_best:
+            t_best, entry, part = t, e, k
+    return (t_best if entry >= 0 else np.inf), entry, part
+
+
+@per_ray
+def mesh_normal(meshes, e, k):
+    """Unit world geometric normal of triangle ``k`` of placement ``e`` (the float64 triangle normal,
+    through the placement's inverse transpose)."""
+    identity, inverse, normals, first = meshes[3], meshes[4], meshes[8], meshes[7]
+    j = first[e] + k
+    nx, ny, nz = normals[0, j], normals[1, j], normals[2, j]
+    if identity[e]:
+        return nx, ny, nz
+    m = inverse[e]  # the normal matrix is its transpose
+    wx = m[0, 0] * nx + m[1, 0] * ny + m[2, 0] * nz
+    wy = m[0, 1] * nx + m[1, 1] * ny + m[2, 1] * nz
+    wz = m[0, 2] * nx + m[1, 2] * ny + m[2, 2] * nz
+    length = np.sqrt(wx * wx + wy * wy + wz * wz)
+    return wx / length, wy / length, wz / length
+
+
+@per_ray
+def mesh_offset(meshes, e, px, py, pz):
+    """Spawn offset (m) of a hit at world point ``p`` on placement ``e``: :func:`float32_offset` of the
+    point's largest coordinate in the recentred mesh frame, times the placement's largest stretch."""
+    identity, inverse, offset, centre, max_scale, extent = meshes[3], meshes[4], meshes[5], meshes[6], \
+        meshes[10], meshes[11]
+    if not identity[e]:
+        m = inverse[e]
+        qx, qy, qz = px - offset[e, 0], py - offset[e, 1], pz - offset[e, 2]
+        px = m[0, 0] * qx + m[0, 1] * qy + m[0, 2] * qz
+        py = m[1, 0] * qx + m[1, 1] * qy + m[1, 2] * qz
+        pz = m[2, 0] * qx + m[2, 1] * qy + m[2, 2] * qz
+    magnitude = max(abs(px - centre[e, 0]), abs(py - centre[e, 1]), abs(pz - centre[e, 2]))
+    length = float32_offset(magnitude, extent[e])
+    return length if identity[e] else length * max_scale[e]
+
+
+@ray_loop
+def _intersect(meshes, origins, directions, t_max, t_out, entry_out, part_out, ray, ids, address):
+    for i in range(origins.shape[1]):
+        t_out[i], entry_out[i], part_out[i] = closest_mesh_hit(
+            meshes, origins[0, i], origins[1, i], origins[2, i], directions[0, i], directions[1, i],
+            directions[2, i], t_max[i], ray, ids, address)

@@ -27,13 +27,14 @@ from .. import arguments
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Sphere
 from ..geometry.transform import translate
-from ..integrator import path
+from ..integrator import path, rounds
 from ..observers.cameras import PinholeCamera
 from ..sampling import qmc
 from ..sampling.random import stream
 from ..scene.materials import Material, emitter
 from ..scene.scene import Scene
 from ..spectral.spectrum import Band, PhotonsPerJoule, ProductSpectrum, SpectralFunction
+from ..surfaces.diffuse import Lambertian
 from ..surfaces.principled import Principled
 from . import allocator
 from .estimators import Accumulator, RandomisedEstimate, headline
@@ -236,10 +237,12 @@ class Session:
 
         The accumulator holds per pixel a mean and M2 per traced bin and eight per-pixel scalars
         (P (16 B + 64) bytes, times R randomisations for quasi-random sampling); each running task
-        (one per thread) about 128 B per ray and traced bin plus 512 B per ray (the integrator's
+        (one per thread) about 128 B per ray and traced bin (56 B where the whole bounce loop runs in
+        one kernel, :mod:`~etendue.engine.integrator.rounds`: it keeps only L, the throughput and the
+        task's weighted values per bin) plus 512 B per ray (the integrator's
         spectral throughputs and its per-ray geometry; measured with tracemalloc on scattering
         scenes: 40-110 B and ~2-4 kB per ray at 40 bins); up to the runner's window of finished tasks
-        wait to be merged; the reading adds about (4 B + 2 B_band + 6) doubles per pixel.
+        wait to be merged; quasi-random tasks add their points (3 x 8 B per dimension and ray); the reading adds about (4 B + 2 B_band + 6) doubles per pixel.
         """
         batch = self.batch if batch is None else batch
         pixels, bins, band_bins = self.observer.n_pixels, self.compiled.bins, self.band.bins
@@ -249,9 +252,13 @@ class Session:
         parts = self.randomisations if self.quasi_random else 1
         accumulator = parts * pixels * (16 * bins + 64)
         reading = 8 * pixels * (4 * bins + 2 * band_bins + 6) * (3 if self.quasi_random else 1)
-        tasks = self.threads * batch * (128 * bins + 512)
+        per_bin = 56 if rounds.eligible(self.compiled) else 128
+        tasks = self.threads * batch * (per_bin * bins + 512)
         waiting = 2 * self.threads * min(pixels, batch) * (16 * bins + 64)
-        return accumulator + reading + tasks + waiting
+        # Quasi-random tasks hold their points, shifted per pixel, and the dither: ~3 copies of
+        # dimensions doubles per ray.
+        points = self.threads * batch * 24 * self.observer.dimensions if self.quasi_random else 0
+        return accumulator + reading + tasks + waiting + points
 
     def _fit_batch(self, batch):
         """``batch``, halved (down to MIN_BATCH rays) while the run's memory estimate exceeds the budget;
@@ -503,7 +510,7 @@ def warm_up():
     it took.
 
     A 4 x 4 pinhole camera, 4 samples per pixel, looking at a box (a triangle mesh) of Blender's default
-    material (a Principled BSDF) under an emitting sphere: Embree's traversal and the light sampler's
+    material (a Principled BSDF), then of a grey Lambertian one, under an emitting sphere: Embree's traversal and the light sampler's
     kernels run once, so they come from the cache (or are compiled into it when it is cold) here rather
     than in the first render, and the Principled model's albedo tables are computed (once per process).
     The first kernel call of a process also sets numba's own machinery up (about 0.5 s on the benchmark
@@ -514,8 +521,10 @@ def warm_up():
     corners = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-3.0, -2.0)])
     faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
                       [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
-    scene = Scene()
-    scene.add(TriangleMesh(corners, faces), Material(bsdf=Principled()))
-    scene.add(Sphere(0.5), emitter(1.0), translate(0.0, 2.0, -1.0))
-    Session(scene, PinholeCamera((4, 4), 1.0), band=Band(400.0, 700.0, 1), threads=1).run(4)
+    # The box grey and Lambertian as well: that scene takes the bounce rounds' kernel (integrator.rounds).
+    for bsdf in (Principled(), Lambertian(0.5)):
+        scene = Scene()
+        scene.add(TriangleMesh(corners, faces), Material(bsdf=bsdf))
+        scene.add(Sphere(0.5), emitter(1.0), translate(0.0, 2.0, -1.0))
+        Session(scene, PinholeCamera((4, 4), 1.0), band=Band(400.0, 700.0, 1), threads=1).run(4)
     return time.perf_counter() - start

@@ -67,7 +67,7 @@ def test_instances_cost_their_rows_not_copies():
     np.testing.assert_allclose(hits.t, 4.5, rtol=0, atol=1e-14)  # the top face of the box at the origin
     assert np.all(hits.prim == 0)
     assert per_placement < 1000, f"{per_placement:.0f} B per placement"
-    assert len(compiled._meshes.traced) == count
+    assert sum(map(len, compiled.aggregate().accelerator.frames)) == count
     assert all(p.transform._inverse_linear is None for p in scene.primitives[:count])
 
 
@@ -166,5 +166,5 @@ def test_a_stack_of_instances_costs_its_matrix_and_table_rows():
     finally:
         tracemalloc.stop()
     np.testing.assert_allclose(hits.t, 4.5, rtol=0, atol=1e-14)
-    assert np.all(hits.prim == 0) and len(compiled._meshes.traced) == count
+    assert np.all(hits.prim == 0) and sum(map(len, compiled.aggregate().accelerator.frames)) == count
     assert per_placement < 500, f"{per_placement:.0f} B per placement"
