@@ -202,7 +202,10 @@ def test_rotated_and_scaled_instances_hit_in_float64():
     instance far away (a two-level structure). A ray from (0, 0, 10) down meets the top face, local
     z = 0.5 scaled to 0.25 above z = 2: t = 10 - 2.25 = 7.75, normal +z. The local face x = -0.5 scaled by
     2 is the world plane p . (cos a, sin a, 0) = -1 with outward normal (-cos a, -sin a, 0); the ray
-    (-20 + t, 0, 2) meets it at t = 20 - 1 / cos a (inside the face: y_local = 0, |z| within it)."""
+    (-20 + t, 0, 2) meets it at t = 20 - 1 / cos a (inside the face: y_local = 0, |z| within it). The
+    local face y = +0.5, scaled by 3, has its centre at (0, 0, 2) + 1.5 (-sin a, cos a, 0) and the outward
+    normal M^-T (0, 1, 0) = R_z(a) (0, 1/3, 0) ~ (-sin a, cos a, 0) (a rotation's inverse transpose is
+    itself); a ray from 10 m out along that normal, aimed back at the face centre, meets it at t = 10."""
     box = et.TriangleMesh.box((1.0, 1.0, 1.0))
     angle = 0.3
     transform = et.translate(0, 0, 2) @ et.rotate_z(angle) @ et.scale(2.0, 3.0, 0.5)
@@ -215,6 +218,11 @@ def test_rotated_and_scaled_instances_hit_in_float64():
     assert hits.t[0] == pytest.approx(7.75, rel=1e-15)
     assert hits.t[1] == pytest.approx(20.0 - 1.0 / np.cos(angle), rel=1e-14)
     np.testing.assert_allclose(hits.normal[:, 1], [-np.cos(angle), -np.sin(angle), 0.0], atol=1e-15)
+    side = np.array([-np.sin(angle), np.cos(angle), 0.0])
+    centre = np.array([0.0, 0.0, 2.0]) + 1.5 * side
+    hits = cs.intersect((centre + 10.0 * side)[:, None], -side[:, None])
+    assert list(hits.prim) == [0] and hits.t[0] == pytest.approx(10.0, rel=1e-14)
+    np.testing.assert_allclose(hits.normal[:, 0], side, atol=1e-15)
 
 
 def test_tiny_distant_mesh_stays_on_the_float64_path():
