@@ -21,43 +21,12 @@ import math
 
 import numpy as np
 
-from ..geometry.aggregate import closest_hit, surface_at
+from ..geometry.aggregate import closest_hit
 from ..geometry.embree import ray_storage
-from ..jit import per_ray, per_ray_call, ray_loop
+from ..jit import per_ray_call, ray_loop
 from ..lights.sampler import draw_at, pdf_at, select_at
 from ..sampling.scalar import cosine_hemisphere, frame_to_world, power_heuristic
-
-
-@per_ray
-def emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, out):
-    """Radiance (bins) arriving back along a ray from its first hit ``prim`` at ``t`` (or from infinity
-    where prim < 0), written into ``out``; returns whether any is non-zero."""
-    material, emits, two_sided, radiance, background, sun_axis, sun_sin2, sun_radiance = emission
-    bins = out.shape[0]
-    for b in range(bins):
-        out[b] = 0.0
-    if prim < 0:
-        seen = False
-        for b in range(bins):
-            out[b] = background[b]
-            seen = seen or background[b] != 0.0
-        for s in range(sun_sin2.shape[0]):
-            ex, ey, ez = dx - sun_axis[s, 0], dy - sun_axis[s, 1], dz - sun_axis[s, 2]
-            if 0.25 * (ex * ex + ey * ey + ez * ez) <= sun_sin2[s] or sun_sin2[s] >= 1.0:
-                for b in range(bins):
-                    out[b] += sun_radiance[s, b]
-                seen = True
-        return seen
-    m = material[prim]
-    if not emits[m]:
-        return False
-    if not two_sided[m]:
-        nx, ny, nz, _ = surface_at(geometry, prim, part, ox + t * dx, oy + t * dy, oz + t * dz)
-        if not dx * nx + dy * ny + dz * nz < 0.0:
-            return False
-    for b in range(bins):
-        out[b] = radiance[m, b]
-    return True
+from .emission import emitted_into
 
 
 def scatter(geometry, emission, sampler, light_sampling, point, front, offset, rho, u, contribution, direction,

@@ -40,24 +40,10 @@ from ..sampling import warps
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SCATTER
 from ..surfaces.local import COSINE
 from . import lambertian, rounds, segments
+from .emission import emitted
 
 HEMISPHERE = np.pi / 2
 
-
-
-def emitted(cs, directions, hits):
-    """Radiance (bins, m) arriving back along each ray from its first hit (or from infinity)."""
-    value = np.zeros((cs.bins, directions.shape[1]))
-    escaped = hits.prim < 0
-    if cs.has_environment and escaped.any():
-        value[:, escaped] = cs.environment(directions[:, escaped])
-    if not cs.prim_emits.any():
-        return value
-    # Dense over the batch: gathers from the small material tables beat gathers of the rays.
-    mat = cs.material_index[np.maximum(hits.prim, 0)]
-    sees = ~escaped & cs.emits[mat] & ((dot(directions, hits.normal) < 0) | cs.two_sided[mat])
-    value += cs.emission_T[:, mat] * sees
-    return value
 
 
 def _shadow_limit(distances):

@@ -23,7 +23,8 @@ from ..jit import ray_loop
 from ..lights.sampler import pdf_at, select_at
 from ..sampling.scalar import power_heuristic
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR
-from .lambertian import emitted_into, vertex
+from .emission import emitted_into
+from .lambertian import vertex
 
 #: Russian roulette starts at this depth (vertices along the path), in both integrator drivers. Measured
 #: on bench (g) (a grey room, rho = 0.5): from depth 5 the per-sample variance is 1.7x lower than from

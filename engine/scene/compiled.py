@@ -17,7 +17,6 @@ from ..lights.sampler import LightSampler
 from ..lights.surface import SurfaceEmitter
 from ..media.medium import MediaTables
 from ..media.phase import PhaseModel
-from ..sampling.warps import in_cone
 from ..spectral.spectrum import Binning, ProductSpectrum
 from .effects import Contents, analyse
 from .materials import SCATTER
@@ -84,13 +83,10 @@ class CompiledScene:
         self.dispersive = np.array([model is not None and model.dispersive for model in self.models])
         self.emits = self.emission.max(axis=1) > 0
         # (bins, materials) copies: columns gathered per ray give (bins, m) structure-of-arrays.
-        self.emission_T = np.ascontiguousarray(self.emission.T)
         self.reflectance_T = np.ascontiguousarray(self.reflectance.T)
-        self.prim_emits = self.emits[self.material_index] if self.primitives else np.zeros(0, dtype=bool)
         self.background = None if scene.background is None else self._emission_bins(scene.background)
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler()
-        self.has_environment = self.background is not None or bool(len(self.lights.suns))
         # The closest-hit structure over every primitive (key None, built now: its Embree scenes in the
         # compiling thread) and over subsets (medium boundaries).
         self._aggregates = {}
@@ -234,18 +230,6 @@ class CompiledScene:
         return (table(self.material_index, dtype=np.int64), table(self.emits, dtype=np.bool_),
                 table(self.two_sided, dtype=np.bool_), table(self.emission), table(background),
                 table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)))
-
-    def environment(self, directions):
-        """Radiance (bins, m) arriving along ``-directions`` (3, m) from infinity: background + suns."""
-        m = directions.shape[1]
-        value = np.zeros((self.bins, m))
-        if self.background is not None:
-            value += self.background[:, None]
-        suns = self.lights.suns
-        for axis, sin2_half, radiance in zip(suns.axes, suns.sin2_half, suns.radiance):
-            inside = in_cone(directions, axis, np.full(m, sin2_half))
-            value[:, inside] += radiance[:, None]
-        return value
 
 
 class _Primitives:

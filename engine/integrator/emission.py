@@ -1,0 +1,73 @@
+"""Emission seen along a ray: what an emitter's face, the background or a sun sends back along it.
+
+One lookup, :func:`radiance_seen`, over the compiled scene's emission tables
+(:attr:`CompiledScene.emission_tables <etendue.engine.scene.compiled.CompiledScene.emission_tables>`):
+a ray that met primitive ``prim`` sees its material's radiance (W/m^2/sr/nm per bin) if the material
+emits and the ray arrives on its emitting face (the front, against the geometric normal, or either face
+if two-sided); a ray that met nothing sees the background plus every sun whose cone holds its direction.
+:func:`emitted_into` finds the normal itself (kernels that hold only the hit), :func:`emitted` runs the
+lookup over a batch of :class:`~etendue.engine.scene.compiled.Hits`.
+"""
+
+import numpy as np
+
+from ..geometry.aggregate import surface_at
+from ..jit import per_ray, ray_loop
+
+
+@per_ray
+def radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out):
+    """Radiance (bins) arriving back along a ray of direction d from its hit on ``prim`` with geometric
+    normal n (or from infinity where prim < 0), written into ``out``; returns whether any is non-zero."""
+    material, emits, two_sided, radiance, background, sun_axis, sun_sin2, sun_radiance = emission
+    bins = out.shape[0]
+    for b in range(bins):
+        out[b] = 0.0
+    if prim < 0:
+        seen = False
+        for b in range(bins):
+            out[b] = background[b]
+            seen = seen or background[b] != 0.0
+        for s in range(sun_sin2.shape[0]):
+            ex, ey, ez = dx - sun_axis[s, 0], dy - sun_axis[s, 1], dz - sun_axis[s, 2]
+            if 0.25 * (ex * ex + ey * ey + ez * ez) <= sun_sin2[s] or sun_sin2[s] >= 1.0:
+                for b in range(bins):
+                    out[b] += sun_radiance[s, b]
+                seen = True
+        return seen
+    m = material[prim]
+    if not emits[m] or not (two_sided[m] or dx * nx + dy * ny + dz * nz < 0.0):
+        return False
+    for b in range(bins):
+        out[b] = radiance[m, b]
+    return True
+
+
+@per_ray
+def emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, out):
+    """:func:`radiance_seen` of the ray o + t d that met ``prim`` (``part``) at ``t``; the normal is
+    looked up only where a one-sided emitter needs it."""
+    nx, ny, nz = 0.0, 0.0, 0.0
+    if prim >= 0 and emission[1][emission[0][prim]] and not emission[2][emission[0][prim]]:
+        nx, ny, nz, _ = surface_at(geometry, prim, part, ox + t * dx, oy + t * dy, oz + t * dz)
+    return radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out)
+
+
+@ray_loop
+def _seen(emission, prim, directions, normals, value, out):
+    for i in range(prim.shape[0]):
+        if radiance_seen(emission, prim[i], directions[0, i], directions[1, i], directions[2, i], normals[0, i],
+                         normals[1, i], normals[2, i], out):
+            for b in range(out.shape[0]):
+                value[b, i] = out[b]
+
+
+def emitted(cs, directions, hits):
+    """Radiance (bins, m) arriving back along each ray (unit ``directions`` (3, m)) from its first hit
+    (``hits``), or from infinity."""
+    m = directions.shape[1]
+    value = np.zeros((cs.bins, m))
+    _seen(cs.emission_tables, np.ascontiguousarray(hits.prim, dtype=np.int64),
+          np.ascontiguousarray(directions, dtype=np.float64), np.ascontiguousarray(hits.normal, dtype=np.float64),
+          value, np.empty(cs.bins))
+    return value
