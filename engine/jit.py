@@ -2,7 +2,9 @@
 their machine code is cached, and the notice a cold start gives.
 
 ``nogil=True`` lets the session's worker threads run kernels side by side; ``cache=True`` keeps the
-machine code on disk, so only the first run on a machine pays the compile time.
+machine code on disk, so only the first run on a machine pays the compile time. Three variants:
+:func:`ray_loop` (a loop over rays that allocates nothing), :func:`per_ray` (one ray's work, inlined into
+its caller) and :func:`per_ray_call` (the same, called), all compiled without reference counting.
 
 The cache directory: ``NUMBA_CACHE_DIR`` when the user set it; otherwise the one the caller names with
 :func:`use_cache_directory` (the extension calls it at register time with Blender's user directory for
@@ -54,9 +56,9 @@ def per_ray(function):
 
 
 def per_ray_call(function):
-    """Like :func:`per_ray`, but called rather than inlined: for a large function (the Embree traversal)
-    whose work dwarfs the cost of a call, inlined copies of which would multiply the compile time of
-    every kernel that uses it."""
+    """Like :func:`per_ray`, but called rather than inlined: for a large function whose work dwarfs the
+    cost of a call (a Lambertian vertex: light selection, a traced light ray, sampling), inlined copies
+    of which would multiply the compile time of every kernel that uses it."""
     return kernel(function, _nrt=False)
 
 
