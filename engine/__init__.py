@@ -59,11 +59,12 @@ from .surfaces.diffuse import ThinLambertian
 from .surfaces.mix import Mix
 from .surfaces.principled import Principled
 from .surfaces.transparent import Transparent
+from .textures.image import ImageTexture
 
 __all__ = [
     "BSDF", "BoundModel", "Band", "BlackbodySpectrum", "CCDArray", "CancelToken", "Conductor", "ConstantSpectrum",
     "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Fluorescence",
-    "HenyeyGreenstein", "Instances", "Lambertian", "Light", "Lobe", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
+    "HenyeyGreenstein", "ImageTexture", "Instances", "Lambertian", "Light", "Lobe", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
     "Material", "Mirror", "Mix", "Observer", "Principled",
     "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "RayBatch", "Reading", "Rectangle", "Scene",
     "Session", "SightLine", "SpectralFunction", "Sphere", "SpotProfile", "TabulatedSpectrum", "ThinLambertian",

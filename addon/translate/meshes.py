@@ -23,17 +23,19 @@ from ...engine import DegenerateMeshError, Disk, Primitive, Rectangle, Sphere, T
 from ...engine import translate as translate_to
 from ..settings import to_metres
 from .nodes import etendue_settings
+from .textures import corner_coordinates, uses_images
 
 MESH_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 
 
 def _read_mesh(obj):
     """(vertices (n, 3) float64 BU, triangles (m, 3) int, material indices (m,), whether any triangle is
-    smooth-shaded) of an evaluated object."""
+    smooth-shaded, the corner coordinates of textures (:func:`~.textures.corner_coordinates`, {} unless
+    its materials hold image textures)) of an evaluated object."""
     mesh = obj.to_mesh()
     try:
         if mesh is None:
-            return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), False
+            return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), False, {}
         nv = len(mesh.vertices)
         if len(mesh.polygons) and not len(mesh.loop_triangles):
             mesh.calc_loop_triangles()
@@ -46,7 +48,10 @@ def _read_mesh(obj):
         mesh.loop_triangles.foreach_get("material_index", slots)
         smooth = np.empty(nt, dtype=bool)
         mesh.loop_triangles.foreach_get("use_smooth", smooth)
-        return co.reshape(nv, 3).astype(np.float64), tris.reshape(nt, 3).astype(np.int64), slots, bool(smooth.any())
+        vertices = co.reshape(nv, 3).astype(np.float64)
+        textured = uses_images(slot.material for slot in obj.material_slots)
+        coordinates = corner_coordinates(mesh, vertices) if textured and nt else {}
+        return vertices, tris.reshape(nt, 3).astype(np.int64), slots, bool(smooth.any()), coordinates
     finally:
         obj.to_mesh_clear()
 
@@ -57,7 +62,7 @@ def build_geometry(obj, name, warn, built):
     ``built``: the shapes already built, by :func:`geometry_key` and by content. Datablocks whose evaluated
     geometry is the same (a geometry-nodes Object Info node hands Instance on Points a copy of the object's
     mesh) get the same shapes: one TriangleMesh, not one per copy."""
-    vertices, triangles, slots, smooth = _read_mesh(obj)
+    vertices, triangles, slots, smooth, coordinates = _read_mesh(obj)
     if len(triangles) == 0:
         return []  # no faces (points, edges, empty geometry): nothing to trace, silently
     broken = ~np.all(np.isfinite(vertices[np.unique(triangles)]), axis=1)
@@ -67,16 +72,17 @@ def build_geometry(obj, name, warn, built):
         return []
     settings = etendue_settings(obj)
     shape = getattr(settings, "shape", "MESH") if settings is not None else "MESH"
-    content = ("CONTENT", shape, smooth, hashlib.blake2b(b"".join(np.ascontiguousarray(a).tobytes()
-                                                          for a in (vertices, triangles, slots))).digest())
+    arrays = (vertices, triangles, slots, *coordinates.values())
+    content = ("CONTENT", shape, smooth, tuple(coordinates),
+               hashlib.blake2b(b"".join(np.ascontiguousarray(a).tobytes() for a in arrays)).digest())
     if content not in built:
-        built[content] = _shapes(vertices, triangles, slots, smooth, shape, name, warn)
+        built[content] = _shapes(vertices, triangles, slots, smooth, shape, name, warn, coordinates)
     return built[content]
 
 
-def _shapes(vertices, triangles, slots, smooth, shape, name, warn):
+def _shapes(vertices, triangles, slots, smooth, shape, name, warn, coordinates):
     """The shapes of :func:`build_geometry` from the datablock's arrays (``smooth``: any face
-    smooth-shaded) and its ``shape`` override."""
+    smooth-shaded, ``coordinates`` per triangle corner) and its ``shape`` override."""
     if shape != "MESH":
         used = vertices[np.unique(triangles)]
         lo, hi = used.min(axis=0), used.max(axis=0)
@@ -101,8 +107,9 @@ def _shapes(vertices, triangles, slots, smooth, shape, name, warn):
     for slot in np.unique(slots):
         subset = triangles[slots == slot]
         used, inverse = np.unique(subset, return_inverse=True)
+        corners = {key: values[slots == slot] for key, values in coordinates.items()}
         try:
-            parts.append((int(slot), TriangleMesh(vertices[used], inverse.reshape(-1, 3)), None))
+            parts.append((int(slot), TriangleMesh(vertices[used], inverse.reshape(-1, 3), corners), None))
         except DegenerateMeshError:
             degenerate += 1
     if not parts:

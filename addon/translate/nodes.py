@@ -2,9 +2,10 @@
 
 A material's or world's shader is the node linked to an input of its active output node (Cycles'
 output when there is one), followed through reroutes and unmuted links (:func:`follow`). A supported
-node's inputs are read unlinked (:class:`Inputs`): nodes linked into them (textures, Fresnel, Layer
-Weight, normal maps ...) are not evaluated, the inputs keep their unlinked default values, with one
-warning per material and linked node listing the inputs it feeds (:class:`Notes`). A NaN or infinite
+node's inputs are read unlinked (:class:`Inputs`): nodes linked into them (Fresnel, Layer Weight,
+normal maps ...) are not evaluated, the inputs keep their unlinked default values, with one warning per
+material and linked node listing the inputs it feeds (:class:`Notes`), except where a translator
+evaluates the link (:meth:`Inputs.evaluated`: an Image Texture into a base colour, :mod:`.textures`). A NaN or infinite
 input (a colour channel, a strength) reads as 0 and a negative emission strength emits nothing (as in
 Cycles), each warned. On a Volume object, a geometry Attribute node's Fac linked into a density or
 strength input reads the object's grid instead (:mod:`.vdb`). :func:`mix` and :func:`add` combine the
@@ -106,7 +107,18 @@ class Notes:
         self.warn(f"{self.owner}: {message}")
 
     def feeds(self, source, target):
-        self.fed.setdefault(f"node '{source.name}' ({source.bl_idname})", {})[target] = None
+        self.fed.setdefault(self._node(source), {})[target] = None
+
+    def evaluated(self, source, target):
+        """``source``'s link into ``target`` is evaluated: not reported."""
+        targets = self.fed.get(self._node(source), {})
+        targets.pop(target, None)
+        if not targets:
+            self.fed.pop(self._node(source), None)
+
+    @staticmethod
+    def _node(source):
+        return f"node '{source.name}' ({source.bl_idname})"
 
     def flush(self):
         for node, targets in self.fed.items():
@@ -180,6 +192,10 @@ class Inputs:
 
     def note(self, message):
         self.notes(f"{self.node.bl_label} '{self.node.name}': {message}")
+
+    def evaluated(self, name):
+        """The node linked into input ``name`` is evaluated by the translator: its warning is dropped."""
+        self.notes.evaluated(linked_output(self.node.inputs[name]).node, f"input '{name}' of '{self.node.name}'")
 
     def ignored(self, *defaults):
         """One note listing the inputs of ``defaults`` ((name, default value) pairs) the tracer ignores

@@ -58,9 +58,12 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
     * Any other shader node: Lambertian grey 0.8 with a warning naming it; nothing linked to Surface:
       black. No material: Lambertian 0.8 (Blender's default surface); a 4.x material not using nodes:
       Lambertian of its diffuse colour.
-    * Nodes linked into inputs (textures, Fresnel, Layer Weight, normal maps ...) are not evaluated:
-      the inputs keep their unlinked default values, with one warning per material and linked node,
-      listing the inputs it feeds. Warnings are per material: objects sharing one add none.
+    * An Image Texture node's Color linked into Diffuse BSDF's Color or Principled BSDF's Base Color
+      (metallic 0) is traced (:mod:`.textures`) where that BSDF is the whole surface (weight 1: not in a
+      Mix or Add shader, Alpha 1, no transmission; elsewhere noted and traced untextured).
+    * Other nodes linked into inputs (Fresnel, Layer Weight, normal maps, textures elsewhere ...) are not
+      evaluated: the inputs keep their unlinked default values, with one warning per material and linked
+      node, listing the inputs it feeds. Warnings are per material: objects sharing one add none.
     * ``Material.etendue.surface`` other than NODES replaces the BSDF (the nodes still give the
       emission): LIBRARY_METAL ``Conductor(*optical_data.metal(name), alpha)``; LIBRARY_GLASS a
       ``Dielectric`` of the glass's Sellmeier index (dispersive: paths that meet it are traced at one
@@ -87,6 +90,7 @@ from ...engine.spectral.optical_data import BoundedTable, fitted_conductor
 from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, add, etendue_settings, follow, format_value, linked_to_output,
                     mix, nodes_in_use)
 from .tables import parse_rows, parse_table
+from .textures import image_texture
 from .units import colour_spectrum, emitted, reflectance, rgb_key
 from .volumes import convert_volume, engine_medium
 
@@ -104,10 +108,12 @@ def conductor_index(rgb):
 
 @dataclass
 class _Surface:
-    """A shader as Cycles sums its closures: emitted RGB radiance and (weight, BSDF) terms, weights > 0."""
+    """A shader as Cycles sums its closures: emitted RGB radiance and (weight, BSDF) terms, weights > 0;
+    ``textures`` the engine textures of its BSDFs' inputs ({input: ImageTexture})."""
 
     emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
     terms: tuple = ()
+    textures: dict = field(default_factory=dict)
 
     @classmethod
     def of(cls, *weighted):
@@ -115,10 +121,19 @@ class _Surface:
         return cls(terms=tuple((w, make()) for w, make in weighted if w > 0))
 
     def scaled(self, weight):
-        return _Surface(self.emission * weight, tuple((w * weight, b) for w, b in self.terms if w * weight > 0))
+        return _Surface(self.emission * weight, tuple((w * weight, b) for w, b in self.terms if w * weight > 0),
+                        self.textures)
 
     def __add__(self, other):
-        return _Surface(self.emission + other.emission, self.terms + other.terms)
+        return _Surface(self.emission + other.emission, self.terms + other.terms, {**self.textures, **other.textures})
+
+    def traced_textures(self, notes):
+        """The textures, where one BSDF of weight 1 is the whole surface; else none, noted."""
+        if not self.textures or (len(self.terms) == 1 and self.terms[0][0] == 1.0):
+            return self.textures
+        notes("an image texture of a BSDF that is not the whole surface (in a Mix or Add shader, Alpha below 1 "
+              "or with transmission) is not traced: the BSDF's unlinked colour is")
+        return {}
 
     def bsdf(self):
         """None (black), the BSDF itself when there is one of weight 1, else their :class:`Mix`."""
@@ -129,8 +144,14 @@ class _Surface:
         return Mix([b for _, b in self.terms], [w for w, _ in self.terms])
 
 
-def _one(bsdf):
-    return _Surface(terms=((1.0, bsdf),))
+def _one(bsdf, textures=None):
+    return _Surface(terms=((1.0, bsdf),), textures=textures or {})
+
+
+def _base_texture(inputs, name):
+    """{"base_color": the ImageTexture linked into input ``name``} or {}."""
+    texture = image_texture(inputs, name)
+    return {} if texture is None else {"base_color": texture}
 
 
 def _shader(socket, inputs):
@@ -154,7 +175,7 @@ def _emission(inputs):
 
 def _diffuse(inputs):
     _diffuse_roughness(inputs, "Roughness")
-    return _one(Lambertian(reflectance(inputs.colour("Color"))))
+    return _one(Lambertian(reflectance(inputs.colour("Color"))), _base_texture(inputs, "Color"))
 
 
 def _glossy(inputs):
@@ -254,6 +275,8 @@ def _principled(inputs):
     surface = _Surface.of((a * opaque, lambda: _principled_layers(inputs, m / opaque)),
                           (a * glass, lambda: _dielectric(inputs)),
                           (1.0 - a, lambda: Transparent(1.0)))
+    if m == 0:  # a metal's F82 layer reads the base colour too: not textured
+        surface.textures = _base_texture(inputs, "Base Color")
     emission = inputs.colour("Emission Color", WHITE)
     surface.emission = a * np.asarray(emission) * inputs.strength("Emission Strength", 0.0)
     return surface
@@ -355,12 +378,13 @@ def surface_around(material, interior, notes):
     surface_node = linked_to_output(material, "ShaderNodeOutputMaterial", "Surface")
     surface = _node_surface(material, surface_node, notes, interior is not None)
     emission = emitted(surface.emission) if emission is None else emission
+    textures = surface.traced_textures(notes) if bsdf is None else {}
     bsdf = surface.bsdf() if bsdf is None else bsdf
     if interior is not None and bsdf is None and (surface_node is not None or emission is not None):
         notes("its surface has no BSDF (opaque, as in Cycles): the volume inside is not traced")
         interior = None
     notes.flush()
-    return Material(emission=emission, bsdf=bsdf, two_sided=True, interior=interior)
+    return Material(emission=emission, bsdf=bsdf, two_sided=True, interior=interior, textures=textures)
 
 
 def convert_world(world, warn):

@@ -145,6 +145,10 @@ class Accelerator:
                                    self._plane, self._max_scale, self._extent)
         return self._kernel_tables
 
+    def placement_meshes(self):
+        """(the distinct meshes, each placement's index among them (placements,) int64)."""
+        return list(self._datablocks), self._datablock
+
     def intersect(self, origins, directions, t_max):
         """Closest hits of world rays (3, m) with t < ``t_max`` (m,): t (inf where none), the placement's
         number (-1 where none) and the hit triangle (0 where none)."""
@@ -209,17 +213,24 @@ def mesh_normal(meshes, e, k):
 def mesh_offset(meshes, e, px, py, pz):
     """Spawn offset (m) of a hit at world point ``p`` on placement ``e``: :func:`float32_offset` of the
     point's largest coordinate in the recentred mesh frame, times the placement's largest stretch."""
-    identity, inverse, offset, centre, max_scale, extent = meshes[3], meshes[4], meshes[5], meshes[6], \
-        meshes[10], meshes[11]
+    identity, max_scale, extent = meshes[3], meshes[10], meshes[11]
+    qx, qy, qz = mesh_point(meshes, e, px, py, pz)
+    length = float32_offset(max(abs(qx), abs(qy), abs(qz)), extent[e])
+    return length if identity[e] else length * max_scale[e]
+
+
+@per_ray
+def mesh_point(meshes, e, px, py, pz):
+    """World point ``p`` in placement ``e``'s recentred mesh frame (the frame of
+    :attr:`~etendue.engine.geometry.mesh.TriangleMesh.vertices`), float64."""
+    identity, inverse, offset, centre = meshes[3], meshes[4], meshes[5], meshes[6]
     if not identity[e]:
         m = inverse[e]
         qx, qy, qz = px - offset[e, 0], py - offset[e, 1], pz - offset[e, 2]
         px = m[0, 0] * qx + m[0, 1] * qy + m[0, 2] * qz
         py = m[1, 0] * qx + m[1, 1] * qy + m[1, 2] * qz
         pz = m[2, 0] * qx + m[2, 1] * qy + m[2, 2] * qz
-    magnitude = max(abs(px - centre[e, 0]), abs(py - centre[e, 1]), abs(pz - centre[e, 2]))
-    length = float32_offset(magnitude, extent[e])
-    return length if identity[e] else length * max_scale[e]
+    return px - centre[e, 0], py - centre[e, 1], pz - centre[e, 2]
 
 
 @ray_loop

@@ -35,14 +35,30 @@ class DegenerateMeshError(ValueError):
     """The mesh has no triangle of non-zero area, or malformed vertex / index arrays."""
 
 
+def _corner_coordinates(coordinates, count, usable):
+    """The corner-coordinate sets of :class:`TriangleMesh` (``count`` triangles given, ``usable`` kept)."""
+    kept = {}
+    for name, values in dict(coordinates or {}).items():
+        values = np.asarray(values)
+        if not isinstance(name, str) or values.shape != (count, 3, 2) or not np.all(np.isfinite(values)):
+            raise DegenerateMeshError(f"corner coordinates {name!r} must be a ({count}, 3, 2) array of finite "
+                                      f"values (one (u, v) per triangle corner), got shape {values.shape}")
+        kept[name] = np.ascontiguousarray(values[usable], dtype=np.float32)
+    return kept
+
+
 class TriangleMesh:
     """A triangle mesh (vertices in m, local frame); faces are one-sided only for emission.
 
     The face normal follows the right-hand rule on (v0, v1, v2). Zero-area triangles are kept out of
     Embree (they can never be hit) and counted in ``degenerate_triangles``.
+
+    ``coordinates``: named corner-coordinate sets for textures (a UV map, Blender's Generated or Object
+    coordinates), {name: (triangles, 3, 2) values at each triangle's three corners}, kept as float32
+    (24 bytes per triangle and set) for the usable triangles, in :attr:`coordinates`.
     """
 
-    def __init__(self, vertices, triangles):
+    def __init__(self, vertices, triangles, coordinates=None):
         vertices = np.asarray(vertices, dtype=np.float64)
         triangles = np.asarray(triangles)
         if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) < 3:
@@ -76,6 +92,7 @@ class TriangleMesh:
         self._normals = np.ascontiguousarray((cross[usable] / double_area[usable, None]).T)
         # Plane offsets n . v0 in the recentred frame: a hit's t is (offset - n . o) / (n . d).
         self._plane = np.einsum("ij,ji->i", v0[usable], self._normals)
+        self.coordinates = _corner_coordinates(coordinates, len(triangles), usable)
         self.triangle_areas = 0.5 * double_area[usable]
         self.area = float(self.triangle_areas.sum())
         self.extent = extent
@@ -83,6 +100,10 @@ class TriangleMesh:
         self.bounding_sphere = (self.centre.copy(), radius)
         self._embree = None
         self._lock = threading.Lock()
+
+    def corners(self):
+        """The recentred float64 vertices (triangles, 3, 3) at each usable triangle's corners (m)."""
+        return self.vertices[self.triangles]
 
     @classmethod
     def box(cls, size):

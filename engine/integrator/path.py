@@ -145,13 +145,15 @@ class _Bounce:
     position: np.ndarray = None
 
 
-def _scatter(cs, rng, v, mat, dr, counters):
+def _scatter(cs, rng, v, mat, dr, counters, shading=None):
     """The scattering stage: next-event estimation and BSDF sampling at the vertices ``v``.
 
     ``mat`` (k,) their materials (a medium's pseudo-material at collisions), ``dr`` (3, k) the
-    arriving directions. Vertices whose model admits a fast path (Lambert, mirror) take it; every
-    other model's vertices (media's phase functions included) are grouped by material and go through
-    the bound model in the frame of the geometric normal.
+    arriving directions, ``shading`` None or the textured vertices' (rows, base colours (bins, rows)):
+    the reflectance of their Lambertian or the base colour of their bound model. Vertices whose model
+    admits a fast path (Lambert, mirror) take it; every other model's vertices (media's phase
+    functions included) are grouped by material and go through the bound model in the frame of the
+    geometric normal.
     """
     kind = cs.kind[mat]
     k = mat.size
@@ -159,6 +161,8 @@ def _scatter(cs, rng, v, mat, dr, counters):
     lam = np.flatnonzero(kind == LAMBERT)
     groups = [(m, g, cs.models[m].at(v.wavelength[g]) if cs.models[m].dispersive else cs.models[m])
               for m, g in _scatter_groups(mat, kind)]
+    if shading is not None:
+        groups = _textured(bounce, kind, groups, k, *shading)
     wo = {m: warps.to_local(-dr[:, g], v.normal[:, g]) for m, g, _ in groups}
     # Without media on the way, Lambertian vertices take the compiled stage (it traces its own light rays).
     compiled = lam if v.medium is None else lam[:0]
@@ -172,7 +176,8 @@ def _scatter(cs, rng, v, mat, dr, counters):
         smooth = [(m, g, model) for m, g, model in groups if model.has_smooth]
         nee = np.concatenate([general] + [g for _, g, _ in smooth])
         if nee.size:
-            estimates.append(_light_sample(cs, rng, v, mat, general, smooth, wo, nee, counters))
+            estimates.append(_light_sample(cs, rng, v, bounce.weight[:, general], mat, general, smooth, wo, nee,
+                                           counters))
     if general.size:
         local = COSINE.sample(rng.random((2, general.size)))
         bounce.direction[:, general] = warps.to_world(local, v.front[:, general])
@@ -202,9 +207,21 @@ def _scatter(cs, rng, v, mat, dr, counters):
     return bounce
 
 
+def _textured(bounce, kind, groups, k, rows, rho):
+    """Base colours ``rho`` (bins, |rows|) at the textured vertices ``rows``: the reflectance (the
+    throughput weight) of Lambertian ones, the base colour of the bound models in ``groups`` ((material,
+    vertices, model)) for the others; returns the groups with those models."""
+    lam = kind[rows] == LAMBERT
+    bounce.weight[:, rows[lam]] = rho[:, lam]
+    column = np.full(k, -1)
+    column[rows] = np.arange(rows.size)
+    return [(m, g, model.with_base_color(rho[:, column[g]]) if column[g[0]] >= 0 else model)
+            for m, g, model in groups]
+
+
 def _lambertian(cs, rng, v, mat, lam, bounce, counters):
-    """The compiled Lambertian stage (:mod:`.lambertian`) at the vertices ``lam``: sets their sampled
-    directions and pdfs in ``bounce``; returns their next-event estimate [(rows, contribution, selection)]
+    """The compiled Lambertian stage (:mod:`.lambertian`) at the vertices ``lam`` (their reflectances
+    the columns of ``bounce.weight``): sets their sampled directions and pdfs in ``bounce``; returns their next-event estimate [(rows, contribution, selection)]
     (none without light sampling)."""
     k = lam.size
     point = np.ascontiguousarray(v.point[:, lam])
@@ -214,7 +231,7 @@ def _lambertian(cs, rng, v, mat, lam, bounce, counters):
     prob, cone_axes, sin2, plane_omega = lambertian.scatter(
         cs.aggregate().tables(), cs.emission_tables, cs.lights, sampling, point,
         np.ascontiguousarray(v.front[:, lam]), np.ascontiguousarray(v.offset[lam]),
-        np.ascontiguousarray(cs.reflectance_T[:, mat[lam]]), rng.random((5, k)), contribution, direction, pdf,
+        np.ascontiguousarray(bounce.weight[:, lam]), rng.random((5, k)), contribution, direction, pdf,
         counts)
     bounce.direction[:, lam], bounce.pdf[lam] = direction, pdf
     for name, count in zip(("light_rays", "shadow_rays"), counts):
@@ -225,10 +242,11 @@ def _lambertian(cs, rng, v, mat, lam, bounce, counters):
     return [(lam, contribution, Selection(prob, cone_axes, sin2, point, plane_omega))]
 
 
-def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, counters):
-    """Next-event estimation at the vertices ``nee``: Lambertian ones (``lam``) over their hemisphere,
-    those of smooth bound models (``smooth``: (material, rows, model)) over the sphere if they transmit.
-    Returns (``nee``, contribution (bins, |nee|), light selection there)."""
+def _light_sample(cs, rng, v, rho, mat, lam, smooth, wo, nee, counters):
+    """Next-event estimation at the vertices ``nee``: Lambertian ones (``lam``, reflectances ``rho``
+    (bins, |lam|)) over their hemisphere, those of smooth bound models (``smooth``: (material, rows,
+    model)) over the sphere if they transmit. Returns (``nee``, contribution (bins, |nee|), light
+    selection there)."""
     position = np.full(v.point.shape[1], -1)
     position[nee] = np.arange(nee.size)
     acceptance = np.full(nee.size, HEMISPHERE)
@@ -238,7 +256,6 @@ def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, counters):
 
     every = lam.size == v.point.shape[1]  # all Lambertian: no gathers (the common case)
     front = v.front if every else v.front[:, lam]
-    rho = cs.reflectance_T[:, mat[lam]]
 
     def scatter(w):
         f_cos, pdf = np.empty((cs.bins, nee.size)), np.zeros(nee.size)
@@ -310,6 +327,19 @@ def _collapse(cs, rng, beta, wavelength, rows, counters):
     beta[chosen, rows] = total  # beta_b / p_b
     edges = cs.band.edges_nm
     wavelength[rows] = edges[chosen] + u[1] * (edges[chosen + 1] - edges[chosen])
+
+
+def _base_colours(cs, hits, rows, mat, point):
+    """None, or the textured vertices among ``rows`` (hits' rows, then media collisions: untextured) and
+    their base colours (bins, k) looked up at the hits (:class:`~etendue.engine.textures.table.TextureTable`)."""
+    if cs.textures is None:
+        return None
+    texture = cs.textures.base_color[mat]
+    at = np.flatnonzero(texture >= 0)
+    if not at.size:
+        return None
+    hit = rows[at]
+    return at, cs.textures.reflectance(hits.prim[hit], hits.part[hit], point[:, at], texture[at])
 
 
 def _scatter_groups(mat, kind):
@@ -390,7 +420,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
         if wavelength is not None:
             _collapse(cs, rng, beta, wavelength, rows[cs.dispersive[mat]], counters)
             v.wavelength = wavelength[rows]
-        bounce = _scatter(cs, rng, v, mat, dr, counters)
+        bounce = _scatter(cs, rng, v, mat, dr, counters, _base_colours(cs, hits, rows, mat, point))
         if bounce.nee is not None:
             L[:, path[rows[bounce.nee]]] += beta[:, rows[bounce.nee]] * bounce.contribution
         new_beta = beta[:, rows] * bounce.weight

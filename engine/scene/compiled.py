@@ -18,6 +18,7 @@ from ..lights.surface import SurfaceEmitter
 from ..media.medium import MediaTables
 from ..media.phase import PhaseModel
 from ..spectral.spectrum import Binning, ProductSpectrum
+from ..textures.table import TextureTable
 from .effects import Contents, analyse
 from .materials import SCATTER
 
@@ -94,6 +95,9 @@ class CompiledScene:
         self._aggregates[None] = Aggregate([(i, p.shape, p.transform) for i, p in enumerate(singles)],
                                            len(self.primitives),
                                            [(group.shape, group.matrices) for group in scene.instances])
+        # Textured inputs (None without textures): looked up per hit by the wavefront driver.
+        self.textures = TextureTable(materials, self.primitives, self._aggregates[None], self._bins,
+                                     len(self.models)) if any(m.textures for m in materials) else None
         self.contents = self.describe()
         self.effects = analyse(self.contents)
         # The largest world bounding radius: the accelerator's stacked one over the mesh placements.

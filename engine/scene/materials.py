@@ -17,6 +17,8 @@ from ..spectral.spectrum import SpectralFunction, as_spectrum
 from ..surfaces.base import BSDF, FastPath
 from ..surfaces.conductor import Mirror
 from ..surfaces.diffuse import Lambertian
+from ..surfaces.principled import Principled
+from ..textures.image import ImageTexture
 
 # Material kinds in a compiled scene's tables.
 ABSORBER, SCATTER = 0, 3
@@ -37,6 +39,13 @@ class Material:
     interior bounds clear space. Where two media touch (a liquid in a glass cell), their interface is
     one surface with both media named (``interior`` and ``exterior``) and the relative index in its
     Dielectric, not two coincident surfaces.
+
+    ``textures``: {input: :class:`~etendue.engine.textures.image.ImageTexture`} replacing a BSDF input
+    by the texture's value at each hit (kept as sorted (input, texture) pairs). ``"base_color"``: the
+    reflectance of a :class:`~etendue.engine.surfaces.diffuse.Lambertian` or the base colour of a
+    :class:`~etendue.engine.surfaces.principled.Principled` of metallic 0 (the texture's colour through
+    :mod:`~etendue.engine.textures.spectra`; the BSDF's own value is not used). Textured surfaces must
+    be triangle meshes holding the texture's corner coordinates.
     """
 
     emission: SpectralFunction = None
@@ -44,8 +53,10 @@ class Material:
     two_sided: bool = False
     interior: Medium = None
     exterior: Medium = None
+    textures: tuple = ()
 
     def __post_init__(self):
+        object.__setattr__(self, "textures", _textures(self.textures, self.bsdf))
         if self.emission is not None:
             object.__setattr__(self, "emission", as_spectrum(self.emission, "emission"))
         if self.bsdf is not None and not isinstance(self.bsdf, BSDF):
@@ -56,10 +67,34 @@ class Material:
         if self.interior is not None and self.bsdf is None and self.emission is not None:
             raise ValueError("an index-matched medium boundary (no BSDF) cannot emit: give the medium emission")
 
+    def texture(self, name):
+        """The texture of input ``name``, or None."""
+        return dict(self.textures).get(name)
+
     @property
     def is_null(self):
         """An index-matched medium boundary: crossed unchanged, not a path vertex."""
         return self.interior is not None and self.bsdf is None
+
+
+TEXTURED_INPUTS = ("base_color",)
+"""The BSDF inputs a texture can drive (see :class:`Material`)."""
+
+
+def _textures(textures, bsdf):
+    """``textures`` ({input: ImageTexture} or (input, texture) pairs) as sorted pairs, checked."""
+    pairs = sorted(dict(textures).items())
+    for name, texture in pairs:
+        if name not in TEXTURED_INPUTS:
+            raise ValueError(f"textures: {name!r} is not a textured input (one of {list(TEXTURED_INPUTS)})")
+        if not isinstance(texture, ImageTexture):
+            raise ValueError(f"textures[{name!r}] must be an ImageTexture, got {texture!r}")
+    if pairs:
+        plain = isinstance(bsdf, Lambertian) or (isinstance(bsdf, Principled) and bsdf.metallic == 0)
+        if not plain:
+            raise ValueError("a base_color texture needs a Lambertian or a Principled BSDF of metallic 0, "
+                             f"got {bsdf!r}")
+    return tuple(pairs)
 
 
 def absorber():

@@ -178,7 +178,9 @@ class Scene:
 
     @property
     def is_flat(self):
-        return all(f.is_constant for f in self.spectral_functions())
+        """Every spectral function constant and no texture (a texture's colours vary)."""
+        return all(f.is_constant for f in self.spectral_functions()) and not any(
+            p.material.textures for p in self.surfaces())
 
     @property
     def has_emitters(self):

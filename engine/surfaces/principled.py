@@ -43,6 +43,8 @@ lobe's weight over its choice probability for delta lobes (roughness 0). Not rec
 weights depend on the view direction, as in Cycles.
 """
 
+import copy
+
 import numpy as np
 
 from ..spectral.spectrum import as_spectrum
@@ -212,6 +214,16 @@ class _PrincipledModel(BoundModel):
         self.lobes = tuple(dict.fromkeys(
             [Lobe.REFLECTION | (Lobe.SPECULAR if layer.delta else Lobe.GLOSSY) for layer in layers]
             + ([Lobe.REFLECTION | Lobe.DIFFUSE] if base is not None else [])))
+
+    def with_base_color(self, rho):
+        """This model with base colours ``rho`` (bins, k) per vertex (a texture's), for batches of those k
+        vertices; only where the metal layer is absent (metallic 0: the base colour feeds the Lambertian
+        base alone)."""
+        if "metal" in self.layers:
+            raise ValueError("a per-vertex base colour needs metallic 0")
+        model = copy.copy(self)
+        model.rho = rho
+        return model
 
     def weights(self, mu):
         """The coefficients (bins, k) of the lobes in ``models`` at view cosines ``mu`` (k,) and their

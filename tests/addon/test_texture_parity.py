@@ -1,0 +1,154 @@
+"""Parity with Cycles (bpy's own, on the CPU) of Image Texture nodes: a checker image on a 4 m plane
+under a sun (the camera of :mod:`cycles_parity` looking down at it), each texture mode in its own scene.
+
+Texture modes: UV (unlinked Vector: the active UV map; a UV Map node), Generated and Object
+coordinates (Texture Coordinate node); Closest and Linear interpolation; Repeat, Extend, Clip and
+Mirror; 8-bit sRGB images (packed, and from a PNG file), float images (Linear Rec.709) and 8-bit
+Non-Color ones; into Diffuse BSDF's Color and Principled BSDF's Base Color. Every mode is an exact
+mapping: every region and channel within 4 sigma (:meth:`cycles_parity.Comparison.assert_agree`).
+The plane alone under a sun reflects once, so a coloured texel's RGB is a single spectrum's (the
+sun's is white): colours compare as Cycles' RGB (with :data:`BINS` bins); the Generated scene adds a sphere (interreflections:
+products of spectra) and keeps to greys. Measured (bpy 5.3): see the report of the last commit.
+"""
+
+import bpy
+import numpy as np
+import pytest
+from cycles_parity import (
+    add_camera,
+    add_light,
+    add_plane,
+    add_sphere,
+    compare,
+    new_material,
+    shader_node,
+)
+from etendue.addon.translate import translate
+
+GREYS = np.array([[0.8, 0.8, 0.8], [0.25, 0.25, 0.25]])  # the checker's two values (greys: flat spectra)
+COLOURS = np.array([[0.8, 0.5, 0.3], [0.3, 0.45, 0.75]])
+BINS = 100
+"""Étendue's bins over 380-780 nm here: a colour's spectrum keeps its RGB within 0.4 % of the largest
+channel only with fine bins (engine.spectral.colour; 20 bins, the default: up to 3 % in a dark channel)."""
+COLOUR_ROUND_TRIP = 0.004
+"""That bound (a fraction of a region's largest channel), added to 4 sigma where the texels are coloured."""
+PRINCIPLED_LAYERS = 0.01
+"""Added to 4 sigma (a fraction of Cycles' value) for the Principled BSDF: in this sunlit scene its layers
+themselves differ from Cycles' by +0.1 % (face-on) to +0.7 % (grazing regions), measured untextured with a
+0.8 grey base colour too, at 100-200 sigma (the scene is all but noiseless)."""
+
+
+def _checker(colours, size=4):
+    """RGBA texels (size, size, 4): colours[0] where (x + y) is even, colours[1] elsewhere, bottom row first;
+    the lower left texel a third colour (their mean) so that flips and swaps show."""
+    x, y = np.meshgrid(np.arange(size), np.arange(size))
+    texels = np.where(((x + y) % 2 == 0)[:, :, None], colours[0], colours[1])
+    texels[0, 0] = colours.mean(axis=0)
+    texels[0, 1] = colours[0] * 0.5
+    return np.concatenate([texels, np.ones((size, size, 1))], axis=2)
+
+
+def _image(texels, float_buffer=False, colour_space="sRGB", source="packed", tmp_path=None):
+    """A Blender image of ``texels`` (h, w, 4): packed into the .blend, or saved to a PNG and loaded."""
+    height, width = texels.shape[:2]
+    image = bpy.data.images.new("checker", width, height, alpha=True, float_buffer=float_buffer)
+    image.colorspace_settings.name = colour_space
+    image.pixels.foreach_set(np.ascontiguousarray(texels, dtype=np.float32).ravel())
+    if source == "packed":
+        image.pack()
+        return image
+    path = str(tmp_path / "checker.png")
+    image.filepath_raw, image.file_format = path, "PNG"
+    image.save()
+    loaded = bpy.data.images.load(path)
+    loaded.colorspace_settings.name = colour_space
+    return loaded
+
+
+def _material(image, shader="ShaderNodeBsdfDiffuse", socket="Color", interpolation="Closest", extension="REPEAT",
+              coordinates=None):
+    """A material of ``shader`` whose ``socket`` is an Image Texture of ``image``; ``coordinates``: None
+    (unlinked Vector), "UV MAP" (a UV Map node naming the mesh's map) or a Texture Coordinate output."""
+    material, nodes = new_material("textured")
+    links = material.node_tree.links
+    bsdf = shader_node(nodes, shader)
+    texture = nodes.new("ShaderNodeTexImage")
+    texture.image, texture.interpolation, texture.extension = image, interpolation, extension
+    links.new(texture.outputs["Color"], bsdf.inputs[socket])
+    if coordinates == "UV MAP":
+        uv = nodes.new("ShaderNodeUVMap")
+        uv.uv_map = "UVMap"
+        links.new(uv.outputs["UV"], texture.inputs["Vector"])
+    elif coordinates is not None:
+        links.new(nodes.new("ShaderNodeTexCoord").outputs[coordinates], texture.inputs["Vector"])
+    output = next(n for n in nodes if n.type == "OUTPUT_MATERIAL")
+    links.new(bsdf.outputs[0], output.inputs["Surface"])
+    return material
+
+
+def _plane(make, sphere=False):
+    """The scene builder: the plane (and a sphere) of the material ``make()`` under a sun."""
+    def build(scene):
+        scene.etendue.bins = BINS
+        material = make()
+        add_plane(material)
+        if sphere:
+            add_sphere(material)
+        add_light("SUN", (0.0, 0.0, 5.0), (0.35, 0.25, 0.0), energy=3.0)
+        add_camera()
+    return build
+
+
+def _case(tmp_path, *, texels=None, float_buffer=False, colour_space="sRGB", source="packed", sphere=False,
+          **material):
+    texels = _checker(GREYS) if texels is None else texels
+    return _plane(lambda: _material(_image(texels, float_buffer, colour_space, source, tmp_path), **material), sphere)
+
+
+CASES = {
+    "uv closest srgb packed": {},
+    "uv linear srgb file uv map node": dict(source="file", interpolation="Linear", coordinates="UV MAP"),
+    "uv linear float": dict(float_buffer=True, colour_space="Linear Rec.709", interpolation="Linear"),
+    "uv linear non-color principled": dict(colour_space="Non-Color", interpolation="Linear",
+                                           shader="ShaderNodeBsdfPrincipled", socket="Base Color",
+                                           tolerance=PRINCIPLED_LAYERS),
+    "generated closest": dict(coordinates="Generated", sphere=True),
+    "colours uv linear srgb": dict(texels=_checker(COLOURS), interpolation="Linear", tolerance=COLOUR_ROUND_TRIP),
+    "object linear mirror": dict(coordinates="Object", interpolation="Linear", extension="MIRROR"),
+    "object closest clip": dict(coordinates="Object", extension="CLIP"),
+    "object linear extend": dict(coordinates="Object", interpolation="Linear", extension="EXTEND"),
+}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_image_textures_agree_with_cycles(blank, name, tmp_path):
+    """Every region and channel within 4 sigma (plus, where given, the documented tolerance: the colour
+    round trip where the texels are coloured, the Principled layers' own deviation), and the texture
+    traced without a warning."""
+    case = dict(CASES[name])
+    tolerance = case.pop("tolerance", None)
+    comparison = compare(_case(tmp_path, **case), tmp_path)
+    assert not translate(bpy.context.evaluated_depsgraph_get()).warnings
+    if tolerance is None:
+        comparison.assert_agree()
+        return
+    comparison.assert_resolved()
+    allowed = 4.0 * comparison.sigma + tolerance * comparison.cycles.max(axis=2, keepdims=True)
+    assert np.all(np.abs(comparison.etendue - comparison.cycles) < allowed), comparison.report()
+
+
+def test_untraced_links_keep_their_warning(blank, tmp_path):
+    """A Mapping node between the coordinates and the image is not traced: the input keeps its unlinked
+    value, and the warnings say so (the image's and the node's)."""
+    image = _image(_checker(GREYS), tmp_path=tmp_path)
+    material = _material(image, coordinates="UV")
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    texture = next(n for n in nodes if n.bl_idname == "ShaderNodeTexImage")
+    mapping = nodes.new("ShaderNodeMapping")
+    links.new(mapping.outputs["Vector"], texture.inputs["Vector"])
+    add_plane(material)
+    add_light("SUN", (0.0, 0.0, 5.0), energy=3.0)
+    warnings = translate(bpy.context.evaluated_depsgraph_get()).warnings
+    assert any("not traced" in w and "Vector" in w for w in warnings), warnings
+    assert any("is not supported: traced with the unlinked default value of input 'Color'" in w for w in warnings), \
+        warnings

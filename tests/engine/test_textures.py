@@ -1,0 +1,236 @@
+"""Image textures against closed forms: filtering and wrapping (Cycles' conventions, written out here),
+the sRGB transfer function, the RGB -> spectrum table, and textured surfaces seen by a camera.
+
+The rendered scenes are a flat Lambertian quad in z = 0 under a uniform background of radiance L_b and
+nothing else: the radiance leaving a point of reflectance rho is rho L_b exactly (the quad sees only the
+background over its hemisphere, and nothing sees the quad's reflection back), so a pinhole camera
+pixel's expected radiance is L_b times the mean reflectance over its footprint. A camera looking
+straight down at a quad parallel to its image plane maps image area to quad area by one constant scale,
+so that mean is the area-weighted mean over the footprint.
+"""
+
+import numpy as np
+import pytest
+from etendue import engine as et
+from etendue.engine.spectral.colour import rgb_to_spectrum, spectrum_to_linear_rec709
+from etendue.engine.spectral.spectrum import Binning
+from etendue.engine.textures.filtering import colours_at
+from etendue.engine.textures.spectra import reflectance_spectra
+
+BAND = et.Band(400.0, 700.0, 6)
+L_B = 2.0
+
+
+def _image(rows):
+    """An image (height, width, 3) of grey values ``rows`` (bottom row first)."""
+    values = np.asarray(rows, dtype=np.float64)
+    return np.repeat(values[:, :, None], 3, axis=2)
+
+
+def _grey(texture, u, v=0.5):
+    return colours_at(texture, np.atleast_1d(u), np.full(np.size(u), v))[0]
+
+
+def test_srgb_decode_is_the_iec_transfer_function():
+    """sRGB texels are decoded after filtering: c / 12.92 below 0.04045, ((c + 0.055) / 1.055)^2.4 above
+    (IEC 61966-2-1); a linear texture passes values through."""
+    codes = np.array([0.0, 0.01, 0.04, 0.0405, 0.2, 0.5, 0.9, 1.0])
+    expected = np.array([c / 12.92 if c < 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in codes])
+    srgb = et.ImageTexture(_image([codes]), interpolation="closest", colour_space="srgb")
+    linear = et.ImageTexture(_image([codes]), interpolation="closest")
+    u = (np.arange(codes.size) + 0.5) / codes.size
+    np.testing.assert_allclose(_grey(srgb, u), expected, rtol=1e-6)  # texels are float32
+    np.testing.assert_allclose(_grey(linear, u), codes, rtol=1e-7)
+    # Decoded after filtering (Cycles' 8-bit sRGB images): halfway between 0.2 and 0.5 decodes 0.35.
+    pair = et.ImageTexture(_image([[0.2, 0.5]]), colour_space="srgb")
+    assert _grey(pair, 0.5)[0] == pytest.approx(((0.35 + 0.055) / 1.055) ** 2.4, rel=1e-6)
+
+
+def test_closest_and_linear_at_texel_centres_and_boundaries():
+    """Two texels a, b along u (width 2): texel centres at u = 1/4, 3/4, their boundary at 1/2.
+    Closest: a for u < 1/2, b from 1/2 on. Linear (repeat): a at u = 1/4, (a + b) / 2 at the boundary,
+    a + (b - a)(2u - 1/2) between the centres, and (a + b) / 2 again at u = 0 (the wrap neighbour)."""
+    a, b = 0.2, 0.7
+    closest = et.ImageTexture(_image([[a, b]]), interpolation="closest")
+    linear = et.ImageTexture(_image([[a, b]]), interpolation="linear")
+    u = np.array([0.1, 0.25, 0.499, 0.5, 0.6, 0.75])
+    np.testing.assert_allclose(_grey(closest, u), [a, a, a, b, b, b], rtol=1e-7)
+    expected = [a + (b - a) * (0.5 - 2 * 0.1), a, a + (b - a) * (2 * 0.499 - 0.5), 0.5 * (a + b),
+                a + (b - a) * (2 * 0.6 - 0.5), b]
+    np.testing.assert_allclose(_grey(linear, u), expected, rtol=1e-6)
+    assert _grey(linear, 0.0)[0] == pytest.approx(0.5 * (a + b), rel=1e-6)
+    # v selects rows the same way: a 1 x 2 column image, bottom row first.
+    column = et.ImageTexture(_image([[a], [b]]), interpolation="closest")
+    np.testing.assert_allclose(colours_at(column, [0.5, 0.5], [0.3, 0.8])[0], [a, b], rtol=1e-7)
+
+
+@pytest.mark.parametrize("extension, expected", [
+    ("repeat", [0.4, 0.1, 0.2, 0.19]),
+    ("extend", [0.1, 0.4, 0.4, 0.1]),
+    ("clip", [0.0, 0.0, 0.0, 0.07]),
+    ("mirror", [0.1, 0.4, 0.3, 0.1]),
+])
+def test_extension_outside_the_unit_square(extension, expected):
+    """Texels 0.1, 0.2, 0.3, 0.4 along u (width 4), closest at u = -0.1 (x = -0.4: index -1), 1.1 (index
+    4), 1.3 (index 5): repeat wraps (3, 0, 1), extend clamps (0, 3, 3), mirror reflects with period 8
+    (0, 3, 2), clip is black. Last: linear at u = 0.05 (x - 1/2 = -0.3: taps -1 and 0 with weights 0.3
+    and 0.7): repeat 0.3 x 0.4 + 0.7 x 0.1, extend and mirror 0.1, clip 0.7 x 0.1 (the outside tap is
+    black)."""
+    closest = et.ImageTexture(_image([[0.1, 0.2, 0.3, 0.4]]), interpolation="closest", extension=extension)
+    linear = et.ImageTexture(_image([[0.1, 0.2, 0.3, 0.4]]), interpolation="linear", extension=extension)
+    got = np.concatenate([_grey(closest, [-0.1, 1.1, 1.3]), _grey(linear, 0.05)])
+    np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-12)
+
+
+def test_table_spectra_keep_the_colour():
+    """The table's spectrum of any colour has that colour: RGB is linear in the spectrum, so the
+    blend of node spectra has the blend of their colours, each a fit within 0.4 % of max(rgb)
+    (engine.spectral.colour); colours whose normalised colour is a node, greys among them, get
+    rgb_to_spectrum's bin averages exactly."""
+    binning = Binning(et.Band(380.0, 780.0, 40))
+    rng = np.random.default_rng(3)
+    rgb = rng.random((3, 64))
+    back = spectrum_to_linear_rec709(reflectance_spectra(binning, rgb).T, binning.band)
+    assert np.abs(back - rgb.T).max() < 0.006 * rgb.max(axis=0).max()
+    on_nodes = np.array([[0.3, 0.3, 0.3], [0.2, 0.4, 0.8], [0.25, 0.5, 1.0], [0.6, 0.15, 0.075]]).T
+    exact = np.array([binning(rgb_to_spectrum(c)) for c in on_nodes.T]).T
+    np.testing.assert_allclose(reflectance_spectra(binning, on_nodes), exact, rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(reflectance_spectra(binning, np.array([[0.0], [0.0], [0.0]])), 0.0)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Rendered: a quad in z = 0 under a uniform background.
+
+QUAD = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+QUAD_TRIANGLES = np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def _quad(uv=None):
+    """The unit quad [0, 1]^2 in z = 0 (normal +z) with UV = (x, y) or the corner coordinates ``uv``."""
+    corners = QUAD[QUAD_TRIANGLES][:, :, :2] if uv is None else uv
+    return et.TriangleMesh(QUAD, QUAD_TRIANGLES, coordinates={"UVMap": corners})
+
+
+def _camera(pixels=(1, 1), height=2.0, place=None):
+    """A camera above the quad's centre looking down, its field of view exactly the quad (before
+    ``place``, a transform applied to camera and quad alike)."""
+    frame = et.translate(0.5, 0.5, height)
+    return et.PinholeCamera(pixels, 2 * np.arctan(0.5 / height), transform=frame if place is None else place @ frame)
+
+
+def _radiance(scene, camera, samples, seed=1):
+    reading = et.observe(scene, camera, samples, band=BAND, seed=seed)
+    return (np.asarray(reading.spectral_radiance_W_m2_sr_nm), np.asarray(reading.spectral_radiance_error_W_m2_sr_nm))
+
+
+def _bins(rgb):
+    return Binning(BAND)(rgb_to_spectrum(rgb))
+
+
+def test_a_constant_texture_equals_the_untextured_material_exactly():
+    """A texture of one colour c (on a table node) renders bit for bit as a Lambertian of
+    rgb_to_spectrum(c): both scenes
+    also hold one textured triangle below the quad, never hit (camera rays end on the quad, reflected
+    ones go up), so both take the wavefront driver with the same random streams. And the mean is rho L_b
+    within its error (rho the bin averages of c's spectrum)."""
+    colour = (0.25, 0.5, 1.0)  # a node, exact in float32 (texels are float32), largest channel 1 (other colours
+    # of a node differ by rounding: the table scales bin averages, rgb_to_spectrum integrals)
+    texels = np.tile(colour, (3, 2, 1))
+    hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
+    readings = []
+    for interpolation in ("closest", "linear", None):
+        texture = et.ImageTexture(texels, interpolation=interpolation or "closest")
+        scene = et.Scene(background=L_B)
+        textures = {"base_color": texture} if interpolation else {}
+        scene.add(_quad(), et.Material(bsdf=et.Lambertian(rgb_to_spectrum(colour)), textures=textures))
+        scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture}))
+        readings.append(_radiance(scene, _camera(), 400))
+    np.testing.assert_array_equal(readings[0][0], readings[2][0])
+    # Bilinear weights summing to 1 only to rounding: equal within it.
+    np.testing.assert_allclose(readings[1][0], readings[2][0], rtol=1e-15)
+    mean, error = readings[0]
+    np.testing.assert_array_less(np.abs(mean.ravel() - L_B * _bins(colour)), 4 * error.ravel() + 1e-12)
+
+
+def test_two_texels_on_a_quad_give_the_area_weighted_mean():
+    """Texel 0 (colour c0) covers x < f of the quad, texel 1 (c1) the rest (closest; corner UVs put
+    u = 1/2 at x = f on a quad split there): the pixel that sees the whole quad reads L_b (f rho0 +
+    (1 - f) rho1), rho the bin averages of rgb_to_spectrum (both colours normalise to table nodes)."""
+    f = 0.3
+    c0, c1 = (0.75, 0.1875, 0.09375), (0.15625, 0.3125, 0.625)  # exact in float32
+    vertices = np.array([[0, 0, 0], [f, 0, 0], [f, 1, 0], [0, 1, 0], [1, 0, 0], [1, 1, 0]], dtype=np.float64)
+    triangles = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    u = np.array([0.0, 0.5, 0.5, 0.0, 1.0, 1.0])
+    uv = np.stack([u[triangles], vertices[triangles][:, :, 1]], axis=2)
+    texture = et.ImageTexture(np.array([[c0, c1]]), interpolation="closest")
+    scene = et.Scene(background=L_B)
+    scene.add(et.TriangleMesh(vertices, triangles, coordinates={"UVMap": uv}),
+              et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture}))
+    mean, error = _radiance(scene, _camera(), 20000)
+    expected = L_B * (f * _bins(c0) + (1 - f) * _bins(c1))
+    z = (mean.ravel() - expected) / error.ravel()
+    assert np.all(np.abs(z) < 4), z
+    assert error.max() < 0.01 * expected.max()
+
+
+@pytest.mark.parametrize("placed", [False, True])
+def test_each_quadrant_shows_its_texel(placed):
+    """A 2 x 2 image of four greys on the quad (UV = (x, y)); a 2 x 2 camera whose pixels each see one
+    quadrant: pixel (row r from the top, column c) shows texel (x = c, y = 1 - r) times L_b. Placed:
+    the quad is one of two instances of its mesh, rotated, stretched and moved (and the camera with
+    it): texture coordinates follow the mesh, not the world."""
+    greys = np.array([[0.1, 0.3], [0.5, 0.9]])  # rows from the bottom: (y = 0: 0.1, 0.3), (y = 1: 0.5, 0.9)
+    texture = et.ImageTexture(_image(greys), interpolation="closest")
+    material = et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture})
+    scene = et.Scene(background=L_B)
+    place = None
+    if placed:
+        place = et.translate(3.0, -1.0, 0.5) @ et.rotate_z(0.7) @ et.scale(1.5)
+        far = et.translate(0.0, 0.0, -50.0)
+        scene.add_instances(_quad(), material, [far.matrix, place.matrix])
+    else:
+        scene.add(_quad(), material)
+    mean, _ = _radiance(scene, _camera((2, 2), place=place), 200)
+    image = mean[..., 0]
+    expected = L_B * greys[::-1].astype(np.float32)  # camera rows from the top; texels are float32
+    np.testing.assert_allclose(image, expected, rtol=1e-12)
+    assert np.all(mean == mean[..., :1])  # greys are flat spectra
+
+
+def test_textured_principled_base_colour():
+    """A textured Principled BSDF (metallic 0) of a constant colour renders bit for bit as the same
+    Principled of that base colour (the model with a per-vertex base colour is the model)."""
+    colour = (1.0, 0.25, 0.125)  # a node, largest channel 1 (see the Lambertian test)
+    texture = et.ImageTexture(np.tile(colour, (1, 1, 1)), interpolation="closest")
+    lamp = et.DistantLight(1.0, direction=(0.3, 0.2, -1.0))
+    readings = []
+    for textures in ({"base_color": texture}, {}):
+        scene = et.Scene(background=0.5, lights=[lamp])
+        hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
+        scene.add(_quad(), et.Material(bsdf=et.Principled(rgb_to_spectrum(colour)), textures=textures))
+        scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture}))
+        readings.append(_radiance(scene, _camera((2, 2)), 64))
+    np.testing.assert_array_equal(readings[0][0], readings[1][0])
+
+
+def test_bad_texture_settings_are_refused_with_their_names():
+    texture = et.ImageTexture(_image([[0.5]]))
+    with pytest.raises(ValueError, match="interpolation"):
+        et.ImageTexture(_image([[0.5]]), interpolation="cubic")
+    with pytest.raises(ValueError, match="extension"):
+        et.ImageTexture(_image([[0.5]]), extension="wrap")
+    with pytest.raises(ValueError, match="texels"):
+        et.ImageTexture(np.full((2, 2, 3), np.nan))
+    with pytest.raises(ValueError, match="metallic 0"):
+        et.Material(bsdf=et.Principled(metallic=0.5), textures={"base_color": texture})
+    with pytest.raises(ValueError, match="not a textured input"):
+        et.Material(bsdf=et.Lambertian(0.5), textures={"roughness": texture})
+    material = et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture})
+    scene = et.Scene(background=1.0)
+    scene.add(et.Sphere(1.0), material, name="ball")
+    with pytest.raises(ValueError, match="'ball'.*triangle mesh"):
+        scene.compile(BAND)
+    scene = et.Scene(background=1.0)
+    scene.add(et.TriangleMesh(QUAD, QUAD_TRIANGLES), material, name="plain")
+    with pytest.raises(ValueError, match="'plain'.*no corner coordinates 'UVMap'"):
+        scene.compile(BAND)
