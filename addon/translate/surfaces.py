@@ -9,7 +9,10 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
     Ashikhmin-Shirley) is traced as single-scattering GGX, whose rough lobes lose the energy of
     multiple scattering between microfacets.
 
-    * Emission: radiance colour x strength.
+    * Emission: radiance colour x strength; an Image Texture linked into Color (or Emission Color) is
+      the colour per hit, into Strength (Emission Strength) its luminance (0.2126 r + 0.7152 g + 0.0722
+      b, as Blender converts a colour into a number) the strength, where that node is the surface's
+      only emission (elsewhere noted and traced untextured).
     * Principled BSDF, with alpha a, metallic m and transmission t (Transmission Weight), each clipped
       to [0, 1]: f = a [(m + (1 - m)(1 - t)) Principled + (1 - m) t Glass] + (1 - a) Transparent(1),
       as Cycles layers them; Emission Color x Emission Strength x a is emitted. Principled: the engine's
@@ -109,11 +112,13 @@ def conductor_index(rgb):
 @dataclass
 class _Surface:
     """A shader as Cycles sums its closures: emitted RGB radiance and (weight, BSDF) terms, weights > 0;
-    ``textures`` the engine textures of its BSDFs' inputs ({input: ImageTexture})."""
+    ``textures`` the engine textures of its closures' inputs ({input: ImageTexture}), ``emitters`` how
+    many closures emit."""
 
     emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
     terms: tuple = ()
     textures: dict = field(default_factory=dict)
+    emitters: int = 0
 
     @classmethod
     def of(cls, *weighted):
@@ -122,18 +127,27 @@ class _Surface:
 
     def scaled(self, weight):
         return _Surface(self.emission * weight, tuple((w * weight, b) for w, b in self.terms if w * weight > 0),
-                        self.textures)
+                        self.textures, self.emitters)
 
     def __add__(self, other):
-        return _Surface(self.emission + other.emission, self.terms + other.terms, {**self.textures, **other.textures})
+        return _Surface(self.emission + other.emission, self.terms + other.terms, {**self.textures, **other.textures},
+                        self.emitters + other.emitters)
 
-    def traced_textures(self, notes):
-        """The textures, where one BSDF of weight 1 is the whole surface; else none, noted."""
-        if not self.textures or (len(self.terms) == 1 and self.terms[0][0] == 1.0):
-            return self.textures
-        notes("an image texture of a BSDF that is not the whole surface (in a Mix or Add shader, Alpha below 1 "
-              "or with transmission) is not traced: the BSDF's unlinked colour is")
-        return {}
+    def traced_textures(self, notes, emits):
+        """The textures: a base colour's where one BSDF of weight 1 is the whole surface, an emission's where
+        one closure emits (and the surface does: ``emits``); the others noted."""
+        textures = dict(self.textures)
+        if "base_color" in textures and not (len(self.terms) == 1 and self.terms[0][0] == 1.0):
+            del textures["base_color"]
+            notes("an image texture of a BSDF that is not the whole surface (in a Mix or Add shader, Alpha below "
+                  "1 or with transmission) is not traced: the BSDF's unlinked colour is")
+        emission = [name for name in textures if name.startswith("emission")]
+        if emission and (self.emitters != 1 or not emits):
+            for name in emission:
+                del textures[name]
+            notes("an image texture of an emission mixed with other emission (or of weight 0) is not traced: "
+                  "its unlinked colour and strength are")
+        return textures
 
     def bsdf(self):
         """None (black), the BSDF itself when there is one of weight 1, else their :class:`Mix`."""
@@ -170,7 +184,23 @@ def _convert_shader(node, notes):
 
 
 def _emission(inputs):
-    return _Surface(np.asarray(inputs.colour("Color", WHITE)) * inputs.strength("Strength"))
+    return _emitting(_Surface(), inputs, "Color", "Strength", 1.0)
+
+
+def _emitting(surface, inputs, colour, strength, default):
+    """``surface`` emitting input ``colour`` x input ``strength`` (unlinked default ``default``), each an
+    image texture's where one is linked (the texture then gives the colour, or the strength)."""
+    textures = {}
+    for name, key in ((colour, "emission_color"), (strength, "emission_strength")):
+        texture = image_texture(inputs, name)
+        if texture is not None:
+            textures[key] = texture
+    rgb = WHITE if "emission_color" in textures else inputs.colour(colour, WHITE)
+    value = 1.0 if "emission_strength" in textures else inputs.strength(strength, default)
+    surface.emission = np.asarray(rgb) * value
+    surface.textures = {**surface.textures, **textures}
+    surface.emitters = int(bool(textures) or surface.emission.max() > 0)
+    return surface
 
 
 def _diffuse(inputs):
@@ -277,8 +307,8 @@ def _principled(inputs):
                           (1.0 - a, lambda: Transparent(1.0)))
     if m == 0:  # a metal's F82 layer reads the base colour too: not textured
         surface.textures = _base_texture(inputs, "Base Color")
-    emission = inputs.colour("Emission Color", WHITE)
-    surface.emission = a * np.asarray(emission) * inputs.strength("Emission Strength", 0.0)
+    surface = _emitting(surface, inputs, "Emission Color", "Emission Strength", 0.0)
+    surface.emission = a * surface.emission
     return surface
 
 
@@ -377,8 +407,11 @@ def surface_around(material, interior, notes):
     bsdf = _override_surface(settings, notes)
     surface_node = linked_to_output(material, "ShaderNodeOutputMaterial", "Surface")
     surface = _node_surface(material, surface_node, notes, interior is not None)
+    nodes_emit = emission is None  # the nodes' emission, not Étendue's override
     emission = emitted(surface.emission) if emission is None else emission
-    textures = surface.traced_textures(notes) if bsdf is None else {}
+    textures = surface.traced_textures(notes, nodes_emit and emission is not None)
+    if bsdf is not None:  # Étendue's override replaces the BSDF the base colour belongs to
+        textures.pop("base_color", None)
     bsdf = surface.bsdf() if bsdf is None else bsdf
     if interior is not None and bsdf is None and (surface_node is not None or emission is not None):
         notes("its surface has no BSDF (opaque, as in Cycles): the volume inside is not traced")

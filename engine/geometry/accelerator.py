@@ -214,16 +214,17 @@ def mesh_offset(meshes, e, px, py, pz):
     """Spawn offset (m) of a hit at world point ``p`` on placement ``e``: :func:`float32_offset` of the
     point's largest coordinate in the recentred mesh frame, times the placement's largest stretch."""
     identity, max_scale, extent = meshes[3], meshes[10], meshes[11]
-    qx, qy, qz = mesh_point(meshes, e, px, py, pz)
+    qx, qy, qz = mesh_point(identity, meshes[4], meshes[5], meshes[6], e, px, py, pz)
     length = float32_offset(max(abs(qx), abs(qy), abs(qz)), extent[e])
     return length if identity[e] else length * max_scale[e]
 
 
 @per_ray
-def mesh_point(meshes, e, px, py, pz):
+def mesh_point(identity, inverse, offset, centre, e, px, py, pz):
     """World point ``p`` in placement ``e``'s recentred mesh frame (the frame of
-    :attr:`~etendue.engine.geometry.mesh.TriangleMesh.vertices`), float64."""
-    identity, inverse, offset, centre = meshes[3], meshes[4], meshes[5], meshes[6]
+    :attr:`~etendue.engine.geometry.mesh.TriangleMesh.vertices`), float64; the placements' tables
+    (:meth:`Accelerator.tables` 3 to 6: whether each is the identity, inverse linear maps, offsets, mesh
+    centres)."""
     if not identity[e]:
         m = inverse[e]
         qx, qy, qz = px - offset[e, 0], py - offset[e, 1], pz - offset[e, 2]

@@ -4,7 +4,8 @@ One lookup, :func:`radiance_seen`, over the compiled scene's emission tables
 (:attr:`CompiledScene.emission_tables <etendue.engine.scene.compiled.CompiledScene.emission_tables>`):
 a ray that met primitive ``prim`` sees its material's radiance (W/m^2/sr/nm per bin) if the material
 emits and the ray arrives on its emitting face (the front, against the geometric normal, or either face
-if two-sided); a ray that met nothing sees the background plus every sun whose cone holds its direction.
+if two-sided), times its emission textures there (:func:`~etendue.engine.textures.table.emission_factor`);
+a ray that met nothing sees the background plus every sun whose cone holds its direction.
 :func:`emitted_into` finds the normal itself (kernels that hold only the hit), :func:`emitted` runs the
 lookup over a batch of :class:`~etendue.engine.scene.compiled.Hits`.
 """
@@ -13,13 +14,15 @@ import numpy as np
 
 from ..geometry.aggregate import surface_at
 from ..jit import per_ray, ray_loop
+from ..textures.table import emission_factor
 
 
 @per_ray
-def radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out):
-    """Radiance (bins) arriving back along a ray of direction d from its hit on ``prim`` with geometric
-    normal n (or from infinity where prim < 0), written into ``out``; returns whether any is non-zero."""
-    material, emits, two_sided, radiance, background, sun_axis, sun_sin2, sun_radiance = emission
+def radiance_seen(emission, prim, part, px, py, pz, dx, dy, dz, nx, ny, nz, out):
+    """Radiance (bins) arriving back along a ray of direction d from its hit on ``prim`` (triangle
+    ``part``, world point p) with geometric normal n (or from infinity where prim < 0), written into
+    ``out``; returns whether any is non-zero."""
+    material, emits, two_sided, radiance, background, sun_axis, sun_sin2, sun_radiance, textures = emission
     bins = out.shape[0]
     for b in range(bins):
         out[b] = 0.0
@@ -40,6 +43,7 @@ def radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out):
         return False
     for b in range(bins):
         out[b] = radiance[m, b]
+    emission_factor(textures, m, prim, part, px, py, pz, out)
     return True
 
 
@@ -48,16 +52,17 @@ def emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, out)
     """:func:`radiance_seen` of the ray o + t d that met ``prim`` (``part``) at ``t``; the normal is
     looked up only where a one-sided emitter needs it."""
     nx, ny, nz = 0.0, 0.0, 0.0
+    px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
     if prim >= 0 and emission[1][emission[0][prim]] and not emission[2][emission[0][prim]]:
-        nx, ny, nz, _ = surface_at(geometry, prim, part, ox + t * dx, oy + t * dy, oz + t * dz)
-    return radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out)
+        nx, ny, nz, _ = surface_at(geometry, prim, part, px, py, pz)
+    return radiance_seen(emission, prim, part, px, py, pz, dx, dy, dz, nx, ny, nz, out)
 
 
 @ray_loop
-def _seen(emission, prim, directions, normals, value, out):
+def _seen(emission, prim, part, points, directions, normals, value, out):
     for i in range(prim.shape[0]):
-        if radiance_seen(emission, prim[i], directions[0, i], directions[1, i], directions[2, i], normals[0, i],
-                         normals[1, i], normals[2, i], out):
+        if radiance_seen(emission, prim[i], part[i], points[0, i], points[1, i], points[2, i], directions[0, i],
+                         directions[1, i], directions[2, i], normals[0, i], normals[1, i], normals[2, i], out):
             for b in range(out.shape[0]):
                 value[b, i] = out[b]
 
@@ -68,6 +73,7 @@ def emitted(cs, directions, hits):
     m = directions.shape[1]
     value = np.zeros((cs.bins, m))
     _seen(cs.emission_tables, np.ascontiguousarray(hits.prim, dtype=np.int64),
+          np.ascontiguousarray(hits.part, dtype=np.int64), np.ascontiguousarray(hits.point, dtype=np.float64),
           np.ascontiguousarray(directions, dtype=np.float64), np.ascontiguousarray(hits.normal, dtype=np.float64),
           value, np.empty(cs.bins))
     return value

@@ -332,7 +332,7 @@ def _collapse(cs, rng, beta, wavelength, rows, counters):
 def _base_colours(cs, hits, rows, mat, point):
     """None, or the textured vertices among ``rows`` (hits' rows, then media collisions: untextured) and
     their base colours (bins, k) looked up at the hits (:class:`~etendue.engine.textures.table.TextureTable`)."""
-    if cs.textures is None:
+    if not cs.textures:
         return None
     texture = cs.textures.base_color[mat]
     at = np.flatnonzero(texture >= 0)

@@ -39,7 +39,7 @@ def eligible(cs):
     """Whether every path of the compiled scene ``cs`` can run in bounce rounds: no media, and every
     material an absorber, Lambertian or a mirror; no textures (the wavefront driver looks them up)."""
     kinds = set(cs.kind[np.unique(cs.material_index)].tolist()) if len(cs.material_index) else set()
-    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR} and cs.textures is None
+    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR} and not cs.textures
 
 
 def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):

@@ -95,9 +95,8 @@ class CompiledScene:
         self._aggregates[None] = Aggregate([(i, p.shape, p.transform) for i, p in enumerate(singles)],
                                            len(self.primitives),
                                            [(group.shape, group.matrices) for group in scene.instances])
-        # Textured inputs (None without textures): looked up per hit by the wavefront driver.
-        self.textures = TextureTable(materials, self.primitives, self._aggregates[None], self._bins,
-                                     len(self.models)) if any(m.textures for m in materials) else None
+        # Textured inputs (an empty, false table without textures): looked up per hit.
+        self.textures = TextureTable(materials, self.primitives, self._aggregates[None], self._bins, len(self.models))
         self.contents = self.describe()
         self.effects = analyse(self.contents)
         # The largest world bounding radius: the accelerator's stacked one over the mesh placements.
@@ -223,7 +222,8 @@ class CompiledScene:
     def emission_tables(self):
         """Emission and environment as kernel tables: per primitive its material, per material whether it
         emits, is two-sided and its radiance (materials, bins); the background (bins) (zeros if none) and
-        the suns' cones (axes (n, 3), sin^2(a/2) (n,)) and radiances (n, bins)."""
+        the suns' cones (axes (n, 3), sin^2(a/2) (n,)) and radiances (n, bins); the emission textures
+        (:meth:`~etendue.engine.textures.table.TextureTable.emission_tables`)."""
         suns, bins = self.lights.suns, self.bins
         background = np.zeros(bins) if self.background is None else self.background
 
@@ -233,7 +233,8 @@ class CompiledScene:
 
         return (table(self.material_index, dtype=np.int64), table(self.emits, dtype=np.bool_),
                 table(self.two_sided, dtype=np.bool_), table(self.emission), table(background),
-                table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)))
+                table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)),
+                self.textures.emission_tables())
 
 
 class _Primitives:

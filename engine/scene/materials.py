@@ -18,7 +18,7 @@ from ..surfaces.base import BSDF, FastPath
 from ..surfaces.conductor import Mirror
 from ..surfaces.diffuse import Lambertian
 from ..surfaces.principled import Principled
-from ..textures.image import ImageTexture
+from ..textures.image import TEXTURED_INPUTS, ImageTexture
 
 # Material kinds in a compiled scene's tables.
 ABSORBER, SCATTER = 0, 3
@@ -44,8 +44,10 @@ class Material:
     by the texture's value at each hit (kept as sorted (input, texture) pairs). ``"base_color"``: the
     reflectance of a :class:`~etendue.engine.surfaces.diffuse.Lambertian` or the base colour of a
     :class:`~etendue.engine.surfaces.principled.Principled` of metallic 0 (the texture's colour through
-    :mod:`~etendue.engine.textures.spectra`; the BSDF's own value is not used). Textured surfaces must
-    be triangle meshes holding the texture's corner coordinates.
+    :mod:`~etendue.engine.textures.spectra`; the BSDF's own value is not used); ``"emission_color"``
+    and ``"emission_strength"``: the emitted radiance is ``emission`` times the colour texture's
+    spectrum (unbounded) and the strength texture's luminance at each hit (products of bin averages).
+    Textured surfaces must be triangle meshes holding the texture's corner coordinates.
     """
 
     emission: SpectralFunction = None
@@ -56,7 +58,7 @@ class Material:
     textures: tuple = ()
 
     def __post_init__(self):
-        object.__setattr__(self, "textures", _textures(self.textures, self.bsdf))
+        object.__setattr__(self, "textures", _textures(self.textures, self.bsdf, self.emission))
         if self.emission is not None:
             object.__setattr__(self, "emission", as_spectrum(self.emission, "emission"))
         if self.bsdf is not None and not isinstance(self.bsdf, BSDF):
@@ -77,11 +79,7 @@ class Material:
         return self.interior is not None and self.bsdf is None
 
 
-TEXTURED_INPUTS = ("base_color",)
-"""The BSDF inputs a texture can drive (see :class:`Material`)."""
-
-
-def _textures(textures, bsdf):
+def _textures(textures, bsdf, emission):
     """``textures`` ({input: ImageTexture} or (input, texture) pairs) as sorted pairs, checked."""
     pairs = sorted(dict(textures).items())
     for name, texture in pairs:
@@ -89,11 +87,13 @@ def _textures(textures, bsdf):
             raise ValueError(f"textures: {name!r} is not a textured input (one of {list(TEXTURED_INPUTS)})")
         if not isinstance(texture, ImageTexture):
             raise ValueError(f"textures[{name!r}] must be an ImageTexture, got {texture!r}")
-    if pairs:
+    if "base_color" in dict(pairs):
         plain = isinstance(bsdf, Lambertian) or (isinstance(bsdf, Principled) and bsdf.metallic == 0)
         if not plain:
             raise ValueError("a base_color texture needs a Lambertian or a Principled BSDF of metallic 0, "
                              f"got {bsdf!r}")
+    if emission is None and any(name.startswith("emission") for name, _ in pairs):
+        raise ValueError("an emission texture needs an emission spectrum (the radiance it scales)")
     return tuple(pairs)
 
 

@@ -54,7 +54,7 @@ def _table(band, flat):
 
 
 def reflectance_table(binning):
-    """The table (3, N, N, bins) of node bin averages for a :class:`~etendue.engine.spectral.spectrum.Binning`
+    """The table (3, N, N, bins) of the unit-peak spectra s of node bin averages for a :class:`~etendue.engine.spectral.spectrum.Binning`
     (read-only; shared by every scene compiled for the same band)."""
     return _table(binning.band, binning.flat)
 
@@ -68,15 +68,13 @@ def _cell(value, last):
 
 
 @per_ray
-def reflectance_spectrum(table, r, g, b, out, column):
-    """Write the reflectance bin averages of linear RGB (r, g, b) (clipped to [0, 1]) into
-    ``out[:, column]`` (:func:`reflectance_table`)."""
-    r, g, b = min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0)
+def colour_cell(table, r, g, b, limit):
+    """Where linear RGB (r, g, b), each channel clipped to [0, ``limit``] (1 for a reflectance, inf for an
+    emission colour), lies in ``table``: (m = the largest channel, face, i, fraction, j, fraction)."""
+    r, g, b = min(max(r, 0.0), limit), min(max(g, 0.0), limit), min(max(b, 0.0), limit)
     m = max(r, g, b)
     if m == 0.0:
-        for q in range(table.shape[3]):
-            out[q, column] = 0.0
-        return
+        return 0.0, 0, 0, 0.0, 0, 0.0
     if r == m:
         face, a, c = 0, g / m, b / m
     elif g == m:
@@ -86,22 +84,32 @@ def reflectance_spectrum(table, r, g, b, out, column):
     last = table.shape[1] - 1
     i, ta = _cell(a, last)
     j, tc = _cell(c, last)
-    for q in range(table.shape[3]):
-        low = (1.0 - tc) * table[face, i, j, q] + tc * table[face, i, j + 1, q]
-        high = (1.0 - tc) * table[face, i + 1, j, q] + tc * table[face, i + 1, j + 1, q]
-        out[q, column] = m * ((1.0 - ta) * low + ta * high)
+    return m, face, i, ta, j, tc
+
+
+@per_ray
+def cell_value(table, m, face, i, ta, j, tc, q):
+    """Bin ``q`` of the spectrum at a :func:`colour_cell`: m times the bilinear blend of the face's nodes."""
+    if m == 0.0:
+        return 0.0
+    low = (1.0 - tc) * table[face, i, j, q] + tc * table[face, i, j + 1, q]
+    high = (1.0 - tc) * table[face, i + 1, j, q] + tc * table[face, i + 1, j + 1, q]
+    return m * ((1.0 - ta) * low + ta * high)
 
 
 @ray_loop
-def _spectra(table, rgb, out):
+def _spectra(table, rgb, limit, out):
     for i in range(rgb.shape[1]):
-        reflectance_spectrum(table, rgb[0, i], rgb[1, i], rgb[2, i], out, i)
+        m, face, a, ta, c, tc = colour_cell(table, rgb[0, i], rgb[1, i], rgb[2, i], limit)
+        for q in range(out.shape[0]):
+            out[q, i] = cell_value(table, m, face, a, ta, c, tc, q)
 
 
-def reflectance_spectra(binning, rgb):
-    """Reflectance bin averages (bins, k) of linear RGB colours ``rgb`` (3, k), as a textured hit gets them."""
+def colour_spectra(binning, rgb, limit=1.0):
+    """Bin averages (bins, k) of linear RGB colours ``rgb`` (3, k) clipped to [0, ``limit``], as a textured
+    hit gets them: reflectances (``limit`` 1) or emission colours (``limit`` inf)."""
     table = reflectance_table(binning)
     rgb = np.ascontiguousarray(rgb, dtype=np.float64).reshape(3, -1)
     out = np.empty((table.shape[3], rgb.shape[1]))
-    _spectra(table, rgb, out)
+    _spectra(table, rgb, float(limit), out)
     return out

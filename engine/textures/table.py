@@ -1,5 +1,5 @@
 """A compiled scene's textures: the images, the textured meshes' corners and corner coordinates, and
-the per-hit reflectance lookup.
+the per-hit lookups (a reflectance, an emitted radiance's colour and strength).
 
 At a hit (primitive, triangle, world point) of a textured material: the point is mapped into the mesh
 placement's recentred frame (float64, :func:`~etendue.engine.geometry.accelerator.mesh_point`), its
@@ -7,12 +7,14 @@ barycentrics (b0, b1, b2) are computed on the triangle's float64 corners (b1 = n
 v0)) / |n|^2, b2 = n . ((v1 - v0) x (p - v0)) / |n|^2 with n = (v1 - v0) x (v2 - v0), b0 = 1 - b1 - b2:
 affine maps keep barycentrics, so the local frame gives the world's), the texture coordinates are
 interpolated from the triangle's corner coordinates, the image is filtered there
-(:mod:`~etendue.engine.textures.filtering`) and the colour becomes reflectance bin averages through the
-RGB grid (:mod:`~etendue.engine.textures.spectra`).
+(:mod:`~etendue.engine.textures.filtering`) and the colour becomes bin averages through the RGB table
+(:mod:`~etendue.engine.textures.spectra`): a reflectance (clipped to [0, 1]) or an emission colour
+(unbounded); an emission strength texture gives the colour's luminance (0.2126 r + 0.7152 g + 0.0722 b,
+Rec.709, as Blender converts a colour into a number).
 
 Memory: the images' texels (12 bytes each), per textured mesh datablock its corners (72 bytes per
-triangle) and each coordinate set its textures read (24 bytes per triangle), the RGB grid (N^3 bins x 8
-bytes); per placement one index (8 bytes).
+triangle) and each coordinate set its textures read (24 bytes per triangle), the RGB table (3 N^2 bins x
+8 bytes); per placement one index (8 bytes).
 """
 
 import numpy as np
@@ -21,8 +23,10 @@ from ..geometry.accelerator import mesh_point
 from ..geometry.mesh import TriangleMesh
 from ..jit import per_ray, ray_loop
 from .filtering import filtered
-from .image import COLOUR_SPACES, EXTENSIONS, INTERPOLATIONS
-from .spectra import reflectance_spectrum, reflectance_table
+from .image import COLOUR_SPACES, EXTENSIONS, INTERPOLATIONS, TEXTURED_INPUTS
+from .spectra import cell_value, colour_cell, reflectance_table
+
+_LUMINANCE = (0.2126, 0.7152, 0.0722)
 
 
 class TextureTable:
@@ -31,22 +35,25 @@ class TextureTable:
     as in ``aggregate``, an :class:`~etendue.engine.geometry.aggregate.Aggregate` over all of them),
     for ``binning``.
 
-    ``base_color[k]``: the texture index of material k's base colour (-1: untextured; ``count``
-    entries, materials past the list's end untextured). Errors name the primitive: a texture on a shape
-    that is not a triangle mesh, or on a mesh without the texture's corner coordinates.
+    ``index[name][k]``: the texture index of material k's input ``name`` (one of
+    :data:`~etendue.engine.scene.materials.TEXTURED_INPUTS`; -1: untextured; ``count`` entries,
+    materials past the list's end untextured); :attr:`base_color` is ``index["base_color"]``. Errors
+    name the primitive: a texture on a shape that is not a triangle mesh, or on a mesh without the
+    texture's corner coordinates. Without textures it is empty (false) and holds no RGB table.
     """
 
     def __init__(self, materials, primitives, aggregate, binning, count):
         textures = []
-        self.base_color = np.full(count, -1, dtype=np.int64)
+        self.index = {name: np.full(count, -1, dtype=np.int64) for name in TEXTURED_INPUTS}
         for k, material in enumerate(materials):
-            texture = material.texture("base_color")
-            if texture is not None:
+            for name, texture in material.textures:
                 if not any(texture is t for t in textures):
                     textures.append(texture)
-                self.base_color[k] = next(i for i, t in enumerate(textures) if t is texture)
+                self.index[name][k] = next(i for i, t in enumerate(textures) if t is texture)
         self.textures = textures
-        self.table = reflectance_table(binning)
+        self.base_color = self.index["base_color"]
+        self.table = reflectance_table(binning) if textures else np.zeros((3, 2, 2, 1 if binning.flat else
+                                                                            binning.band.bins))
         self._images(textures)
         self._meshes(materials, primitives, aggregate)
 
@@ -73,17 +80,15 @@ class TextureTable:
         index = {id(mesh): d for d, mesh in enumerate(meshes)}
         needs = {}  # datablock -> coordinate set names
         for entry in primitives.entries:
-            texture = entry.material.texture("base_color")
-            if texture is None:
-                continue
-            if not isinstance(entry.shape, TriangleMesh):
-                raise ValueError(f"primitive '{entry.name}': a texture needs a triangle mesh with texture "
-                                 f"coordinates, got a {type(entry.shape).__name__}")
-            if texture.coordinates not in entry.shape.coordinates:
-                raise ValueError(f"primitive '{entry.name}': its mesh has no corner coordinates "
-                                 f"{texture.coordinates!r} for its material's texture (it has "
-                                 f"{sorted(entry.shape.coordinates)})")
-            needs.setdefault(index[id(entry.shape)], set()).add(texture.coordinates)
+            for _, texture in entry.material.textures:
+                if not isinstance(entry.shape, TriangleMesh):
+                    raise ValueError(f"primitive '{entry.name}': a texture needs a triangle mesh with texture "
+                                     f"coordinates, got a {type(entry.shape).__name__}")
+                if texture.coordinates not in entry.shape.coordinates:
+                    raise ValueError(f"primitive '{entry.name}': its mesh has no corner coordinates "
+                                     f"{texture.coordinates!r} for its material's texture (it has "
+                                     f"{sorted(entry.shape.coordinates)})")
+                needs.setdefault(index[id(entry.shape)], set()).add(texture.coordinates)
         self.position_start = np.full(len(meshes), -1, dtype=np.int64)
         self.coordinate_start = np.full((len(meshes), max(len(self._names), 1)), -1, dtype=np.int64)
         corners, coordinates, placed, stored = [], [], 0, 0
@@ -99,8 +104,9 @@ class TextureTable:
         self.corners = np.ascontiguousarray(np.concatenate(corners) if corners else np.zeros((0, 3, 3)))
         self.coordinates = np.ascontiguousarray(np.concatenate(coordinates) if coordinates
                                                 else np.zeros((0, 3, 2), dtype=np.float32))
+        # The placements' frames (plain arrays: the accelerator's tables 3 to 6, no Embree handle).
+        self._placements = aggregate.accelerator.tables()[3:7]
         self._slot = aggregate.slot
-        self._aggregate = aggregate
 
     @property
     def nbytes(self):
@@ -109,10 +115,15 @@ class TextureTable:
                                       self.coordinate_start))
 
     def kernel_tables(self):
-        """The tuple :func:`texture_colour` reads (keeps the aggregate's mesh tables)."""
-        return (self._aggregate.tables()[0], self._slot, self.datablock, self.position_start, self.coordinate_start,
+        """The tuple :func:`texture_colour` reads."""
+        return (self._placements, self._slot, self.datablock, self.position_start, self.coordinate_start,
                 self.corners, self.coordinates, self.texels, self.start, self.width, self.height,
                 self.interpolation, self.extension, self.colour_space, self.coordinate_set)
+
+    def emission_tables(self):
+        """What :func:`emission_factor` reads: per material its emission colour and strength textures'
+        indices, the kernel tables and the RGB table."""
+        return self.index["emission_color"], self.index["emission_strength"], self.kernel_tables(), self.table
 
     def reflectance(self, prim, part, point, texture):
         """Reflectance bin averages (bins, k) at hits of primitives ``prim`` (k,), triangles ``part`` (k,),
@@ -127,11 +138,12 @@ class TextureTable:
 @per_ray
 def texture_coordinates(tables, t, prim, part, px, py, pz):
     """(u, v) of texture ``t`` at a hit of primitive ``prim``, triangle ``part``, world point ``p``."""
-    meshes, slot, datablock, position_start, coordinate_start = tables[0], tables[1], tables[2], tables[3], tables[4]
+    placements, slot, datablock, position_start, coordinate_start = tables[0], tables[1], tables[2], tables[3], \
+        tables[4]
     corners, coordinates, coordinate_set = tables[5], tables[6], tables[14]
     e = slot[prim]
     d = datablock[e]
-    qx, qy, qz = mesh_point(meshes, e, px, py, pz)
+    qx, qy, qz = mesh_point(placements[0], placements[1], placements[2], placements[3], e, px, py, pz)
     j = position_start[d] + part
     ax, ay, az = corners[j, 0, 0], corners[j, 0, 1], corners[j, 0, 2]
     ex, ey, ez = corners[j, 1, 0] - ax, corners[j, 1, 1] - ay, corners[j, 1, 2] - az
@@ -157,8 +169,27 @@ def texture_colour(tables, t, prim, part, px, py, pz):
                     u, v)
 
 
+@per_ray
+def emission_factor(textures, m, prim, part, px, py, pz, out):
+    """Multiply the emitted radiance ``out`` (bins) of material ``m`` at a hit by its emission colour
+    texture's spectrum and its emission strength texture's luminance there (:meth:`TextureTable.emission_tables`)."""
+    colour, strength, tables, table = textures
+    if colour[m] >= 0:
+        r, g, b = texture_colour(tables, colour[m], prim, part, px, py, pz)
+        peak, face, i, ti, j, tj = colour_cell(table, r, g, b, np.inf)
+        for q in range(out.shape[0]):
+            out[q] *= cell_value(table, peak, face, i, ti, j, tj, q)
+    if strength[m] >= 0:
+        r, g, b = texture_colour(tables, strength[m], prim, part, px, py, pz)
+        grey = max(_LUMINANCE[0] * r + _LUMINANCE[1] * g + _LUMINANCE[2] * b, 0.0)
+        for q in range(out.shape[0]):
+            out[q] *= grey
+
+
 @ray_loop
 def _reflectances(tables, table, texture, prim, part, point, out):
     for i in range(prim.shape[0]):
         r, g, b = texture_colour(tables, texture[i], prim[i], part[i], point[0, i], point[1, i], point[2, i])
-        reflectance_spectrum(table, r, g, b, out, i)
+        peak, face, a, ta, c, tc = colour_cell(table, r, g, b, 1.0)
+        for q in range(out.shape[0]):
+            out[q, i] = cell_value(table, peak, face, a, ta, c, tc, q)

@@ -4,11 +4,15 @@ under a sun (the camera of :mod:`cycles_parity` looking down at it), each textur
 Texture modes: UV (unlinked Vector: the active UV map; a UV Map node), Generated and Object
 coordinates (Texture Coordinate node); Closest and Linear interpolation; Repeat, Extend, Clip and
 Mirror; 8-bit sRGB images (packed, and from a PNG file), float images (Linear Rec.709) and 8-bit
-Non-Color ones; into Diffuse BSDF's Color and Principled BSDF's Base Color. Every mode is an exact
-mapping: every region and channel within 4 sigma (:meth:`cycles_parity.Comparison.assert_agree`).
-The plane alone under a sun reflects once, so a coloured texel's RGB is a single spectrum's (the
-sun's is white): colours compare as Cycles' RGB (with :data:`BINS` bins); the Generated scene adds a sphere (interreflections:
-products of spectra) and keeps to greys. Measured (bpy 5.3): see the report of the last commit.
+Non-Color ones; into Diffuse BSDF's Color, Principled BSDF's Base Color and Emission Color, and
+Emission's Color and Strength. Grey texels (flat spectra) make every mode an exact mapping: every
+region and channel within 4 sigma (:meth:`cycles_parity.Comparison.assert_agree`). The plane alone
+under a sun reflects once, so coloured texels compare as Cycles' RGB too, within 4 sigma plus the
+colour round trip (:data:`COLOUR_ROUND_TRIP`); the Generated scene adds a sphere. These scenes are all
+but noiseless (sigma ~1e-4 of the value), so the comparison is sharp: it shows that Cycles decodes
+8-bit sRGB textures after filtering (decoding texels first fails the Linear sRGB cases) and that the
+Principled BSDF's layers differ from Cycles' by up to 0.7 % here, untextured too
+(:data:`PRINCIPLED_LAYERS`).
 """
 
 import bpy
@@ -66,15 +70,17 @@ def _image(texels, float_buffer=False, colour_space="sRGB", source="packed", tmp
 
 
 def _material(image, shader="ShaderNodeBsdfDiffuse", socket="Color", interpolation="Closest", extension="REPEAT",
-              coordinates=None):
-    """A material of ``shader`` whose ``socket`` is an Image Texture of ``image``; ``coordinates``: None
-    (unlinked Vector), "UV MAP" (a UV Map node naming the mesh's map) or a Texture Coordinate output."""
+              coordinates=None, inputs=None):
+    """A material of ``shader`` (its ``inputs`` set) whose input(s) ``socket`` (a name or a tuple) is an
+    Image Texture of ``image``; ``coordinates``: None (unlinked Vector), "UV MAP" (a UV Map node naming
+    the mesh's map) or a Texture Coordinate output."""
     material, nodes = new_material("textured")
     links = material.node_tree.links
-    bsdf = shader_node(nodes, shader)
+    bsdf = shader_node(nodes, shader, **(inputs or {}))
     texture = nodes.new("ShaderNodeTexImage")
     texture.image, texture.interpolation, texture.extension = image, interpolation, extension
-    links.new(texture.outputs["Color"], bsdf.inputs[socket])
+    for name in (socket,) if isinstance(socket, str) else socket:
+        links.new(texture.outputs["Color"], bsdf.inputs[name])
     if coordinates == "UV MAP":
         uv = nodes.new("ShaderNodeUVMap")
         uv.uv_map = "UVMap"
@@ -117,6 +123,11 @@ CASES = {
     "object linear mirror": dict(coordinates="Object", interpolation="Linear", extension="MIRROR"),
     "object closest clip": dict(coordinates="Object", extension="CLIP"),
     "object linear extend": dict(coordinates="Object", interpolation="Linear", extension="EXTEND"),
+    "emission color": dict(shader="ShaderNodeEmission", interpolation="Linear", inputs={"Strength": 2.0}),
+    "emission color and strength": dict(shader="ShaderNodeEmission", socket=("Color", "Strength"),
+                                        texels=_checker(COLOURS), tolerance=COLOUR_ROUND_TRIP),
+    "principled emission": dict(shader="ShaderNodeBsdfPrincipled", socket=("Base Color", "Emission Color"),
+                                inputs={"Emission_Strength": 0.5}, tolerance=PRINCIPLED_LAYERS),
 }
 
 

@@ -15,7 +15,7 @@ from etendue import engine as et
 from etendue.engine.spectral.colour import rgb_to_spectrum, spectrum_to_linear_rec709
 from etendue.engine.spectral.spectrum import Binning
 from etendue.engine.textures.filtering import colours_at
-from etendue.engine.textures.spectra import reflectance_spectra
+from etendue.engine.textures.spectra import colour_spectra
 
 BAND = et.Band(400.0, 700.0, 6)
 L_B = 2.0
@@ -90,12 +90,12 @@ def test_table_spectra_keep_the_colour():
     binning = Binning(et.Band(380.0, 780.0, 40))
     rng = np.random.default_rng(3)
     rgb = rng.random((3, 64))
-    back = spectrum_to_linear_rec709(reflectance_spectra(binning, rgb).T, binning.band)
+    back = spectrum_to_linear_rec709(colour_spectra(binning, rgb).T, binning.band)
     assert np.abs(back - rgb.T).max() < 0.006 * rgb.max(axis=0).max()
     on_nodes = np.array([[0.3, 0.3, 0.3], [0.2, 0.4, 0.8], [0.25, 0.5, 1.0], [0.6, 0.15, 0.075]]).T
     exact = np.array([binning(rgb_to_spectrum(c)) for c in on_nodes.T]).T
-    np.testing.assert_allclose(reflectance_spectra(binning, on_nodes), exact, rtol=1e-15, atol=0)
-    np.testing.assert_array_equal(reflectance_spectra(binning, np.array([[0.0], [0.0], [0.0]])), 0.0)
+    np.testing.assert_allclose(colour_spectra(binning, on_nodes), exact, rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(colour_spectra(binning, np.array([[0.0], [0.0], [0.0]])), 0.0)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -234,3 +234,54 @@ def test_bad_texture_settings_are_refused_with_their_names():
     scene.add(et.TriangleMesh(QUAD, QUAD_TRIANGLES), material, name="plain")
     with pytest.raises(ValueError, match="'plain'.*no corner coordinates 'UVMap'"):
         scene.compile(BAND)
+
+
+def test_emission_colour_and_strength_textures():
+    """A pure emitter (no BSDF) of radiance E times an emission colour texture c (unbounded: a colour of
+    largest channel 2) and an emission strength texture (its luminance 0.2126 r + 0.7152 g + 0.0722 b):
+    each camera quadrant sees E times c's spectrum (rgb_to_spectrum's bin averages: c normalises to a
+    table node) times its strength texel's luminance; no noise (every path ends at its first hit)."""
+    E = 1.5
+    colours = np.array([[[2.0, 1.0, 0.5], [0.5, 0.5, 0.5]], [[0.25, 0.5, 1.0], [0.0, 0.0, 0.0]]])
+    strengths = np.array([[[1.0, 1.0, 1.0], [0.5, 0.25, 1.0]], [[0.0, 2.0, 0.0], [3.0, 3.0, 3.0]]])
+    material = et.Material(emission=E, textures={
+        "emission_color": et.ImageTexture(colours, interpolation="closest"),
+        "emission_strength": et.ImageTexture(strengths, interpolation="closest")})
+    scene = et.Scene()
+    scene.add(_quad(), material)
+    mean, _ = _radiance(scene, _camera((2, 2)), 16)
+    luminance = strengths @ np.array([0.2126, 0.7152, 0.0722])
+    for row in range(2):
+        for column in range(2):
+            y, x = 1 - row, column  # camera rows from the top, image rows from the bottom
+            expected = E * _bins(colours[y, x]) * luminance[y, x]
+            np.testing.assert_allclose(mean[row, column], expected, rtol=1e-13, atol=1e-300)
+    with pytest.raises(ValueError, match="emission texture needs an emission"):
+        et.Material(bsdf=et.Lambertian(0.5), textures={"emission_color": et.ImageTexture(colours)})
+
+
+def test_light_sampling_sees_a_textured_emitter():
+    """A grey Lambertian floor (rho 0.5) lit only by a textured emitting quad above it: the floor's radiance
+    seen by a camera is the same whether the emitter is reached by light sampling (a target) or by BSDF
+    sampling only (not a target), both estimating the one integral (the texture enters through the hit
+    lookup either way), and half the radiance of the same emitter untextured at the texture's mean
+    luminance where the texture is half black, half white (closed form: the irradiance is linear in L,
+    and the two halves are mirror images about the floor point below the centre)."""
+    half = et.ImageTexture(_image([[0.0, 1.0]]), interpolation="closest")
+    floor = et.TriangleMesh(np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], dtype=np.float64),
+                            QUAD_TRIANGLES)
+    lamp = et.TriangleMesh(QUAD - [0.5, 0.5, 0.0], QUAD_TRIANGLES[:, ::-1],
+                           coordinates={"UVMap": QUAD[QUAD_TRIANGLES[:, ::-1]][:, :, :2]})
+    camera = et.PinholeCamera((1, 1), 0.05, transform=et.translate(0.0, 0.0, 0.5))  # sees the floor's centre
+    readings = []
+    for target, textures, radiance in ((True, {"emission_color": half}, 2.0), (False, {"emission_color": half}, 2.0),
+                                       (True, {}, 1.0)):
+        scene = et.Scene()
+        scene.add(floor, et.lambertian(0.5))
+        scene.add(lamp, et.Material(emission=radiance, textures=textures), et.translate(0.0, 0.0, 1.0), target=target)
+        readings.append(_radiance(scene, camera, 40000 if target else 160000, seed=5))
+    (a, ea), (b, eb), (c, ec) = readings
+    for (x, ex), (y, ey) in (((a, ea), (b, eb)), ((a, ea), (c, ec))):
+        z = (x - y) / np.hypot(ex, ey)
+        assert np.all(np.abs(z) < 4), z
+    assert ea.max() < 0.01 * a.max()
