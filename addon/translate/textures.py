@@ -66,18 +66,18 @@ def _texture(node):
     coordinates = _coordinates(node.inputs["Vector"])
     if coordinates is None:
         return "its Vector input is not a UV map, Generated or Object coordinates", None
-    width, height = image.size
+    width, height = image.size  # loads the image (packed or from its file)
     pixels = np.empty(len(image.pixels), dtype=np.float32) if width and height else None
     if pixels is None or not pixels.size:
         return f"image '{image.name}' has no pixels (missing file?)", None
-    image.pixels.foreach_get(pixels)
-    texels = pixels.reshape(height, width, -1)
-    if texels.shape[2] < 3:
-        texels = np.repeat(texels[:, :, :1], 3, axis=2)
     space = image.colorspace_settings.name
     if not image.is_float and space not in _LINEAR_SPACES and space != "sRGB":
         return f"image '{image.name}': colour space {space} (only sRGB, Non-Color and Linear Rec.709 are)", None
     colour_space = "linear" if image.is_float or space in _LINEAR_SPACES else "srgb"
+    image.pixels.foreach_get(pixels)
+    texels = pixels.reshape(height, width, -1)
+    if texels.shape[2] < 3:
+        texels = np.repeat(texels[:, :, :1], 3, axis=2)
     return None, ImageTexture(texels[:, :, :3], coordinates, _INTERPOLATION.get(node.interpolation, "linear"),
                               node.extension.lower(), colour_space)
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..geometry.aggregate import surface_at
 from ..jit import per_ray, ray_loop
-from ..textures.table import emission_factor
+from ..textures.table import emission_factor, emission_textured
 
 
 @per_ray
@@ -43,7 +43,8 @@ def radiance_seen(emission, prim, part, px, py, pz, dx, dy, dz, nx, ny, nz, out)
         return False
     for b in range(bins):
         out[b] = radiance[m, b]
-    emission_factor(textures, m, prim, part, px, py, pz, out)
+    if emission_textured(textures, m):
+        emission_factor(textures, m, prim, part, px, py, pz, out)
     return True
 
 

@@ -16,7 +16,8 @@ exact whatever N; only the spectral shape between nodes is a blend of the nodes'
 material's spectrum (greys: the flat spectrum).
 
 Memory: 3 N^2 bins float64 values, 6.9 kB per bin for N = 17 (277 kB for 40 bins), whatever the images'
-size. The 3 N^2 = 867 fits are made once per process (about a second); their bin averages once per band.
+size. The 3 N^2 = 867 fits are made once per process (7 s on the shared 2-core test machine), their bin
+averages once per band (1.3 s for 20 bins): the first textured scene of a process pays them.
 """
 
 from functools import lru_cache

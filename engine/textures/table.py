@@ -21,7 +21,7 @@ import numpy as np
 
 from ..geometry.accelerator import mesh_point
 from ..geometry.mesh import TriangleMesh
-from ..jit import per_ray, ray_loop
+from ..jit import per_ray, per_ray_call, ray_loop
 from .filtering import filtered
 from .image import COLOUR_SPACES, EXTENSIONS, INTERPOLATIONS, TEXTURED_INPUTS
 from .spectra import cell_value, colour_cell, reflectance_table
@@ -170,9 +170,17 @@ def texture_colour(tables, t, prim, part, px, py, pz):
 
 
 @per_ray
+def emission_textured(textures, m):
+    """Whether material ``m``'s emission has a texture (:meth:`TextureTable.emission_tables`)."""
+    return textures[0][m] >= 0 or textures[1][m] >= 0
+
+
+@per_ray_call
 def emission_factor(textures, m, prim, part, px, py, pz, out):
     """Multiply the emitted radiance ``out`` (bins) of material ``m`` at a hit by its emission colour
-    texture's spectrum and its emission strength texture's luminance there (:meth:`TextureTable.emission_tables`)."""
+    texture's spectrum and its emission strength texture's luminance there (:meth:`TextureTable.emission_tables`).
+    Called, not inlined (a texture lookup in every kernel that sees emission would lengthen their compile
+    times), only where :func:`emission_textured` holds."""
     colour, strength, tables, table = textures
     if colour[m] >= 0:
         r, g, b = texture_colour(tables, colour[m], prim, part, px, py, pz)

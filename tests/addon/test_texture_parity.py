@@ -163,3 +163,24 @@ def test_untraced_links_keep_their_warning(blank, tmp_path):
     assert any("not traced" in w and "Vector" in w for w in warnings), warnings
     assert any("is not supported: traced with the unlinked default value of input 'Color'" in w for w in warnings), \
         warnings
+
+
+def test_a_texture_in_a_mix_is_noted_and_traced_untextured(blank, tmp_path):
+    """A textured Diffuse BSDF inside a Mix Shader: its colour is the unlinked one (the engine's textures
+    belong to a whole surface), with a warning saying so; the material has no texture."""
+    from etendue.addon.translate.surfaces import convert_material
+
+    material = _material(_image(_checker(GREYS), tmp_path=tmp_path))
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    diffuse = next(n for n in nodes if n.bl_idname == "ShaderNodeBsdfDiffuse")
+    mix = nodes.new("ShaderNodeMixShader")
+    links.new(diffuse.outputs[0], mix.inputs[1])
+    links.new(nodes.new("ShaderNodeBsdfGlossy").outputs[0], mix.inputs[2])
+    output = next(n for n in nodes if n.type == "OUTPUT_MATERIAL")
+    links.new(mix.outputs[0], output.inputs["Surface"])
+    warnings = []
+    converted = convert_material(material, warnings.append)
+    assert converted.textures == ()
+    assert any("not the whole surface" in w for w in warnings), warnings
+    alone = convert_material(_material(_image(_checker(GREYS), tmp_path=tmp_path)), warnings.append)
+    assert [name for name, _ in alone.textures] == ["base_color"]
