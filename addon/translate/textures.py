@@ -19,9 +19,10 @@ Where a texture is not traced the input keeps its unlinked value with the usual 
 
 Corner coordinates (:func:`corner_coordinates`, read only for meshes whose materials hold an Image
 Texture node): per loop triangle and corner, every UV map (``"UV:<name>"``, and ``"UV:"`` for the active
-render one; (0, 0) without any UV map, as Cycles reads a missing one), Blender's Generated coordinates (the mesh's texture space: (co - location + size) / (2 size),
-from the evaluated mesh: with deforming modifiers Cycles uses the undeformed positions) and the Object
-coordinates (local positions, in Blender units). 24 bytes per triangle per set.
+render one; (0, 0) without any UV map, as Cycles reads a missing one), Blender's Generated coordinates
+(the mesh's texture space: (co - location + size) / (2 size), from the evaluated mesh: with deforming
+modifiers Cycles uses the undeformed positions) and the Object coordinates (local positions, in Blender
+units). 24 bytes per triangle per set.
 """
 
 import numpy as np

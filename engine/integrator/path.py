@@ -221,8 +221,8 @@ def _textured(bounce, kind, groups, k, rows, rho):
 
 def _lambertian(cs, rng, v, mat, lam, bounce, counters):
     """The compiled Lambertian stage (:mod:`.lambertian`) at the vertices ``lam`` (their reflectances
-    the columns of ``bounce.weight``): sets their sampled directions and pdfs in ``bounce``; returns their next-event estimate [(rows, contribution, selection)]
-    (none without light sampling)."""
+    the columns of ``bounce.weight``): sets their sampled directions and pdfs in ``bounce``; returns
+    their next-event estimate [(rows, contribution, selection)] (none without light sampling)."""
     k = lam.size
     point = np.ascontiguousarray(v.point[:, lam])
     contribution, direction, pdf = np.empty((cs.bins, k)), np.empty((3, k)), np.empty(k)

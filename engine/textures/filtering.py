@@ -84,6 +84,6 @@ def colours_at(texture, u, v):
     u = np.ascontiguousarray(u, dtype=np.float64).ravel()
     v = np.ascontiguousarray(v, dtype=np.float64).ravel()
     out = np.empty((3, u.size))
-    _colours(texture.texels.reshape(-1, 3), texture.width, texture.height, INTERPOLATIONS[texture.interpolation], EXTENSIONS[texture.extension],
-             COLOUR_SPACES[texture.colour_space], u, v, out)
+    _colours(texture.texels.reshape(-1, 3), texture.width, texture.height, INTERPOLATIONS[texture.interpolation],
+             EXTENSIONS[texture.extension], COLOUR_SPACES[texture.colour_space], u, v, out)
     return out

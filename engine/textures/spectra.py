@@ -55,7 +55,8 @@ def _table(band, flat):
 
 
 def reflectance_table(binning):
-    """The table (3, N, N, bins) of the unit-peak spectra s of node bin averages for a :class:`~etendue.engine.spectral.spectrum.Binning`
+    """The table (3, N, N, bins) of the unit-peak node spectra's bin averages for a
+    :class:`~etendue.engine.spectral.spectrum.Binning`
     (read-only; shared by every scene compiled for the same band)."""
     return _table(binning.band, binning.flat)
 
