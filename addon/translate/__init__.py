@@ -29,7 +29,7 @@ from ...engine import Scene
 from .. import settings as run_settings
 from ..settings import to_metres
 from .lights import convert_light
-from .meshes import MESH_TYPES, hidden_in_render, instance_primitives, placeable, render_collections
+from .meshes import MESH_TYPES, MeshPlacements, RenderVisibility, placeable
 from .nodes import etendue_settings
 from .surfaces import convert_material, convert_world
 from .vdb import convert_volume_object
@@ -123,12 +123,11 @@ def translate(depsgraph, warnings=None):
     camera = original_scene.camera
     camera = camera.evaluated_get(depsgraph) if camera is not None else None
     viewport = depsgraph.mode != "RENDER"
-    enabled = render_collections(original_scene) if viewport else None
+    visibility = RenderVisibility(original_scene) if viewport else None
 
     scene = Scene(background=convert_world(scene_eval.world, warn),
                   medium=convert_world_medium(scene_eval.world, warn, metres_per_unit))
     observers = []
-    geometry = {}
     materials = {}
 
     def material_of(mat):
@@ -137,15 +136,20 @@ def translate(depsgraph, warnings=None):
             materials[key] = convert_material(mat, warn, metres_per_unit)
         return materials[key]
 
+    meshes = MeshPlacements(metres_per_unit, material_of, warn)
     for inst in depsgraph.object_instances:
         obj = inst.object
-        if viewport and hidden_in_render(inst, enabled):
+        if viewport and visibility.hidden(inst):
             continue
         name = obj.name if not inst.is_instance or inst.parent is None else f"{inst.parent.name}/{obj.name}"
         if _observer_kind(obj) != "NONE":
             observers.append(ObserverEntry(name, obj, inst.matrix_world.copy()))
             continue
-        traced = obj.type == "LIGHT" or (obj.type in MESH_TYPES | {"VOLUME"} and inst.show_self)
+        if obj.type in MESH_TYPES:
+            if inst.show_self:
+                meshes.add(obj, inst.matrix_world, name)  # placeable or not: checked stacked, in add_to
+            continue
+        traced = obj.type == "LIGHT" or (obj.type == "VOLUME" and inst.show_self)
         if traced and not placeable(inst.matrix_world, name, warn):
             continue
         if obj.type == "LIGHT":
@@ -159,12 +163,7 @@ def translate(depsgraph, warnings=None):
             primitive = convert_volume_object(obj, inst.matrix_world.copy(), metres_per_unit, name, warn)
             if primitive is not None:
                 scene.add_primitive(primitive)
-            continue
-        if obj.type not in MESH_TYPES or not inst.show_self:
-            continue
-        for primitive in instance_primitives(obj, inst.matrix_world.copy(), metres_per_unit, name, geometry,
-                                             material_of, warn):
-            scene.add_primitive(primitive)
 
+    meshes.add_to(scene)
     return Translation(scene=scene, observers=observers, metres_per_unit=metres_per_unit, camera=camera,
                        warnings=warn.list)

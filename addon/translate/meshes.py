@@ -1,10 +1,13 @@
-"""Blender mesh-like objects and their instances -> engine primitives; which instances are traced.
+"""Blender mesh-like objects and their instances -> engine primitives and instances; which instances are
+traced.
 
 Objects
     Evaluated meshes (modifiers applied) are read once per evaluated mesh datablock and instanced by
     transform: linked duplicates, collection instances and geometry-nodes instances share one
     :class:`~etendue.engine.TriangleMesh` per material slot, and so do datablocks of the same evaluated
-    geometry (a geometry-nodes copy of an object's mesh). ``Object.etendue.shape`` replaces the mesh
+    geometry (a geometry-nodes copy of an object's mesh). Instances of one mesh with the same materials
+    become one :class:`~etendue.engine.Instances` group (:class:`MeshPlacements`): a mesh plus a stack of
+    matrices. ``Object.etendue.shape`` replaces the mesh
     by an exact Sphere / Disk / Rectangle fitted to the local bounding box, ``Object.etendue.light_target``
     sets the primitive's ``target``. Objects whose ``etendue.observer.kind`` is not NONE are observers,
     never geometry. Smooth-shaded faces are traced flat (the engine has no interpolated shading normals;
@@ -21,7 +24,7 @@ import numpy as np
 
 from ...engine import DegenerateMeshError, Disk, Primitive, Rectangle, Sphere, Transform, TriangleMesh
 from ...engine import translate as translate_to
-from ..settings import to_metres
+from ...engine.geometry.transform import affine_matrices
 from .nodes import etendue_settings
 
 MESH_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
@@ -129,51 +132,110 @@ def slot_material(obj, slot):
 _TARGET = {"AUTO": None, "YES": True, "NO": False}
 
 
-def instance_primitives(obj, matrix_world, metres_per_unit, name, geometry, material_of, warn):
-    """The primitives of one instance of a mesh-like object, placed by its ``matrix_world`` (BU).
+class MeshPlacements:
+    """The mesh-like instances of one translation, grouped for :meth:`Scene.add_instances
+    <etendue.engine.Scene.add_instances>`: ten thousand instances of one mesh cost its shapes once and a
+    (k, 4, 4) stack of matrices, not a Primitive and a Transform each.
 
-    ``geometry``: the shapes already built, by :func:`geometry_key` and by content (filled here: instances
-    of one evaluated datablock, or of datablocks of the same geometry, share its shapes); ``material_of(material)``: the engine Material of a Blender
-    material (or None), converted once per material by the caller.
+    Instances share a group when they share the evaluated geometry's shapes (:func:`geometry_key`,
+    :func:`build_geometry`), the engine material of every slot (object-linked slots differ per object)
+    and the light-target setting. :meth:`add_to` places a group of one instance, and every instance of
+    an analytic shape (``etendue.shape``), as a :class:`~etendue.engine.Primitive` named after its object,
+    and a larger mesh group as one :class:`~etendue.engine.Instances` named after its first instance
+    (" + k - 1 more" when the names differ). Groups are placed in the order of their first instance.
+
+    ``material_of(material)``: the engine Material of a Blender material (or None), converted once per
+    material by the caller.
     """
-    key = geometry_key(obj)
-    if key not in geometry:
-        geometry[key] = build_geometry(obj, name, warn, geometry)
-    parts = geometry[key]
-    if not parts:
-        return []
-    transform = to_metres(matrix_world, metres_per_unit)
-    settings = etendue_settings(obj)
-    target = _TARGET.get(getattr(settings, "light_target", "AUTO") if settings is not None else "AUTO")
-    return [Primitive(surface, material_of(slot_material(obj, slot)),
-                      transform if local is None else transform @ local, target, name)
-            for slot, surface, local in parts]
 
+    def __init__(self, metres_per_unit, material_of, warn):
+        self.metres_per_unit = float(metres_per_unit)
+        self.material_of, self.warn = material_of, warn
+        self.geometry = {}  # shapes by geometry_key and by content (build_geometry)
+        self.groups = {}  # (shapes, materials, target) -> _Group
 
-def render_collections(scene):
-    """Pointers of the collections of ``scene`` enabled for rendering (not under a hide_render one)."""
-    enabled = set()
-
-    def walk(collection):
-        if collection.hide_render:
+    def add(self, obj, matrix_world, name):
+        """One instance of a mesh-like evaluated object at ``matrix_world`` (BU, read now: a depsgraph
+        instance's matrix changes as its iterator moves on), named ``name`` in warnings and primitives."""
+        key = geometry_key(obj)
+        if key not in self.geometry:
+            self.geometry[key] = build_geometry(obj, name, self.warn, self.geometry)
+        parts = self.geometry[key]
+        if not parts:
             return
-        enabled.add(collection.as_pointer())
-        for child in collection.children:
-            walk(child)
+        materials = tuple(self.material_of(slot_material(obj, slot)) for slot, _, _ in parts)
+        settings = etendue_settings(obj)
+        target = _TARGET.get(getattr(settings, "light_target", "AUTO") if settings is not None else "AUTO")
+        group_key = (id(parts), tuple(id(m) for m in materials), target)
+        if group_key not in self.groups:
+            self.groups[group_key] = _Group(parts, materials, target)
+        group = self.groups[group_key]
+        group.matrices.append(np.array(matrix_world, dtype=np.float64))
+        group.names.append(name)
 
-    walk(scene.collection)
-    return enabled
+    def add_to(self, scene):
+        """Add every group to the engine ``scene``; instances whose matrix places nothing are warned about
+        (:func:`placeable`) and skipped."""
+        for group in self.groups.values():
+            matrices, names = np.array(group.matrices).reshape(-1, 4, 4), group.names
+            try:
+                affine_matrices(matrices)
+            except ValueError:  # name the bad ones, keep the rest
+                good = [placeable(m, name, self.warn) for m, name in zip(matrices, names)]
+                matrices, names = matrices[good], [name for name, ok in zip(names, good) if ok]
+            if not len(matrices):
+                continue
+            matrices[:, :3, :] *= self.metres_per_unit  # local BU -> world metres (settings.to_metres)
+            name = names[0] if len(set(names)) == 1 else f"{names[0]} + {len(names) - 1} more"
+            for (_, surface, local), material in zip(group.parts, group.materials):
+                placed = matrices if local is None else matrices @ local.matrix
+                if len(placed) > 1 and isinstance(surface, TriangleMesh):
+                    scene.add_instances(surface, material, placed, group.target, name)
+                    continue
+                for matrix, single in zip(placed, names):
+                    scene.add_primitive(Primitive(surface, material, Transform(matrix), group.target, single))
 
 
-def hidden_in_render(inst, enabled):
-    obj = inst.object.original
-    if obj.hide_render:
-        return True
-    if inst.is_instance:
-        parent = inst.parent
-        return parent is not None and parent.original.hide_render
-    collections = list(obj.users_collection)
-    return bool(collections) and not any(c.as_pointer() in enabled for c in collections)
+class _Group:
+    """Instances of one :class:`MeshPlacements` group: the shared shapes ((slot, shape, local Transform
+    or None) each), their engine materials and target, and per instance its matrix (BU) and name."""
+
+    __slots__ = ("parts", "materials", "target", "matrices", "names")
+
+    def __init__(self, parts, materials, target):
+        self.parts, self.materials, self.target = parts, materials, target
+        self.matrices, self.names = [], []
+
+
+class RenderVisibility:
+    """Which instances a VIEWPORT depsgraph holds that are disabled for rendering: ``hide_render`` of the
+    object, of its instancer, or of every collection of the scene holding it. The collections are walked
+    once (``Object.users_collection`` scans every collection's objects per call: quadratic in a scene of
+    many objects)."""
+
+    def __init__(self, scene):
+        self.linked, self.enabled = set(), set()
+
+        def walk(collection, shown):
+            shown = shown and not collection.hide_render
+            pointers = {obj.as_pointer() for obj in collection.objects}
+            self.linked |= pointers
+            if shown:
+                self.enabled |= pointers
+            for child in collection.children:
+                walk(child, shown)
+
+        walk(scene.collection, True)
+
+    def hidden(self, inst):
+        obj = inst.object.original
+        if obj.hide_render:
+            return True
+        if inst.is_instance:
+            parent = inst.parent
+            return parent is not None and parent.original.hide_render
+        pointer = obj.as_pointer()
+        return pointer in self.linked and pointer not in self.enabled
 
 
 def placeable(matrix_world, name, warn):

@@ -267,9 +267,16 @@ def test_fibre_power_of_a_mesh_sphere_is_unit_independent(scene):
 # Instancing
 
 
+def placements(scene_):
+    """Every placed shape of an engine scene as (shape, material, Transform origin, name): its primitives,
+    then each Instances group placement by placement."""
+    placed = list(scene_.primitives) + [g.placement(k) for g in scene_.instances for k in range(len(g))]
+    return [(p.shape, p.material, tuple(p.transform.origin), p.name) for p in placed]
+
+
 def test_collection_instances_share_one_triangle_mesh(scene):
-    """Two collection instances of one mesh: two primitives, one TriangleMesh object, two transforms
-    (the empties' translations (10, 0, 5) and (20, 0, 5) in metres with scale_length 1)."""
+    """Two collection instances of one mesh: one Instances group (no primitive), one TriangleMesh, two
+    matrices (the empties' translations (10, 0, 5) and (20, 0, 5) in metres with scale_length 1)."""
     source = bpy.data.collections.new("Source")
     scene.collection.children.link(source)
     mesh_object("Quad", [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)], [(0, 1, 2, 3)], location=(0, 0, 5),
@@ -279,15 +286,15 @@ def test_collection_instances_share_one_triangle_mesh(scene):
         holder = empty(f"Holder{i}", location=(10.0 * i, 0.0, 0.0))
         holder.instance_type, holder.instance_collection = "COLLECTION", source
     translation = tr.translate(depsgraph())
-    prims = translation.scene.primitives
-    assert len(prims) == 2
-    assert prims[0].shape is prims[1].shape
-    assert sorted(tuple(p.transform.origin) for p in prims) == [(10.0, 0.0, 5.0), (20.0, 0.0, 5.0)]
+    [group] = translation.scene.instances
+    assert translation.scene.primitives == [] and len(group) == 2
+    assert sorted(origin for _, _, origin, _ in placements(translation.scene)) == [(10.0, 0.0, 5.0),
+                                                                                  (20.0, 0.0, 5.0)]
 
 
 def test_geometry_nodes_instances_share_one_triangle_mesh(scene):
-    """Instance on Points of a cube on a 3-point line: three primitives sharing one TriangleMesh (12
-    triangles); the modifier object's own (empty) mesh adds nothing."""
+    """Instance on Points of a cube on a 3-point line: one Instances group of three placements of one
+    TriangleMesh (12 triangles); the modifier object's own (empty) mesh adds nothing."""
     holder = mesh_object("Holder", [], [])
     tree = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
     tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
@@ -300,10 +307,10 @@ def test_geometry_nodes_instances_share_one_triangle_mesh(scene):
     tree.links.new(cube.outputs[0], points.inputs["Instance"])
     tree.links.new(points.outputs[0], out.inputs[0])
     holder.modifiers.new("Scatter", "NODES").node_group = tree
-    prims = tr.translate(depsgraph()).scene.primitives
-    assert len(prims) == 3
-    assert all(p.shape is prims[0].shape for p in prims)
-    assert len(prims[0].shape.triangles) == 12
+    built = tr.translate(depsgraph()).scene
+    [group] = built.instances
+    assert built.primitives == [] and len(group) == 3
+    assert len(group.shape.triangles) == 12
 
 
 @pytest.mark.parametrize("as_instance", [False, True])
@@ -313,7 +320,7 @@ def test_every_kind_of_instance_of_one_mesh_shares_one_triangle_mesh(scene, as_i
     (z = 0, 1, 2) under a holder at (0, -5, 0), and a collection instance of the cube's collection at
     (0, 5, 0). Object Info hands the points either the object as an instance or (``As Instance`` off) a
     copy of its mesh in a datablock of its own: both give six placements of one TriangleMesh, each at the
-    origin its construction here gives."""
+    origin its construction here gives, in one Instances group."""
     cube = ([(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)],
             [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)])
     source = bpy.data.collections.new("Source")
@@ -339,11 +346,45 @@ def test_every_kind_of_instance_of_one_mesh_shares_one_triangle_mesh(scene, as_i
     holder_of_collection.instance_type, holder_of_collection.instance_collection = "COLLECTION", source
     translation = tr.translate(depsgraph())
     assert translation.warnings == []
-    prims = translation.scene.primitives
-    assert len({id(p.shape) for p in prims}) == 1
-    assert len(prims[0].shape.triangles) == 12
-    assert sorted(tuple(p.transform.origin) for p in prims) == sorted(
+    [group] = translation.scene.instances
+    assert translation.scene.primitives == [] and len(group.shape.triangles) == 12
+    assert sorted(origin for _, _, origin, _ in placements(translation.scene)) == sorted(
         [(0.0, 0.0, 0.0), (3.0, 0.0, 0.0), (0.0, -5.0, 0.0), (0.0, -5.0, 1.0), (0.0, -5.0, 2.0), (0.0, 5.0, 0.0)])
+
+
+def test_instances_differing_in_material_are_grouped_by_material(scene):
+    """Three objects sharing one two-slot mesh datablock (a triangle per slot, slot 0 at z = 0, slot 1
+    at z = 1): data materials Red (slot 0) and Blue (slot 1). 'A' and 'B' (at x = 0, 5) use them; 'C'
+    (x = 9) links Green to slot 1 on the object. Groups: A and B are one Instances group per slot (two
+    placements each, Red and Blue); C's slot 0 shares Red's mesh but is a Primitive of its own (its group
+    is C alone), and its slot 1 is Green. Every placement keeps its slot's mesh, its material and its
+    origin (the slots told apart by their meshes' centres); three engine materials in all (one per Blender
+    material: the add-on converts each once)."""
+    mesh = bpy.data.meshes.new("Pair")
+    mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1)], [], [(0, 1, 2), (3, 4, 5)])
+    colours = {name: bpy.data.materials.new(name) for name in ("Red", "Blue", "Green")}
+    mesh.materials.append(colours["Red"])
+    mesh.materials.append(colours["Blue"])
+    mesh.polygons[1].material_index = 1
+    for name, x in (("A", 0.0), ("B", 5.0), ("C", 9.0)):
+        obj = bpy.data.objects.new(name, mesh)
+        obj.location = (x, 0.0, 0.0)
+        scene.collection.objects.link(obj)
+    c = bpy.data.objects["C"]
+    c.material_slots[1].link = "OBJECT"
+    c.material_slots[1].material = colours["Green"]
+    translation = tr.translate(depsgraph())
+    built = translation.scene
+    assert translation.warnings == []
+    assert sorted(len(g) for g in built.instances) == [2, 2] and [p.name for p in built.primitives] == ["C", "C"]
+    slot = {(x, z): (shape, material) for shape, material, (x, _, _), _ in placements(built)
+            for z in [int(shape.centre[2] > 0.5)]}
+    assert sorted(slot) == [(0.0, 0), (0.0, 1), (5.0, 0), (5.0, 1), (9.0, 0), (9.0, 1)]
+    for z in (0, 1):
+        assert all(slot[(x, z)][0] is slot[(0.0, z)][0] for x in (5.0, 9.0))  # one mesh per slot
+    red, blue, green = slot[(0.0, 0)][1], slot[(0.0, 1)][1], slot[(9.0, 1)][1]
+    assert slot[(5.0, 0)][1] is red and slot[(9.0, 0)][1] is red and slot[(5.0, 1)][1] is blue
+    assert len({id(red), id(blue), id(green)}) == 3
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -582,7 +623,7 @@ def test_principled_base_colour_and_emission(scene):
 
 def test_material_kinds_and_their_warnings(scene):
     """Metallic Principled (roughness 0.3) -> one Principled of metallic 1 shared by the three objects
-    using it; Diffuse -> Lambertian; sharp Glossy -> Mirror; default Glass -> Dielectric(1.5); no material ->
+    using it (one Instances group: their meshes hold the same triangle); Diffuse -> Lambertian; sharp Glossy -> Mirror; default Glass -> Dielectric(1.5); no material ->
     Lambertian 0.8; a texture linked to an input -> the input's unlinked value. The only warning is the
     texture's."""
     metal = shader_material("Metal", "ShaderNodeBsdfPrincipled", **{"Base Color": (0.9, 0.6, 0.3, 1.0),
@@ -599,9 +640,10 @@ def test_material_kinds_and_their_warnings(scene):
     mesh_object("Textured", *TRI, material=textured)
     translation = tr.translate(depsgraph())
     by_name = {p.name: p.material.bsdf for p in translation.scene.primitives}
-    assert all(isinstance(by_name[f"Metal{i}"], et.Principled) for i in range(3))
-    assert by_name["Metal0"] is by_name["Metal2"] and by_name["Metal0"].metallic == 1.0
-    assert by_name["Metal0"].roughness == pytest.approx(0.3)
+    [metals] = translation.scene.instances  # one mesh (the same triangle) and one material: one group
+    assert len(metals) == 3 and metals.name == "Metal0 + 2 more" and "Metal1" not in by_name
+    assert isinstance(metals.material.bsdf, et.Principled) and metals.material.bsdf.metallic == 1.0
+    assert metals.material.bsdf.roughness == pytest.approx(0.3)
     assert isinstance(by_name["Matte"], et.Lambertian) and by_name["Matte"].reflectance.value == pytest.approx(0.5)
     assert isinstance(by_name["Chrome"], et.Mirror)
     assert isinstance(by_name["Glass"], et.Dielectric) and index_of(by_name["Glass"]) == pytest.approx(1.5)
@@ -904,7 +946,8 @@ def test_library_and_tabulated_surfaces(scene):
     for name in ("Lens1", "Lens2"):
         mesh_object(name, *TRI, material=glass)
     translation = tr.translate(depsgraph())
-    dielectric = translation.scene.primitives[0].material.bsdf
+    [lenses] = translation.scene.instances  # two placements of one triangle with one material
+    dielectric = lenses.material.bsdf
     index = optical_data.glass("N-BK7")
     assert type(dielectric) is et.Dielectric and dielectric.alpha == 0.0
     assert index_of(dielectric) == index(587.6) == pytest.approx(1.517, abs=1e-3)
