@@ -53,15 +53,36 @@ def test_render_of_unreadable_blend_fails_with_one_line(tmp_path):
     assert len(lines) == 1 and "bad.blend" in lines[0]
 
 
-@pytest.mark.parametrize("option", ["--samples", "--batch"])
-def test_demo_bad_arguments_fail_with_one_line(tmp_path, option):
-    """Invalid input ends with exit status 1 and one line on stderr, no traceback."""
+def test_demo_bad_arguments_fail_with_one_line(tmp_path):
+    """Invalid input ends with exit status 1 and one line on stderr, no traceback: ``python -m etendue``
+    (the process) for --samples 0; the other checks of the same kind call :func:`etendue.cli.main` in this
+    process (its return value is the exit status ``__main__`` passes to ``sys.exit``)."""
     result = subprocess.run(
-        [sys.executable, "-m", "etendue", "demo", "--out", str(tmp_path), option, "0"],
+        [sys.executable, "-m", "etendue", "demo", "--out", str(tmp_path), "--samples", "0"],
         capture_output=True, text=True, timeout=120,
     )
     assert result.returncode == 1
-    assert result.stderr.count("\n") == 1 and option[2:] in result.stderr and "Traceback" not in result.stderr
+    assert result.stderr.count("\n") == 1 and "samples" in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--batch", "0"),
+    ("--target-error", "2"), ("--target-error", "-0.1"), ("--target-error", "nan"), ("--target-error", "0"),
+    ("--time-limit", "-1"), ("--time-limit", "nan"), ("--time-limit", "inf"), ("--time-limit", "0"),
+])
+def test_options_out_of_range_fail_with_one_line(tmp_path, capsys, option, value):
+    """A count < 1 (--batch) and out-of-range or non-finite --target-error (a relative error in (0, 1])
+    and --time-limit (seconds > 0) end with status 1 and one line naming the option and the value, before
+    anything runs (no demo.blend). In this process (the command's process is checked above and in
+    test_render_of_unreadable_blend_fails_with_one_line): the status is main's return value."""
+    from etendue import cli
+
+    status = cli.main(["demo", "--out", str(tmp_path), option, value])
+    err = capsys.readouterr().err
+    assert status == 1 and "Traceback" not in err and err.count("\n") == 1
+    lines = [line for line in err.splitlines() if line.startswith("etendue: error")]
+    assert len(lines) == 1 and option in lines[0] and value in lines[0]
+    assert not (tmp_path / "demo.blend").exists()
 
 
 def test_readme_example_runs():
@@ -173,21 +194,6 @@ def test_render_with_unreachable_scheduler_fails_fast_with_one_line(animated_ble
     assert result.returncode == 1
     lines = [line for line in result.stderr.splitlines() if line.startswith("etendue: error")]
     assert len(lines) == 1 and address in lines[0] and "Traceback" not in result.stderr
-
-
-@pytest.mark.parametrize("option, value", [
-    ("--target-error", "2"), ("--target-error", "-0.1"), ("--target-error", "nan"), ("--target-error", "0"),
-    ("--time-limit", "-1"), ("--time-limit", "nan"), ("--time-limit", "inf"), ("--time-limit", "0"),
-])
-def test_float_options_out_of_range_fail_with_one_line(tmp_path, option, value):
-    """Out-of-range or non-finite --target-error (a relative error in (0, 1]) and --time-limit (seconds
-    > 0) end with status 1 and one line naming the option, before anything runs."""
-    result = subprocess.run([sys.executable, "-m", "etendue", "demo", "--out", str(tmp_path), option, value],
-                            capture_output=True, text=True, timeout=120)
-    assert result.returncode == 1 and "Traceback" not in result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.startswith("etendue: error")]
-    assert len(lines) == 1 and option in lines[0] and value in lines[0]
-    assert not (tmp_path / "demo.blend").exists()
 
 
 def test_samples_is_the_cap_of_a_target_error(tmp_path):
