@@ -28,3 +28,24 @@ def _read_exr(path):
 def read_exr():
     """The EXR reader of the tests (the product only writes EXRs): path -> {channel name: array}."""
     return _read_exr
+
+
+
+def _starts_in_background(item):
+    return hasattr(getattr(item, "module", None), "start_in_background")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The packaging tests (tests/addon/test_package.py) last: their slow jobs, started in the background
+    at collection (:func:`pytest_collection_finish`), then overlap every other test."""
+    items[:] = [item for item in items if not _starts_in_background(item)] + \
+        [item for item in items if _starts_in_background(item)]
+
+
+def pytest_collection_finish(session):
+    """Start the slow jobs of the packaging tests (build the zips, install one into a clean profile and
+    render there: other processes, mostly on one core) in a background thread when they are collected."""
+    if session.config.option.collectonly:
+        return
+    for module in {item.module for item in session.items if _starts_in_background(item)}:
+        module.start_in_background(session.items, session.config._tmp_path_factory.mktemp("background"))

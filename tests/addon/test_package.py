@@ -2,6 +2,7 @@
 profile, enabled, and rendering and plotting there (a fresh Blender process that sees only what a
 Blender install ships, as a user's would)."""
 
+import concurrent.futures
 import io
 import json
 import os
@@ -94,9 +95,53 @@ def blender_site_packages(directory):
     return directory
 
 
+def install_and_render(package, directory):
+    """This platform's zip of ``package`` installed into a clean profile under ``directory`` and rendering
+    there (INSTALL_AND_RENDER, in a fresh process): (its return code, stdout, stderr, the paths it wrote).
+    Popen, not subprocess.run: a test below replaces subprocess.run while this may run in the background."""
+    profile, exr, kernels = directory / "profile", directory / "inside.exr", directory / "kernels"
+    kernels.mkdir()
+    (kernels / "tiny_kernel.py").write_text(
+        "from bl_ext.user_default.etendue.engine.jit import kernel\n\n\n"
+        "@kernel\ndef twice(x):\n    return 2.0 * x\n")
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(profile), MPLCONFIGDIR=str(directory / "mpl"),
+               PYTHONPATH=str(blender_site_packages(directory / "blender-site-packages")))
+    env.pop("NUMBA_CACHE_DIR", None)
+    this_platform = build_extension.blender_ext_module().platform_from_this_system()
+    with subprocess.Popen([sys.executable, "-S", "-c", INSTALL_AND_RENDER, str(package[this_platform]), str(exr),
+                           str(directory / "report"), str(kernels)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True, env=env, cwd=directory) as process:
+        stdout, stderr = process.communicate(timeout=600)
+    return process.returncode, stdout, stderr, {"profile": profile, "exr": exr, "python": env["PYTHONPATH"]}
+
+
+_BACKGROUND = {}  # "package", "install": futures of the jobs start_in_background started
+
+
+def start_in_background(items, directory):
+    """Called by tests/conftest.py once the session's tests are collected: when tests here that need the
+    zips are among them, build them (minutes: Blender's tool compresses every wheel) and, if the install
+    test is too, install and render (a cold compile of every kernel in the clean profile) in a thread,
+    while the other tests run: both are other processes, mostly on one core."""
+    mine = [item for item in items if item.module.__name__ == __name__]
+    if not any("package" in item.fixturenames for item in mine):
+        return
+    install = any(item.originalname == "test_installs_in_a_clean_profile_renders_and_plots" for item in mine)
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="package")
+    _BACKGROUND["package"] = pool.submit(build_extension.build, directory / "dist")
+    if install:
+        (directory / "install").mkdir()
+        _BACKGROUND["install"] = pool.submit(lambda: install_and_render(_BACKGROUND["package"].result(),
+                                                                        directory / "install"))
+    pool.shutdown(wait=False)
+
+
 @pytest.fixture(scope="module")
 def package(tmp_path_factory):
-    """{Blender platform: its zip}, as ``./dev build`` writes them."""
+    """{Blender platform: its zip}, as ``./dev build`` writes them (built in the background when the
+    session started: :func:`start_in_background`)."""
+    if "package" in _BACKGROUND:
+        return _BACKGROUND["package"].result()
     return build_extension.build(tmp_path_factory.mktemp("dist"))
 
 
@@ -149,8 +194,8 @@ def test_each_platform_zip_holds_the_extension_and_only_its_wheels(package):
     assert sorted(in_zips) == listed
 
 
-def test_an_out_of_date_wheel_list_names_the_files(monkeypatch):
-    """When PyPI's wheels and the manifest's list differ, the build stops and says which to add/remove;
+def test_an_out_of_date_wheel_list_names_the_files(package, monkeypatch):
+    """(After the background build, ``package``, which the monkeypatching would disturb.) When PyPI's wheels and the manifest's list differ, the build stops and says which to add/remove;
     when the manifest's platforms differ from those the build fetches wheels for, it says which they must be."""
     listed = sorted(Path(w).name for w in tomllib.loads((ROOT / "blender_manifest.toml").read_text())["wheels"])
     monkeypatch.setattr(build_extension, "fetch_wheels", lambda directory: listed[1:] + ["new-1.0-py3-none-any.whl"])
@@ -162,8 +207,8 @@ def test_an_out_of_date_wheel_list_names_the_files(monkeypatch):
         build_extension.build()
 
 
-def test_wheels_already_fetched_are_kept_and_only_the_missing_one_is_asked_for(tmp_path, monkeypatch):
-    """With every listed wheel in the directory but one, and a stale one, fetch_wheels asks pip once, for
+def test_wheels_already_fetched_are_kept_and_only_the_missing_one_is_asked_for(package, tmp_path, monkeypatch):
+    """(After the background build, ``package``, which the monkeypatching would disturb.) With every listed wheel in the directory but one, and a stale one, fetch_wheels asks pip once, for
     that one wheel's name, version, platform and Python, removes the stale wheel and returns the list."""
     listed = sorted(Path(w).name for w in tomllib.loads((ROOT / "blender_manifest.toml").read_text())["wheels"])
     missing = "numba-0.68.1-cp311-cp311-win_amd64.whl"
@@ -223,7 +268,7 @@ def test_bundled_wheels_need_only_each_other_and_blenders_numpy(package):
                         f"{name} needs {requirement} on {platform} Python {python}, bundled: {have}"
 
 
-def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path, read_exr):
+def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path, read_exr):  # run: start_in_background
     """This platform's zip, installed with Blender's operator into an empty BLENDER_USER_RESOURCES, by a
     Python that sees only bpy and what Blender ships with it (numpy...; ``-S`` keeps this venv's
     site-packages out): the module is ``bl_ext.user_default.etendue``, the ETENDUE engine is registered,
@@ -232,34 +277,25 @@ def test_installs_in_a_clean_profile_renders_and_plots(package, tmp_path, read_e
     and a camera inside a sphere of Emission strength 2 renders radiance 2 everywhere. A kernel compiled
     there (no NUMBA_CACHE_DIR) caches its machine code in Blender's user directory for the extension,
     ``<user>/extensions/.user/user_default/etendue``, and its cold start says so once on stderr."""
-    profile = tmp_path / "profile"
-    exr = tmp_path / "inside.exr"
-    kernels = tmp_path / "kernels"
-    kernels.mkdir()
-    (kernels / "tiny_kernel.py").write_text(
-        "from bl_ext.user_default.etendue.engine.jit import kernel\n\n\n"
-        "@kernel\ndef twice(x):\n    return 2.0 * x\n")
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(profile), MPLCONFIGDIR=str(tmp_path / "mpl"),
-               PYTHONPATH=str(blender_site_packages(tmp_path / "blender-site-packages")))
-    env.pop("NUMBA_CACHE_DIR", None)
-    this_platform = build_extension.blender_ext_module().platform_from_this_system()
-    result = subprocess.run([sys.executable, "-S", "-c", INSTALL_AND_RENDER, str(package[this_platform]), str(exr),
-                             str(tmp_path / "report"), str(kernels)], capture_output=True, text=True, timeout=300,
-                            env=env, cwd=tmp_path)
-    assert result.returncode == 0, result.stderr[-2000:]
-    report = json.loads([line for line in result.stdout.splitlines() if line.startswith("{")][-1])
+    if "install" in _BACKGROUND:
+        returncode, stdout, stderr, paths = _BACKGROUND["install"].result()
+    else:
+        returncode, stdout, stderr, paths = install_and_render(package, tmp_path)
+    assert returncode == 0, stderr[-2000:]
+    profile, exr = paths["profile"], paths["exr"]
+    report = json.loads([line for line in stdout.splitlines() if line.startswith("{")][-1])
     assert report["install"] == ["FINISHED"] and report["module"] == "bl_ext.user_default.etendue"
     assert "ETENDUE" in report["engines"]
     site_packages = profile / f"extensions/.local/lib/python{sys.version_info[0]}.{sys.version_info[1]}/site-packages"
     numpy_file = report["files"].pop("numpy")
-    assert not Path(numpy_file).is_relative_to(profile) and numpy_file.startswith(env["PYTHONPATH"])  # Blender's
+    assert not Path(numpy_file).is_relative_to(profile) and numpy_file.startswith(paths["python"])  # Blender's
     assert {"numba", "llvmlite"} <= set(report["files"])
     assert all(Path(f).is_relative_to(site_packages) for f in report["files"].values()), report["files"]
     assert report["twice"] == 3.0
     user_directory = profile / "extensions/.user/user_default/etendue"
     assert Path(report["kernel_cache"]).is_relative_to(user_directory), report["kernel_cache"]
     assert list(Path(report["kernel_cache"]).glob("tiny_kernel.twice-*.nbi"))
-    assert result.stderr.count("compiling kernels (first run on this machine) ...") == 1, result.stderr[-2000:]
+    assert stderr.count("compiling kernels (first run on this machine) ...") == 1, stderr[-2000:]
     assert report["jit_status"].startswith("kernels compiled in ")
     assert Path(report["plot"]).read_bytes().startswith(b"\x89PNG")
     assert Path(report["spectrum"]).read_bytes().startswith(b"\x89PNG")
