@@ -2,9 +2,9 @@
 their machine code is cached, and the notice a cold start gives.
 
 ``nogil=True`` lets the session's worker threads run kernels side by side; ``cache=True`` keeps the
-machine code on disk, so only the first run on a machine pays the compile time. Three variants:
-:func:`ray_loop` (a loop over rays that allocates nothing), :func:`per_ray` (one ray's work, inlined into
-its caller) and :func:`per_ray_call` (the same, called), all compiled without reference counting.
+machine code on disk, so only the first run on a machine pays the compile time. Two variants, both compiled
+without reference counting: :func:`ray_loop` (a loop over rays that allocates nothing) and
+:func:`per_ray` (one ray's work, inlined into its caller).
 
 The cache directory: ``NUMBA_CACHE_DIR`` when the user set it; otherwise the one the caller names with
 :func:`use_cache_directory` (the extension calls it at register time with Blender's user directory for
@@ -51,15 +51,10 @@ def per_ray(function):
     Why: a call that passes arrays costs far more than its arithmetic (its arguments are copied
     field by field, and where counting is on, every array costs two atomic operations); inlined into a
     loop compiled without counting, a closest-hit query over one rectangle costs ~14 ns instead of ~90.
+    Even a large function is inlined: called, the Lambertian vertex (which passes the scene's ~70 tables)
+    cost ~400 ns a call on top of its ~200 ns of work (measured in the grey room of bench (g)).
     """
     return kernel(function, _nrt=False, inline="always")
-
-
-def per_ray_call(function):
-    """Like :func:`per_ray`, but called rather than inlined: for a large function whose work dwarfs the
-    cost of a call (a Lambertian vertex: light selection, a traced light ray, sampling), inlined copies
-    of which would multiply the compile time of every kernel that uses it."""
-    return kernel(function, _nrt=False)
 
 
 def ray_loop(function=None, **options):

@@ -2,7 +2,10 @@
 
 Each :class:`~etendue.engine.geometry.mesh.TriangleMesh` datablock has one Embree scene of its own (its
 recentred float32 vertices), and each placement is an Embree *instance* of it: a 3x4 float32 transform,
-no copy of the triangles. Ten thousand placements of one mesh cost ten thousand transforms.
+no copy of the triangles. Ten thousand placements of one mesh cost ten thousand transforms. A mesh placed
+only once is not instanced: its vertices, mapped into the frame, are triangles of the frame's own scene
+(one level of traversal instead of two: closest hits in bench (g)'s room of six boxes cost 194 ns instead
+of 295), in the same float32 coordinates an instance would reach them in.
 
 Precision. Embree transforms the ray into each instance in float32, from a *frame*: an Embree scene of
 instances whose coordinates are the world's shifted by the centre of its placements. A ray origin is
@@ -119,17 +122,23 @@ class Accelerator:
         return np.einsum("kij,kj->ki", self._linear, self._centre) + self._offset
 
     def _embree_scenes(self):
-        """Each frame's Embree scene of instances, built once per process."""
+        """Each frame's Embree scene of placements (instances, or the triangles of meshes placed once),
+        built once per process."""
         with self._lock:
             if self._scenes is None:
                 scenes, centres = [], self._placed_centres()
+                uses = np.bincount(self._datablock, minlength=len(self._datablocks))
                 for members, affine in zip(self.frames, self.to_frame):
                     # Recentred mesh frame -> frame: x = A (L (x_rc + c) + b) = (A L) x_rc + A (L c + b) + a.
                     transforms = np.empty((len(members), 3, 4))
                     transforms[:, :, :3] = np.einsum("ij,kjl->kil", affine[:, :3], self._linear[members])
                     transforms[:, :, 3] = centres[members] @ affine[:, :3].T + affine[:, 3]
-                    scenes.append(embree.instance_scene(
-                        members, [self._datablocks[k].embree_scene() for k in self._datablock[members]], transforms))
+                    blocks = [self._datablocks[k] for k in self._datablock[members]]
+                    once = uses[self._datablock[members]] == 1
+                    scenes.append(embree.frame_scene(
+                        members, [None if alone else mesh.embree_scene() for mesh, alone in zip(blocks, once)],
+                        transforms, [(mesh.vertices, mesh.triangles) if alone else None
+                                     for mesh, alone in zip(blocks, once)]))
                 self._scenes = scenes
             return self._scenes
 

@@ -128,30 +128,41 @@ def _buffer(geometry, kind, fmt, item_bytes, values):
     ctypes.memmove(pointer, values.ctypes.data, values.nbytes)
 
 
-def mesh_scene(vertices, triangles):
-    """An Embree scene of one triangle mesh: ``vertices`` (n, 3) and ``triangles`` (k, 3), copied in as
-    float32 / uint32."""
+def _attach_triangles(scene, geometry_id, vertices, triangles):
+    """Attach a triangle geometry (``vertices`` (n, 3), ``triangles`` (k, 3), copied in as float32 /
+    uint32) to ``scene`` under ``geometry_id``."""
     lib, device = library(), _device()
-    vertices = np.ascontiguousarray(vertices, dtype=np.float32)
-    triangles = np.ascontiguousarray(triangles, dtype=np.uint32)
-    scene = lib.rtcNewScene(device)
     geometry = lib.rtcNewGeometry(device, GEOMETRY_TRIANGLE)
-    _buffer(geometry, BUFFER_VERTEX, FORMAT_FLOAT3, 12, vertices)
-    _buffer(geometry, BUFFER_INDEX, FORMAT_UINT3, 12, triangles)
+    _buffer(geometry, BUFFER_VERTEX, FORMAT_FLOAT3, 12, np.ascontiguousarray(vertices, dtype=np.float32))
+    _buffer(geometry, BUFFER_INDEX, FORMAT_UINT3, 12, np.ascontiguousarray(triangles, dtype=np.uint32))
     lib.rtcCommitGeometry(geometry)
-    lib.rtcAttachGeometryByID(scene, geometry, 0)
+    lib.rtcAttachGeometryByID(scene, geometry, int(geometry_id))
     lib.rtcReleaseGeometry(geometry)
+
+
+def mesh_scene(vertices, triangles):
+    """An Embree scene of one triangle mesh: ``vertices`` (n, 3) and ``triangles`` (k, 3)."""
+    lib = library()
+    scene = lib.rtcNewScene(_device())
+    _attach_triangles(scene, 0, vertices, triangles)
     lib.rtcCommitScene(scene)
     _check("build a mesh scene")
     return Scene(scene)
 
 
-def instance_scene(ids, children, transforms):
-    """An Embree scene of instances: instance ``ids[k]`` (its instID) places scene ``children[k]`` by the
-    affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child -> this frame)."""
+def frame_scene(ids, children, transforms, meshes):
+    """An Embree scene of placements, each under its ID: ``ids[k]`` places scene ``children[k]`` as an
+    instance by the affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child ->
+    this frame), or, where ``children[k]`` is None, mesh ``meshes[k]`` = (vertices (n, 3), triangles) with
+    its vertices mapped by ``transforms[k]`` into this scene's own triangles (a one-level traversal).
+    A hit's placement is then its instID, or its geomID where that is invalid."""
     lib, device = library(), _device()
     scene = lib.rtcNewScene(device)
-    for k, child, transform in zip(ids, children, transforms):
+    for k, child, transform, mesh in zip(ids, children, transforms, meshes):
+        if child is None:
+            vertices, triangles = mesh
+            _attach_triangles(scene, k, vertices @ transform[:, :3].T + transform[:, 3], triangles)
+            continue
         geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE)
         lib.rtcSetGeometryInstancedScene(geometry, child.handle)
         column_major = np.ascontiguousarray(transform.T, dtype=np.float32)
@@ -160,8 +171,8 @@ def instance_scene(ids, children, transforms):
         lib.rtcAttachGeometryByID(scene, geometry, int(k))
         lib.rtcReleaseGeometry(geometry)
     lib.rtcCommitScene(scene)
-    _check("build the scene of instances")
-    return Scene(scene, children)
+    _check("build the scene of placements")
+    return Scene(scene, [child for child in children if child is not None])
 
 
 _intersect1 = types.ExternalFunction("rtcIntersect1", types.void(types.uintp, types.uintp, types.uintp))

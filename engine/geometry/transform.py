@@ -9,6 +9,12 @@ Batches of vectors are structure-of-arrays, shape (3, m); a single vector may be
 import numpy as np
 
 
+def _apply(matrix, v):
+    """``matrix`` (3, 3) @ ``v`` (3, m) or (3,), by numpy's own loops: a BLAS matrix product would wake
+    OpenBLAS's thread pool, whose threads then spin on the cores the session's workers render on."""
+    return np.einsum("ij,j...->i...", matrix, v)
+
+
 def affine_matrices(matrices, name="transform matrix"):
     """``matrices`` (..., 4, 4) as float64, checked: finite, affine (last row 0, 0, 0, 1) and not singular
     (|det M| above 1e-300 and above 1e-12 max|M_ij|^3: no zero scale collapses the object). A stack's
@@ -98,26 +104,26 @@ class Transform:
     def point(self, p):
         """Local points (3, m) or (3,) -> world points."""
         p = np.asarray(p, dtype=np.float64)
-        return self.linear @ p + (self.offset if p.ndim == 1 else self.offset[:, None])
+        return _apply(self.linear, p) + (self.offset if p.ndim == 1 else self.offset[:, None])
 
     def vector(self, v):
         """Local directions (3, m) or (3,) -> world directions (not renormalised)."""
-        return self.linear @ np.asarray(v, dtype=np.float64)
+        return _apply(self.linear, np.asarray(v, dtype=np.float64))
 
     def normal(self, n):
         """Local normals (3, m) -> unit world normals."""
-        w = self.normal_matrix @ np.asarray(n, dtype=np.float64)
+        w = _apply(self.normal_matrix, np.asarray(n, dtype=np.float64))
         return w / np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
 
     def to_local_point(self, p):
         """World points (3, m) or (3,) -> local points."""
         p = np.asarray(p, dtype=np.float64)
         offset = self.offset
-        return self.inverse_linear @ (p - (offset if p.ndim == 1 else offset[:, None]))
+        return _apply(self.inverse_linear, p - (offset if p.ndim == 1 else offset[:, None]))
 
     def to_local_vector(self, v):
         """World directions (3, m) -> local directions (not renormalised)."""
-        return self.inverse_linear @ np.asarray(v, dtype=np.float64)
+        return _apply(self.inverse_linear, np.asarray(v, dtype=np.float64))
 
     @property
     def origin(self):

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..geometry.aggregate import closest_hit
 from ..geometry.embree import ray_storage
-from ..jit import per_ray_call, ray_loop
+from ..jit import per_ray, ray_loop
 from ..lights.sampler import draw_at, pdf_at, select_at
 from ..sampling.scalar import cosine_hemisphere, frame_to_world, power_heuristic
 from .emission import emitted_into
@@ -65,7 +65,7 @@ def _vertices(geometry, emission, lights, n_smooth, light_sampling, point, front
         counts[1] += shadow_rays
 
 
-@per_ray_call
+@per_ray
 def vertex(geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, rho, r, u, j, i,
            selection, contribution, seen, storage):
     """One Lambertian vertex at p with front normal n and spawn offset (m), reflectance column ``r`` of
@@ -83,7 +83,7 @@ def vertex(geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx,
     for b in range(bins):
         contribution[b, i] = 0.0
     light_rays, shadow_rays = 0, 0
-    select_at(lights, i, px, py, pz, nx, ny, nz, 0.5 * math.pi, True, prob, cone_axes, sin2, plane_omega, delta_w,
+    select_at(lights, i, px, py, pz, nx, ny, nz, 0.0, 1.0, True, prob, cone_axes, sin2, plane_omega, delta_w,
               delta_r, delta_f)
     valid, c, chosen, wx, wy, wz, distance = draw_at(lights, n_smooth, i, u0, u1, u2, px, py, pz, prob, cone_axes,
                                                       sin2, delta_w, delta_r)

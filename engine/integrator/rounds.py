@@ -13,8 +13,6 @@ Survivors are compacted in place for the next round. Uniforms: six per path and 
 light sample, two for the direction, one for roulette), drawn by the caller from the task's stream.
 """
 
-import math
-
 import numpy as np
 
 from ..geometry.aggregate import closest_hit, surface_at
@@ -99,7 +97,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             w = 1.0
             if not specular[i] and n_smooth > 0 and light_sampling:
                 qx, qy, qz = prev_point[0, i], prev_point[1, i], prev_point[2, i]
-                select_at(lights, 0, qx, qy, qz, prev_front[0, i], prev_front[1, i], prev_front[2, i], 0.5 * math.pi,
+                select_at(lights, 0, qx, qy, qz, prev_front[0, i], prev_front[1, i], prev_front[2, i], 0.0, 1.0,
                           True, prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f)
                 w = power_heuristic(prev_pdf[i], pdf_at(lights, 0, qx, qy, qz, dx, dy, dz, prob, cone_axes, sin2))
             for b in range(bins):

@@ -46,11 +46,22 @@ _POINT_POSITION, _POINT_AXIS, _SPOT_OMC, _SPOT_BLEND, _POINT_MAX, _SUN_DELTA_AXI
 _PLANE_SHAPE, _PLANE_SIZE, _PLANE_LINEAR, _PLANE_OFFSET, _PLANE_INVERSE, _DELTA_VALUES = 18, 19, 20, 21, 22, 23
 
 
+# Slack of the reachability test: a candidate within rounding of the acceptance's edge is kept (keeping
+# one that cannot reach costs only efficiency; dropping one that can would bias).
+_REACH_SLACK = 1e-12
+
+
 @per_ray
-def _angle(ax, ay, az, bx, by, bz):
-    """Angle (rad) between unit vectors, 2 asin(|a - b| / 2) (accurate at 0 and pi)."""
-    dx, dy, dz = ax - bx, ay - by, az - bz
-    return 2.0 * math.asin(min(0.5 * math.sqrt(dx * dx + dy * dy + dz * dz), 1.0))
+def _reaches(ax, ay, az, s2, nx, ny, nz, cos_acc, sin_acc):
+    """Whether a cone (unit axis a, half-angle h with sin^2(h/2) = ``s2``) meets an acceptance cone (unit
+    axis n, half-angle acc given by its cosine and sine): angle(a, n) < h + acc, tested on cosines
+    (cos h = 1 - 2 s2, sin h = 2 sqrt(s2 (1 - s2))), always true where h + acc >= pi."""
+    s2 = min(s2, 1.0)
+    cos_h = 1.0 - 2.0 * s2
+    if cos_h <= -cos_acc:
+        return True
+    sin_h = 2.0 * math.sqrt(s2 * (1.0 - s2))
+    return ax * nx + ay * ny + az * nz > cos_h * cos_acc - sin_h * sin_acc - _REACH_SLACK
 
 
 @per_ray
@@ -80,9 +91,10 @@ def _plane_faces(lights, j, px, py, pz):
 
 
 @per_ray
-def select_at(lights, i, px, py, pz, nx, ny, nz, acc, with_deltas, prob, cone_axes, sin2, plane_omega, delta_w,
-              delta_r, delta_f):
-    """Selection at one point p with acceptance cone (axis n, half-angle ``acc``), written into column
+def select_at(lights, i, px, py, pz, nx, ny, nz, cos_acc, sin_acc, with_deltas, prob, cone_axes, sin2, plane_omega,
+              delta_w, delta_r, delta_f):
+    """Selection at one point p with acceptance cone (axis n, half-angle acc given by ``cos_acc`` and
+    ``sin_acc``: 0 and 1 for a surface's hemisphere), written into column
     ``i`` of: selection probabilities ``prob`` (candidates, m), cone axes (cones, 3, m) and sin^2(a/2)
     (cones, m), flat emitters' solid-angle estimates (planes, m), and per delta light its direction
     (deltas, 3, m), distance (deltas, m) and the factor (deltas, m) of its bin values (spot / r^2 for
@@ -110,15 +122,13 @@ def select_at(lights, i, px, py, pz, nx, ny, nz, acc, with_deltas, prob, cone_ax
             s2 = sun_sin2[k - n_spheres]
         cone_axes[k, 0, i], cone_axes[k, 1, i], cone_axes[k, 2, i] = ax, ay, az
         sin2[k, i] = s2
-        half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
-        if _angle(ax, ay, az, nx, ny, nz) < half + acc:
+        if _reaches(ax, ay, az, s2, nx, ny, nz, cos_acc, sin_acc):
             prob[k, i] = 4.0 * math.pi * s2 * cone_scale[k]
     for j in range(n_planes):
         # Reachable unless its bounding sphere, seen from outside, lies wholly beyond the acceptance.
         ax, ay, az, s2, inside = _subtended(px, py, pz, plane_centre[j, 0], plane_centre[j, 1], plane_centre[j, 2],
                                             plane_bound[j])
-        half = 2.0 * math.asin(math.sqrt(min(s2, 1.0)))
-        visible = inside or _angle(ax, ay, az, nx, ny, nz) < half + acc
+        visible = inside or _reaches(ax, ay, az, s2, nx, ny, nz, cos_acc, sin_acc)
         dx, dy, dz = plane_centre[j, 0] - px, plane_centre[j, 1] - py, plane_centre[j, 2] - pz
         r2 = dx * dx + dy * dy + dz * dz
         omega = 0.0
@@ -150,7 +160,7 @@ def select_at(lights, i, px, py, pz, nx, ny, nz, acc, with_deltas, prob, cone_ax
             r, f, peak = np.inf, 1.0, sun_max[e]
         delta_w[j, 0, i], delta_w[j, 1, i], delta_w[j, 2, i] = wx, wy, wz
         delta_r[j, i], delta_f[j, i] = r, f
-        if with_deltas and _angle(wx, wy, wz, nx, ny, nz) < acc:
+        if with_deltas and _reaches(wx, wy, wz, 0.0, nx, ny, nz, cos_acc, sin_acc):
             prob[n_cones + n_planes + j, i] = peak * f * abs(wx * nx + wy * ny + wz * nz)
     total = 0.0
     for k in range(n):
@@ -255,11 +265,11 @@ def draw_at(lights, n_smooth, i, u0, u1, u2, px, py, pz, prob, cone_axes, sin2, 
 
 
 @ray_loop
-def _select_all(lights, points, axis, acceptance, with_deltas, prob, cone_axes, sin2, plane_omega, delta_w,
+def _select_all(lights, points, axis, cos_acc, sin_acc, with_deltas, prob, cone_axes, sin2, plane_omega, delta_w,
                 delta_r, delta_f):
     for i in range(points.shape[1]):
         select_at(lights, i, points[0, i], points[1, i], points[2, i], axis[0, i], axis[1, i], axis[2, i],
-                  acceptance[i], with_deltas, prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f)
+                  cos_acc[i], sin_acc[i], with_deltas, prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f)
 
 
 @ray_loop
@@ -372,8 +382,9 @@ class LightSampler:
         arrays = (np.zeros((n, m)), np.empty((self.n_cones, 3, m)), np.empty((self.n_cones, m)),
                   np.zeros((len(self.planes), m)), np.empty((self.n_deltas, 3, m)), np.empty((self.n_deltas, m)),
                   np.empty((self.n_deltas, m)))
-        _select_all(self.tables, _floats(points), _axes(axis, m), _floats(acceptance, (m,)), bool(with_deltas),
-                    *arrays)
+        acceptance = _floats(acceptance, (m,))
+        _select_all(self.tables, _floats(points), _axes(axis, m), np.cos(acceptance), np.sin(acceptance),
+                    bool(with_deltas), *arrays)
         return arrays
 
     def delta_geometry(self, points):
