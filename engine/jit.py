@@ -2,9 +2,10 @@
 their machine code is cached, and the notice a cold start gives.
 
 ``nogil=True`` lets the session's worker threads run kernels side by side; ``cache=True`` keeps the
-machine code on disk, so only the first run on a machine pays the compile time. Two variants, both compiled
-without reference counting: :func:`ray_loop` (a loop over rays that allocates nothing) and
-:func:`per_ray` (one ray's work, inlined into its caller).
+machine code on disk, so only the first run on a machine pays the compile time. Three variants, all compiled
+without reference counting: :func:`ray_loop` (a loop over rays that allocates nothing), :func:`per_ray`
+(one ray's work, inlined into its caller) and :func:`per_vertex` (a large stage of one vertex, inlined
+into its callers' machine code).
 
 The cache directory: ``NUMBA_CACHE_DIR`` when the user set it; otherwise the one the caller names with
 :func:`use_cache_directory` (the extension calls it at register time with Blender's user directory for
@@ -51,10 +52,21 @@ def per_ray(function):
     Why: a call that passes arrays costs far more than its arithmetic (its arguments are copied
     field by field, and where counting is on, every array costs two atomic operations); inlined into a
     loop compiled without counting, a closest-hit query over one rectangle costs ~14 ns instead of ~90.
-    Even a large function is inlined: called, the Lambertian vertex (which passes the scene's ~70 tables)
-    cost ~400 ns a call on top of its ~200 ns of work (measured in the grey room of bench (g)).
     """
     return kernel(function, _nrt=False, inline="always")
+
+
+def per_vertex(function):
+    """Like :func:`per_ray`, for a large function (a whole vertex stage: light selection, a traced light
+    ray, sampling) called from several kernels: compiled once, then inlined by LLVM into each caller's
+    machine code (``forceinline``) rather than by numba into each caller's IR.
+
+    Why: numba's IR inlining recompiles the inlined function at every call site, and nested inlining
+    multiplies that: inlined so, the Lambertian vertex made the bounce-round kernel's cold compile ~1.5x
+    longer (its inlining pass alone took half the time). Called instead of inlined, it cost ~400 ns a
+    vertex on top of its ~200 ns of work (its arguments, the scene's ~70 tables, are copied field by field).
+    """
+    return kernel(function, _nrt=False, forceinline=True)
 
 
 def ray_loop(function=None, **options):

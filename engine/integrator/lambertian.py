@@ -23,7 +23,7 @@ import numpy as np
 
 from ..geometry.aggregate import closest_hit
 from ..geometry.embree import ray_storage
-from ..jit import per_ray, ray_loop
+from ..jit import per_vertex, ray_loop
 from ..lights.sampler import draw_at, pdf_at, select_at
 from ..sampling.scalar import cosine_hemisphere, frame_to_world, power_heuristic
 from .emission import emitted_into
@@ -56,7 +56,7 @@ def _vertices(geometry, emission, lights, n_smooth, light_sampling, point, front
     """:func:`vertex` at each of the k vertices (see :func:`scatter`; ``delta_*`` and ``seen`` (bins,)
     scratch)."""
     for i in range(point.shape[1]):
-        dx, dy, dz, pdf[i], light_rays, shadow_rays = vertex(
+        dx, dy, dz, pdf[i], _, light_rays, shadow_rays = vertex(
             geometry, emission, lights, n_smooth, light_sampling, point[0, i], point[1, i], point[2, i], front[0, i],
             front[1, i], front[2, i], offset[i], rho, i, u, i, i,
             (prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f), contribution, seen, (ray, ids, address))
@@ -65,15 +65,16 @@ def _vertices(geometry, emission, lights, n_smooth, light_sampling, point, front
         counts[1] += shadow_rays
 
 
-@per_ray
+@per_vertex
 def vertex(geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, rho, r, u, j, i,
            selection, contribution, seen, storage):
     """One Lambertian vertex at p with front normal n and spawn offset (m), reflectance column ``r`` of
     ``rho`` (bins, .), uniforms ``u[0:5, j]``: writes the light selection into column ``i`` of the
     ``selection`` arrays (prob, cone axes, sin2, plane omegas, delta directions, distances, factors) and
     the light-sampled contribution into column ``i`` of ``contribution`` (bins, .); returns the
-    cosine-sampled direction (x, y, z), its pdf (1/sr) and the light and shadow rays traced (0 or 1
-    each). ``storage``: :func:`~etendue.engine.geometry.embree.ray_storage`."""
+    cosine-sampled direction (x, y, z), its pdf and its light-sampling pdf under this selection (1/sr;
+    0 without ``light_sampling``: the power heuristic's other density where that direction meets an
+    emitter) and the light and shadow rays traced (0 or 1 each). ``storage``: :func:`~etendue.engine.geometry.embree.ray_storage`."""
     prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = selection
     ray, ids, address = storage
     u0, u1, u2, u3, u4 = u[0, j], u[1, j], u[2, j], u[3, j], u[4, j]
@@ -110,4 +111,5 @@ def vertex(geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx,
                     contribution[b, i] = rho[b, r] * delta_values[e, b] * scale
     lx, ly, lz = cosine_hemisphere(u3, u4)
     dx, dy, dz = frame_to_world(lx, ly, lz, nx, ny, nz)
-    return dx, dy, dz, lz / math.pi, light_rays, shadow_rays
+    bsdf_light_pdf = pdf_at(lights, i, px, py, pz, dx, dy, dz, prob, cone_axes, sin2) if light_sampling else 0.0
+    return dx, dy, dz, lz / math.pi, bsdf_light_pdf, light_rays, shadow_rays

@@ -4,7 +4,7 @@ surfaces, absorbers) in a scene without media.
 The estimator is :mod:`~etendue.engine.integrator.path`'s, stage for stage: per round, each live path's
 ray finds its closest hit; the emission it meets (an emitter's face, the background, a sun) is added
 with the path throughput, weighted by the power heuristic against the light sampling of the vertex the
-ray left (recomputed there: the selection depends only on that point and its normal); then the vertex
+ray left (whose light pdf of the ray's direction the vertex computed with its own selection); then the vertex
 scatters: a Lambertian one by :func:`~etendue.engine.integrator.lambertian.vertex` (next-event
 estimation and cosine sampling), a mirror by reflection (a delta lobe: the next emission has weight 1);
 an absorber ends the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
@@ -18,7 +18,6 @@ import numpy as np
 from ..geometry.aggregate import closest_hit, surface_at
 from ..geometry.embree import ray_storage
 from ..jit import ray_loop
-from ..lights.sampler import pdf_at, select_at
 from ..sampling.scalar import power_heuristic
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR
 from .emission import emitted_into
@@ -52,8 +51,7 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     # nothing scatters ends every path at its first hit and writes none of it.
     copy = np.array if effects.bounces else np.ascontiguousarray
     state = (copy(origins, dtype=np.float64), copy(directions, dtype=np.float64), np.ones((bins, m)),
-             np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros((3, m)),
-             np.zeros((3, m)))
+             np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros(m))
     lights = cs.lights
     n_cones, n_deltas = lights.n_cones, lights.n_deltas
     scratch = (np.zeros((lights.n_smooth + n_deltas, 1)), np.empty((n_cones, 3, 1)), np.empty((n_cones, 1)),
@@ -79,11 +77,10 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
 
 @ray_loop
 def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, depth, max_depth,
-           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_point, prev_front, u, L, truncated,
+           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_light_pdf, u, L, truncated,
            scratch, contribution, seen, counts, storage):
     """One bounce of the ``live`` paths (state in the first ``live`` columns; see the module docstring);
     returns how many go on, their state compacted into the first columns."""
-    prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = scratch
     ray, ids, address = storage
     material = emission[0]
     bins = beta.shape[0]
@@ -96,10 +93,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, seen):
             w = 1.0
             if not specular[i] and n_smooth > 0 and light_sampling:
-                qx, qy, qz = prev_point[0, i], prev_point[1, i], prev_point[2, i]
-                select_at(lights, 0, qx, qy, qz, prev_front[0, i], prev_front[1, i], prev_front[2, i], 0.0, 1.0,
-                          True, prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f)
-                w = power_heuristic(prev_pdf[i], pdf_at(lights, 0, qx, qy, qz, dx, dy, dz, prob, cone_axes, sin2))
+                w = power_heuristic(prev_pdf[i], prev_light_pdf[i])
             for b in range(bins):
                 L[b, p] += beta[b, i] * seen[b] * w
         if not bounces or prim < 0:
@@ -118,7 +112,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             nx, ny, nz = -nx, -ny, -nz  # the normal on the side the ray arrived from
         if kind == LAMBERT:
             counts[1] += 1
-            wx, wy, wz, pdf, light_rays, shadow_rays = vertex(
+            wx, wy, wz, pdf, light_pdf, light_rays, shadow_rays = vertex(
                 geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, reflectance,
                 mat, u, i, 0, scratch, contribution, seen, storage)
             counts[3] += light_rays
@@ -129,7 +123,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         else:  # MIRROR
             counts[2] += 1
             c = 2.0 * (dx * nx + dy * ny + dz * nz)
-            wx, wy, wz, pdf, delta = dx - c * nx, dy - c * ny, dz - c * nz, 0.0, True
+            wx, wy, wz, pdf, light_pdf, delta = dx - c * nx, dy - c * ny, dz - c * nz, 0.0, 0.0, True
         q, largest = 1.0, 0.0
         for b in range(bins):
             largest = max(largest, beta[b, i] * reflectance[b, mat])
@@ -145,7 +139,5 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             beta[b, j] = beta[b, i] * reflectance[b, mat] / q
         o[0, j], o[1, j], o[2, j] = px + nx * offset, py + ny * offset, pz + nz * offset
         d[0, j], d[1, j], d[2, j] = wx, wy, wz
-        path[j], specular[j], prev_pdf[j] = p, delta, pdf
-        prev_point[0, j], prev_point[1, j], prev_point[2, j] = px, py, pz
-        prev_front[0, j], prev_front[1, j], prev_front[2, j] = nx, ny, nz
+        path[j], specular[j], prev_pdf[j], prev_light_pdf[j] = p, delta, pdf, light_pdf
     return survivors
