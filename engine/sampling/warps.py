@@ -22,11 +22,11 @@ half-angle ``a`` subtends ``4 pi sin^2(a/2)`` sr.
 import numpy as np
 
 from .. import arguments
+from ..jit import ray_loop
+from .scalar import concentric_disk, cosine_hemisphere
 
 _Z = np.array([0.0, 0.0, 1.0])
 _TWO_PI = 2.0 * np.pi
-_QUARTER_PI = 0.25 * np.pi
-_HALF_PI = 0.5 * np.pi
 
 
 def _rows(a, d, name):
@@ -123,27 +123,26 @@ def to_local(world, n):
     return out
 
 
-def _concentric_disk(u, out):
-    """Map uniforms (2, m) onto the unit disk, area-preserving (Shirley & Chiu 1997).
+@ray_loop
+def _disk_points(u, scale, out):
+    """Rows ``out[0]``, ``out[1]`` (and ``out[2]``: 0) of a (3, m) array: uniforms (2, m) mapped onto the
+    disk of radius ``scale`` by :func:`~etendue.engine.sampling.scalar.concentric_disk`."""
+    for i in range(u.shape[1]):
+        x, y = concentric_disk(u[0, i], u[1, i])
+        out[0, i], out[1, i], out[2, i] = scale * x, scale * y, 0.0
 
-    Writes x and y into rows ``out[0]`` and ``out[1]`` of a (3, m) array, using ``out[2]`` as scratch.
-    """
-    a, b, scratch = out
-    np.multiply(u[0], 2.0, out=a)
-    a -= 1.0
-    np.multiply(u[1], 2.0, out=b)
-    b -= 1.0
-    wide = np.greater(np.abs(a, out=scratch), np.abs(b))
-    r = np.where(wide, a, b)
-    # |ratio| <= 1; r = 0 only at the centre, where the numerator is 0 too and is kept.
-    ratio = np.where(wide, b, a)
-    np.divide(ratio, r, out=ratio, where=r != 0.0)
-    ratio *= _QUARTER_PI
-    phi = np.where(wide, ratio, np.subtract(_HALF_PI, ratio, out=scratch))
-    np.cos(phi, out=a)
-    a *= r
-    np.sin(phi, out=b)
-    b *= r
+
+@ray_loop
+def _cosine_directions(u, out):
+    """Columns of a (3, m) array: uniforms (2, m) mapped by
+    :func:`~etendue.engine.sampling.scalar.cosine_hemisphere`."""
+    for i in range(u.shape[1]):
+        out[0, i], out[1, i], out[2, i] = cosine_hemisphere(u[0, i], u[1, i])
+
+
+def _uniforms(u):
+    """Uniforms (2, m) as the float64 C-contiguous array the kernels are compiled for."""
+    return np.ascontiguousarray(_rows(u, 2, "u"), dtype=np.float64)
 
 
 def _cone_local(u, sin2_half):
@@ -191,15 +190,9 @@ class CosineHemisphere:
 
     def sample(self, u):
         """Local unit directions (3, m) from uniforms ``u`` (2, m): concentric-disk points lifted to the hemisphere."""
-        u = _rows(u, 2, "u")
+        u = _uniforms(u)
         out = np.empty((3,) + u.shape[1:])
-        _concentric_disk(u, out)
-        x, y, z = out
-        np.multiply(x, x, out=z)
-        np.subtract(1.0, z, out=z)
-        z -= y * y
-        np.maximum(z, 0.0, out=z)
-        np.sqrt(z, out=z)  # z = sqrt(max(0, 1 - x^2 - y^2))
+        _cosine_directions(u, out)
         return out
 
     def pdf(self, w):
@@ -267,11 +260,9 @@ class DiskSampler:
 
     def sample(self, u):
         """Points (3, m) in m from uniforms ``u`` (2, m), by the concentric mapping (Shirley & Chiu)."""
-        u = _rows(u, 2, "u")
+        u = _uniforms(u)
         out = np.empty((3,) + u.shape[1:])
-        _concentric_disk(u, out)
-        out[:2] *= self.radius
-        out[2] = 0.0
+        _disk_points(u, float(self.radius), out)
         return out
 
     def pdf(self, points):
