@@ -37,7 +37,7 @@ from ..geometry.vectors import angle_between, dot
 from ..lights.sampler import Selection
 from ..media import fluorescence
 from ..sampling import warps
-from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SCATTER
+from ..scene.materials import ABSORBER, BOUND, LAMBERT, MIRROR
 from ..surfaces.local import COSINE
 from . import lambertian, rounds, segments
 from .emission import emitted
@@ -313,8 +313,8 @@ def _collapse(cs, rng, beta, wavelength, rows, counters):
 
 
 def _scatter_groups(mat, kind):
-    """(material index, rows) of each bound BSDF model among the vertices (kind SCATTER)."""
-    rows = np.flatnonzero(kind == SCATTER)
+    """(material index, rows) of each bound BSDF model among the vertices (the kinds in ``BOUND``)."""
+    rows = np.flatnonzero(np.isin(kind, BOUND))
     for m in np.unique(mat[rows]):
         yield m, rows[mat[rows] == m]
 

@@ -1,17 +1,23 @@
-"""Bounce rounds in one kernel: paths whose every vertex takes a fast path (Lambertian or mirror
-surfaces, absorbers) in a scene without media.
+"""Bounce rounds in one kernel: paths whose every vertex takes a fast path (Lambertian, mirror or smooth
+dielectric surfaces, absorbers) in a scene without media.
 
 The estimator is :mod:`~etendue.engine.integrator.path`'s, stage for stage: per round, each live path's
 ray finds its closest hit; the emission it meets (an emitter's face, the background, a sun) is added
 with the path throughput, weighted by the power heuristic against the light sampling of the vertex the
 ray left (whose light pdf of the ray's direction the vertex computed with its own selection); then the vertex
 scatters: a Lambertian one by :func:`~etendue.engine.integrator.lambertian.vertex` (next-event
-estimation and cosine sampling), a mirror by reflection (a delta lobe: the next emission has weight 1);
-an absorber ends the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
+estimation and cosine sampling), a mirror by reflection (a delta lobe: the next emission has weight 1),
+a smooth dielectric of relative index eta (:class:`~etendue.engine.surfaces.base.FastPath`) by Fresnel
+reflection with probability F (weight 1) or else Snell refraction (weight 1 / etap^2, etap the far
+side's index over the near side's; the ray leaves from the far side), both deltas; an absorber ends
+the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
 beta)) (survivors divided by q), and a path still going at ``max_depth`` is cut and flagged as truncated.
 Survivors are compacted in place for the next round. Uniforms: six per path and round (three for the
-light sample, two for the direction, one for roulette), drawn by the caller from the task's stream.
+light sample, two for the direction, one for roulette; an interface's choice reads the first), drawn by
+the caller from the task's stream.
 """
+
+import math
 
 import numpy as np
 
@@ -19,7 +25,8 @@ from ..geometry.aggregate import closest_hit, surface_at
 from ..geometry.embree import ray_storage
 from ..jit import ray_loop
 from ..sampling.scalar import power_heuristic
-from ..scene.materials import ABSORBER, LAMBERT, MIRROR
+from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC
+from ..surfaces.fresnel import dielectric_at
 from .emission import emitted_into
 from .lambertian import vertex
 
@@ -29,14 +36,14 @@ from .lambertian import vertex
 ROULETTE_DEPTH = 5
 
 #: Counters a round adds to, by position.
-COUNTERS = ("rays", "lambert", "mirror", "light_rays", "shadow_rays", "truncated")
+COUNTERS = ("rays", "lambert", "mirror", "light_rays", "shadow_rays", "truncated", "scatter")
 
 
 def eligible(cs):
     """Whether every path of the compiled scene ``cs`` can run in bounce rounds: no media, and every
-    material an absorber, Lambertian or a mirror."""
+    material an absorber, Lambertian, a mirror or a smooth dielectric."""
     kinds = set(cs.kind[np.unique(cs.material_index)].tolist()) if len(cs.material_index) else set()
-    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR}
+    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC}
 
 
 def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
@@ -65,7 +72,7 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     while live:
         u = rng.random((6, live)) if effects.bounces else np.zeros((6, 0))  # read only at vertices
         live = _round(geometry, emission, lights.tables, lights.n_smooth, bool(effects.light_sampling),
-                      bool(effects.bounces), kinds, reflectance, depth, max_depth, float(roulette_floor), ROULETTE_DEPTH,
+                      bool(effects.bounces), kinds, reflectance, np.ascontiguousarray(cs.eta), depth, max_depth, float(roulette_floor), ROULETTE_DEPTH,
                       live, *state,
                       u, L, truncated, scratch, np.empty((bins, 1)), np.empty(bins), counts, ray_storage())
         depth += 1
@@ -76,7 +83,7 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
 
 
 @ray_loop
-def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, depth, max_depth,
+def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, eta, depth, max_depth,
            roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_light_pdf, u, L, truncated,
            scratch, contribution, seen, counts, storage):
     """One bounce of the ``live`` paths (state in the first ``live`` columns; see the module docstring);
@@ -108,8 +115,10 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             continue
         px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
         nx, ny, nz, offset = surface_at(geometry, prim, part, px, py, pz)
-        if dx * nx + dy * ny + dz * nz >= 0.0:
+        front = dx * nx + dy * ny + dz * nz < 0.0
+        if not front:
             nx, ny, nz = -nx, -ny, -nz  # the normal on the side the ray arrived from
+        side, scale = 1.0, 1.0  # the ray leaves on the arrival side (-1: the far side); its weight
         if kind == LAMBERT:
             counts[1] += 1
             wx, wy, wz, pdf, light_pdf, light_rays, shadow_rays = vertex(
@@ -120,13 +129,28 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             for b in range(bins):
                 L[b, p] += beta[b, i] * contribution[b, 0]
             delta = False
-        else:  # MIRROR
+        elif kind == MIRROR:
             counts[2] += 1
             c = 2.0 * (dx * nx + dy * ny + dz * nz)
             wx, wy, wz, pdf, light_pdf, delta = dx - c * nx, dy - c * ny, dz - c * nz, 0.0, 0.0, True
+        else:  # SMOOTH_DIELECTRIC
+            counts[6] += 1
+            cos_i = min(-(dx * nx + dy * ny + dz * nz), 1.0)
+            if not cos_i > 0.0:
+                continue  # grazing: weight 0
+            etap = eta[mat] if front else 1.0 / eta[mat]
+            pdf, light_pdf, delta = 0.0, 0.0, True
+            if u[0, i] < dielectric_at(cos_i if front else -cos_i, eta[mat]):
+                c = 2.0 * cos_i
+                wx, wy, wz = dx + c * nx, dy + c * ny, dz + c * nz
+            else:
+                cos_t = math.sqrt(max(1.0 - (1.0 - cos_i) * (1.0 + cos_i) / (etap * etap), 0.0))
+                c = cos_i / etap - cos_t
+                wx, wy, wz = dx / etap + c * nx, dy / etap + c * ny, dz / etap + c * nz
+                side, scale = -1.0, 1.0 / (etap * etap)
         q, largest = 1.0, 0.0
         for b in range(bins):
-            largest = max(largest, beta[b, i] * reflectance[b, mat])
+            largest = max(largest, beta[b, i] * reflectance[b, mat] * scale)
         if depth + 1 >= roulette_depth:
             q = min(max(largest, roulette_floor), 1.0)
             if not u[5, i] < q:
@@ -136,8 +160,9 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         j = survivors
         survivors += 1
         for b in range(bins):
-            beta[b, j] = beta[b, i] * reflectance[b, mat] / q
-        o[0, j], o[1, j], o[2, j] = px + nx * offset, py + ny * offset, pz + nz * offset
+            beta[b, j] = beta[b, i] * reflectance[b, mat] * scale / q
+        lift = side * offset
+        o[0, j], o[1, j], o[2, j] = px + nx * lift, py + ny * lift, pz + nz * lift
         d[0, j], d[1, j], d[2, j] = wx, wy, wz
         path[j], specular[j], prev_pdf[j], prev_light_pdf[j] = p, delta, pdf, light_pdf
     return survivors

@@ -19,7 +19,7 @@ from ..media.medium import MediaTables
 from ..media.phase import PhaseModel
 from ..spectral.spectrum import Binning, ProductSpectrum
 from .effects import Contents, analyse
-from .materials import SCATTER
+from .materials import SCATTER, SMOOTH_DIELECTRIC
 
 
 @dataclass
@@ -67,6 +67,7 @@ class CompiledScene:
         self.two_sided = np.zeros(nm, dtype=bool)
         self.kind = np.zeros(nm, dtype=np.int64)
         self.reflectance = np.ones((nm, self.bins))
+        self.eta = np.ones(nm)  # smooth interfaces' relative index n_back / n_front (1 for other kinds)
         self.models = [None] * nm  # bound BSDF models (every kind but the absorber)
         for k, mat in enumerate(materials):
             if mat.emission is not None:
@@ -78,6 +79,8 @@ class CompiledScene:
                 self.kind[k] = SCATTER if fast is None else fast[0]
                 if fast is not None:  # the fast paths read the reflectance from the table
                     self.reflectance[k] = fast[1]
+                if self.kind[k] == SMOOTH_DIELECTRIC:
+                    self.eta[k] = self.models[k].eta
         self._compile_media(scene, materials)
         self.fluorescence = dict(fluorescence or {})
         self.dispersive = np.array([model is not None and model.dispersive for model in self.models])
@@ -141,6 +144,7 @@ class CompiledScene:
         self.reflectance = np.vstack([self.reflectance, np.ones((count, self.bins))])
         self.two_sided = np.concatenate([self.two_sided, np.zeros(count, dtype=bool)])
         self.kind = np.concatenate([self.kind, np.full(count, SCATTER)])
+        self.eta = np.concatenate([self.eta, np.ones(count)])
         self.interior = np.concatenate([self.interior, np.zeros(count, dtype=np.int64)])
         self.exterior = np.concatenate([self.exterior, np.zeros(count, dtype=np.int64)])
         self.null = np.concatenate([self.null, np.zeros(count, dtype=bool)])

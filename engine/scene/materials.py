@@ -6,8 +6,10 @@ BSDF means the surface absorbs everything that reaches it. Reflectances are spec
 values in [0, 1] (checked against the observation band when the scene is compiled).
 
 The compiled scene gives each material a kind: no BSDF (``ABSORBER``), a fast path of the integrator
-where the bound model admits one (``LAMBERT``, ``MIRROR``: see
-:class:`~etendue.engine.surfaces.base.FastPath`), else its bound model (``SCATTER``).
+where the bound model admits one (``LAMBERT``, ``MIRROR``, ``SMOOTH_DIELECTRIC``: see
+:class:`~etendue.engine.surfaces.base.FastPath`), else its bound model (``SCATTER``). The wavefront
+driver traces the kinds in ``BOUND`` through their bound models (a smooth interface may bound a
+medium there).
 """
 
 from dataclasses import dataclass
@@ -20,7 +22,8 @@ from ..surfaces.diffuse import Lambertian
 
 # Material kinds in a compiled scene's tables.
 ABSORBER, SCATTER = 0, 3
-LAMBERT, MIRROR = int(FastPath.LAMBERT), int(FastPath.MIRROR)
+LAMBERT, MIRROR, SMOOTH_DIELECTRIC = int(FastPath.LAMBERT), int(FastPath.MIRROR), int(FastPath.SMOOTH_DIELECTRIC)
+BOUND = (SCATTER, SMOOTH_DIELECTRIC)
 
 
 @dataclass(frozen=True)

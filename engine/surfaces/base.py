@@ -73,12 +73,16 @@ class FastPath(enum.IntEnum):
     bound model's general sample / eval / pdf.
 
     LAMBERT: f = rho / pi on the side the path arrives from, cosine-sampled about that side's normal,
-    light sampling over its hemisphere; MIRROR: a delta reflection about the normal of weight rho, from both sides. Their values
-    are the material kinds in a compiled scene's tables (:mod:`~etendue.engine.scene.materials`).
+    light sampling over its hemisphere; MIRROR: a delta reflection about the normal of weight rho, from
+    both sides; SMOOTH_DIELECTRIC: a smooth interface of one relative index (the model's ``eta``, no
+    dispersion) from both sides: Fresnel reflection with probability F (weight 1), else Snell refraction
+    (weight 1 / etap^2). Their values are the material kinds in a compiled scene's tables
+    (:mod:`~etendue.engine.scene.materials`; 3 is the general bound model's).
     """
 
     LAMBERT = 1
     MIRROR = 2
+    SMOOTH_DIELECTRIC = 4
 
 
 # The effects (names in readings) of surface lobes: (lobe, refracts) -> name.

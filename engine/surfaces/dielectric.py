@@ -12,7 +12,7 @@ import numpy as np
 
 from ..geometry.vectors import dot
 from . import fresnel
-from .base import BSDF, BoundModel, Lobe, ScatterSample
+from .base import BSDF, BoundModel, FastPath, Lobe, ScatterSample
 from .local import NORMAL, reflect, reflect_z, refract
 from .microfacet import GGX
 from .parameters import positive_number, refractive_index
@@ -60,6 +60,12 @@ class _DielectricModel(BoundModel):
         self.ggx = GGX(alpha) if alpha > 0 else None
         width = Lobe.SPECULAR if self.ggx is None else Lobe.GLOSSY
         self.lobes = (Lobe.REFLECTION | width, Lobe.TRANSMISSION | width)
+
+    def fast_path(self):
+        """A smooth interface of one index takes the integrator's kernel (weights need no reflectance)."""
+        if self.ggx is None and not self.dispersive:
+            return FastPath.SMOOTH_DIELECTRIC, np.ones(self.bins)
+        return None
 
     def at(self, wavelength_nm):
         """The interface at one wavelength per path: eta (k,) from the indices."""

@@ -5,26 +5,48 @@ normal's side over the near one). Cosines are of the angle between the incident 
 normal, signed: a negative cosine means light arriving from the back, for which eta is inverted.
 """
 
+import math
+
 import numpy as np
+
+from ..jit import per_ray, ray_loop
+
+
+@per_ray
+def dielectric_at(cos_i, eta):
+    """Reflectance of a dielectric interface for one signed cosine ``cos_i`` and relative index ``eta``
+    > 0; 1 beyond the critical angle. Snell's law gives sin^2(theta_t) = sin^2(theta_i) / eta^2 for the
+    side light arrives from."""
+    if cos_i < 0.0:
+        eta = 1.0 / eta
+    cos_i = min(abs(cos_i), 1.0)
+    sin2_t = (1.0 - cos_i) * (1.0 + cos_i) / (eta * eta)
+    if sin2_t >= 1.0:
+        return 1.0
+    cos_t = math.sqrt(max(1.0 - sin2_t, 0.0))
+    parallel, perpendicular = eta * cos_i + cos_t, cos_i + eta * cos_t
+    if parallel == 0.0 or perpendicular == 0.0:
+        return 1.0
+    r_parallel = (eta * cos_i - cos_t) / parallel
+    r_perpendicular = (cos_i - eta * cos_t) / perpendicular
+    value = 0.5 * (r_parallel * r_parallel + r_perpendicular * r_perpendicular)
+    return value if math.isfinite(value) else 1.0
+
+
+@ray_loop
+def _dielectric_all(cos_i, eta, out):
+    for i in range(cos_i.shape[0]):
+        out[i] = dielectric_at(cos_i[i], eta[i])
 
 
 def dielectric(cos_i, eta):
-    """Reflectance (same shape) of a dielectric interface; 1 beyond the critical angle.
-
-    ``cos_i`` signed cosines, ``eta`` > 0 the relative index (scalar or broadcastable). Snell's law
-    gives sin^2(theta_t) = sin^2(theta_i) / eta^2 for the side light arrives from.
-    """
-    cos_i = np.asarray(cos_i, dtype=np.float64)
-    eta = np.where(cos_i < 0, 1.0 / eta, eta)
-    cos_i = np.minimum(np.abs(cos_i), 1.0)
-    sin2_t = (1.0 - cos_i) * (1.0 + cos_i) / (eta * eta)
-    total = sin2_t >= 1.0
-    cos_t = np.sqrt(np.maximum(1.0 - sin2_t, 0.0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        r_parallel = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-        r_perpendicular = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-    value = 0.5 * (r_parallel * r_parallel + r_perpendicular * r_perpendicular)
-    return np.where(total | ~np.isfinite(value), 1.0, value)
+    """:func:`dielectric_at` over arrays: ``cos_i`` signed cosines and ``eta`` (scalar or
+    broadcastable); the reflectance has their broadcast shape."""
+    cos_i, eta = np.broadcast_arrays(np.asarray(cos_i, dtype=np.float64), np.asarray(eta, dtype=np.float64))
+    out = np.empty(cos_i.shape)
+    _dielectric_all(np.ascontiguousarray(cos_i).reshape(-1), np.ascontiguousarray(eta).reshape(-1),
+                    out.reshape(-1))
+    return out
 
 
 def conductor(cos_i, eta):

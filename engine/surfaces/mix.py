@@ -7,7 +7,7 @@ balance over them), a delta sample's the component's weight times w_j over its c
 
 import numpy as np
 
-from .base import BSDF, BoundModel, ScatterSample
+from .base import BSDF, BoundModel, FastPath, ScatterSample
 
 
 class Mix(BSDF):
@@ -54,9 +54,11 @@ class _MixModel(BoundModel):
 
     def fast_path(self):
         """The components' fast path where they all admit the same one: its reflectance is the
-        weighted sum of theirs (f = sum of w_j rho_j / pi for Lambert lobes, a mirror of sum w_j rho_j)."""
+        weighted sum of theirs (f = sum of w_j rho_j / pi for Lambert lobes, a mirror of sum w_j rho_j);
+        interfaces have none (a mix of them is not one interface)."""
         paths = [m.fast_path() for m in self.models]
-        if any(p is None for p in paths) or len({kind for kind, _ in paths}) != 1:
+        if any(p is None for p in paths) or len({kind for kind, _ in paths}) != 1 \
+                or paths[0][0] == FastPath.SMOOTH_DIELECTRIC:
             return None
         return paths[0][0], sum(w * rho for w, (_, rho) in zip(self.weights, paths))
 
