@@ -2,10 +2,12 @@
 
 Each :class:`~etendue.engine.geometry.mesh.TriangleMesh` datablock has one Embree scene of its own (its
 recentred float32 vertices), and each placement is an Embree *instance* of it: a 3x4 float32 transform,
-no copy of the triangles. Ten thousand placements of one mesh cost ten thousand transforms. A mesh placed
-only once is not instanced: its vertices, mapped into the frame, are triangles of the frame's own scene
-(one level of traversal instead of two: closest hits in bench (g)'s room of six boxes cost 194 ns instead
-of 295), in the same float32 coordinates an instance would reach them in.
+no copy of the triangles. Ten thousand placements of one mesh cost ten thousand transforms. Meshes placed
+only once are not instanced: their vertices, mapped into the frame, make one triangle geometry of the
+frame's own scene (one level of traversal instead of two: closest hits in bench (g)'s room of six boxes
+cost 194 ns instead of 295, and 650 instead of 996 among (e)'s 10,000 distinct boxes; one buffer for all
+of them, so a frame builds as fast as with instances), in the float32 coordinates an instance would
+reach them in.
 
 Precision. Embree transforms the ray into each instance in float32, from a *frame*: an Embree scene of
 instances whose coordinates are the world's shifted by the centre of its placements. A ray origin is
@@ -112,6 +114,7 @@ class Accelerator:
     def __getstate__(self):
         state = dict(self.__dict__)
         del state["_scenes"], state["_kernel_tables"], state["_lock"]
+        state.pop("_merged_tables", None)
         return state
 
     def __setstate__(self, state):
@@ -122,25 +125,49 @@ class Accelerator:
         return np.einsum("kij,kj->ki", self._linear, self._centre) + self._offset
 
     def _embree_scenes(self):
-        """Each frame's Embree scene of placements (instances, or the triangles of meshes placed once),
-        built once per process."""
+        """Each frame's Embree scene of placements (instances, and one geometry of the triangles of the
+        meshes placed once), built once per process, with the tables of that geometry's triangles."""
         with self._lock:
             if self._scenes is None:
                 scenes, centres = [], self._placed_centres()
-                uses = np.bincount(self._datablock, minlength=len(self._datablocks))
+                once = np.bincount(self._datablock, minlength=len(self._datablocks))[self._datablock] == 1
+                start, entries, parts, rows = [], [], [], 0
                 for members, affine in zip(self.frames, self.to_frame):
                     # Recentred mesh frame -> frame: x = A (L (x_rc + c) + b) = (A L) x_rc + A (L c + b) + a.
                     transforms = np.empty((len(members), 3, 4))
                     transforms[:, :, :3] = np.einsum("ij,kjl->kil", affine[:, :3], self._linear[members])
                     transforms[:, :, 3] = centres[members] @ affine[:, :3].T + affine[:, 3]
-                    blocks = [self._datablocks[k] for k in self._datablock[members]]
-                    once = uses[self._datablock[members]] == 1
+                    alone, shared = once[members], ~once[members]
+                    merged = None
+                    if alone.any():
+                        merged, entry, part = self._merged(members[alone], transforms[alone])
+                        start.append(rows)
+                        entries.append(entry)
+                        parts.append(part)
+                        rows += len(entry)
+                    else:
+                        start.append(-1)
                     scenes.append(embree.frame_scene(
-                        members, [None if alone else mesh.embree_scene() for mesh, alone in zip(blocks, once)],
-                        transforms, [(mesh.vertices, mesh.triangles) if alone else None
-                                     for mesh, alone in zip(blocks, once)]))
+                        members[shared], [self._datablocks[k].embree_scene() for k in self._datablock[members[shared]]],
+                        transforms[shared], merged))
+                self._merged_tables = (np.array(start, dtype=np.int64),
+                                       np.concatenate(entries or [np.zeros(0, dtype=np.int64)]),
+                                       np.concatenate(parts or [np.zeros(0, dtype=np.int64)]))
                 self._scenes = scenes
             return self._scenes
+
+    def _merged(self, members, transforms):
+        """The triangles of placements ``members`` (each its mesh's only one) in one geometry: (vertices
+        mapped by ``transforms`` (k, 3, 4), triangles), and per triangle its placement and its index in
+        that placement's mesh."""
+        meshes = [self._datablocks[k] for k in self._datablock[members]]
+        vertices = np.concatenate([mesh.vertices @ a[:, :3].T + a[:, 3] for mesh, a in zip(meshes, transforms)])
+        counts = np.array([len(mesh.vertices) for mesh in meshes])
+        shift = np.repeat(np.cumsum(counts) - counts, [len(mesh.triangles) for mesh in meshes])
+        triangles = np.concatenate([mesh.triangles for mesh in meshes]) + shift[:, None]
+        entry = np.repeat(members, [len(mesh.triangles) for mesh in meshes]).astype(np.int64)
+        part = np.concatenate([np.arange(len(mesh.triangles), dtype=np.int64) for mesh in meshes])
+        return (vertices, triangles), entry, part
 
     def tables(self):
         """The tables :func:`closest_mesh_hit`, :func:`mesh_normal` and :func:`mesh_offset` read (a tuple,
@@ -151,7 +178,7 @@ class Accelerator:
             handles = np.array([scene.handle for scene in self._embree_scenes()], dtype=np.uintp)
             self._kernel_tables = (handles, np.ascontiguousarray(self.to_frame), self.frame_radius, self._identity,
                                    self._inverse, self._offset, self._centre, self._first, self._normals,
-                                   self._plane, self._max_scale, self._extent)
+                                   self._plane, self._max_scale, self._extent, self._merged_tables)
         return self._kernel_tables
 
     def intersect(self, origins, directions, t_max):
@@ -191,7 +218,7 @@ def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
     for f in range(meshes[0].shape[0]):
         t, e, k = embree.closest_in_frame(meshes[0][f], meshes[1], f, meshes[2][f], ox, oy, oz, dx, dy, dz, t_best,
                                           meshes[3], meshes[4], meshes[5], meshes[6], meshes[7], meshes[8],
-                                          meshes[9], ray, ids, address)
+                                          meshes[9], meshes[12], ray, ids, address)
         if e >= 0 and t < t_best:
             t_best, entry, part = t, e, k
     return (t_best if entry >= 0 else np.inf), entry, part

@@ -150,19 +150,15 @@ def mesh_scene(vertices, triangles):
     return Scene(scene)
 
 
-def frame_scene(ids, children, transforms, meshes):
-    """An Embree scene of placements, each under its ID: ``ids[k]`` places scene ``children[k]`` as an
-    instance by the affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child ->
-    this frame), or, where ``children[k]`` is None, mesh ``meshes[k]`` = (vertices (n, 3), triangles) with
-    its vertices mapped by ``transforms[k]`` into this scene's own triangles (a one-level traversal).
-    A hit's placement is then its instID, or its geomID where that is invalid."""
+def frame_scene(ids, children, transforms, merged=None):
+    """An Embree scene of placements: ``ids[k]`` (its instID) places scene ``children[k]`` as an instance
+    by the affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child -> this
+    frame); ``merged``, if given, = (vertices (n, 3), triangles (t, 3)) already in this frame, is one more
+    triangle geometry beside them (the meshes placed once: a one-level traversal, and one buffer however
+    many there are). A hit is an instance's where its instID is valid, else the merged geometry's."""
     lib, device = library(), _device()
     scene = lib.rtcNewScene(device)
-    for k, child, transform, mesh in zip(ids, children, transforms, meshes):
-        if child is None:
-            vertices, triangles = mesh
-            _attach_triangles(scene, k, vertices @ transform[:, :3].T + transform[:, 3], triangles)
-            continue
+    for k, child, transform in zip(ids, children, transforms):
         geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE)
         lib.rtcSetGeometryInstancedScene(geometry, child.handle)
         column_major = np.ascontiguousarray(transform.T, dtype=np.float32)
@@ -170,9 +166,11 @@ def frame_scene(ids, children, transforms, meshes):
         lib.rtcCommitGeometry(geometry)
         lib.rtcAttachGeometryByID(scene, geometry, int(k))
         lib.rtcReleaseGeometry(geometry)
+    if merged is not None:
+        _attach_triangles(scene, max(ids, default=-1) + 1, *merged)
     lib.rtcCommitScene(scene)
     _check("build the scene of placements")
-    return Scene(scene, [child for child in children if child is not None])
+    return Scene(scene, children)
 
 
 _intersect1 = types.ExternalFunction("rtcIntersect1", types.void(types.uintp, types.uintp, types.uintp))
@@ -189,15 +187,19 @@ def ray_storage():
 
 @per_ray
 def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, identity, inverse, offset, centre,
-                     first, normals, plane, ray, ids, address):
+                     first, normals, plane, merged, ray, ids, address):
     """Closest hit with t < ``t_max`` of one float64 ray (origin ``o``, direction ``d``, input frame) in an
     Embree scene: returns (t (inf: none), entry (-1: none), triangle).
 
     ``scene``: Embree scene handle whose frame is the input frame mapped by the affine ``to_frame[f]``
-    ((3, 4), float64: linear part, then translation); every geometry lies within ``radius`` of its origin. Entry e (the hit's instID, or its geomID without instances)
-    maps input points to its mesh's recentred frame: x_mesh = inverse[e] @ (x - offset[e]) - centre[e]
-    (the matrix skipped where ``identity[e]``); its triangle k has unit normal normals[:, first[e] + k]
-    and plane offset plane[first[e] + k] there. ``ray``, ``ids``, ``address``: from :func:`ray_storage`.
+    ((3, 4), float64: linear part, then translation); every geometry lies within ``radius`` of its
+    origin. The hit's entry e and triangle k: an instance's instID and primID; in the merged geometry
+    of :func:`frame_scene`, ``merged`` = (start (frames,), entry, triangle): its primID's row
+    start[f] + primID of the entry and triangle tables (start -1: the frame has none, and a hit
+    without instance is geomID's). Entry e maps input points to its mesh's recentred frame: x_mesh =
+    inverse[e] @ (x - offset[e]) - centre[e] (the matrix skipped where ``identity[e]``); its triangle k
+    has unit normal normals[:, first[e] + k] and plane offset plane[first[e] + k] there. ``ray``,
+    ``ids``, ``address``: from :func:`ray_storage`.
     """
     a = to_frame
     sx = a[f, 0, 0] * ox + a[f, 0, 1] * oy + a[f, 0, 2] * oz + a[f, 0, 3]
@@ -231,8 +233,15 @@ def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, 
         _intersect1(scene, address, 0)
         if ids[18] == np.uint32(INVALID_ID):
             return np.inf, -1, 0
-        e = np.int64(ids[19]) if ids[19] != np.uint32(INVALID_ID) else np.int64(ids[18])
-        k = first[e] + np.int64(ids[17])
+        local = np.int64(ids[17])
+        if ids[19] != np.uint32(INVALID_ID):
+            e = np.int64(ids[19])
+        elif merged[0][f] >= 0:
+            row = merged[0][f] + local
+            e, local = merged[1][row], merged[2][row]
+        else:
+            e = np.int64(ids[18])
+        k = first[e] + local
         px, py, pz = ox, oy, oz
         qx, qy, qz = dx, dy, dz
         if not identity[e]:
@@ -257,23 +266,25 @@ def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, 
             tnear = np.float32(max(np.float64(ray[8]), np.float64(tnear)) * (1.0 + 2.0**-16) + step)
             continue
         if t < t_max:
-            return t, e, np.int64(ids[17])
+            return t, e, local
         return np.inf, -1, 0
 
 
 @ray_loop
 def _trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first,
-           normals, plane, t_out, entry_out, part_out, ray, ids, address):
+           normals, plane, merged, t_out, entry_out, part_out, ray, ids, address):
     for i in range(origins.shape[1]):
         t_out[i], entry_out[i], part_out[i] = closest_in_frame(
             scene, to_frame, 0, radius, origins[0, i], origins[1, i], origins[2, i], directions[0, i],
             directions[1, i], directions[2, i], t_max[i], identity, inverse, offset, centre, first, normals,
-            plane, ray, ids, address)
+            plane, merged, ray, ids, address)
 
 
 def trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
           plane, t_out, entry_out, part_out):
     """:func:`closest_in_frame` (``to_frame`` (1, 3, 4)) for each ray of ``origins``, ``directions`` (3, m)
-    with its ``t_max`` (m,); writes t (inf: no hit), the entry and the triangle."""
+    with its ``t_max`` (m,) in an Embree scene without a merged geometry; writes t (inf: no hit), the
+    entry and the triangle."""
+    none = (np.full(1, -1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
     _trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
-           plane, t_out, entry_out, part_out, *ray_storage())
+           plane, none, t_out, entry_out, part_out, *ray_storage())
