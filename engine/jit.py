@@ -2,9 +2,10 @@
 their machine code is cached, and the notice a cold start gives.
 
 ``nogil=True`` lets the session's worker threads run kernels side by side; ``cache=True`` keeps the
-machine code on disk, so only the first run on a machine pays the compile time. Three variants:
-:func:`ray_loop` (a loop over rays that allocates nothing), :func:`per_ray` (one ray's work, inlined into
-its caller) and :func:`per_ray_call` (the same, called), all compiled without reference counting.
+machine code on disk, so only the first run on a machine pays the compile time. Four variants, all compiled
+without reference counting: :func:`ray_loop` (a loop over rays that allocates nothing), :func:`per_ray`
+(one ray's work, inlined into its caller), :func:`per_vertex` (a large stage of one vertex, inlined
+into its callers' machine code) and :func:`per_ray_call` (called: a rarely taken branch).
 
 The cache directory: ``NUMBA_CACHE_DIR`` when the user set it; otherwise the one the caller names with
 :func:`use_cache_directory` (the extension calls it at register time with Blender's user directory for
@@ -55,10 +56,24 @@ def per_ray(function):
     return kernel(function, _nrt=False, inline="always")
 
 
+def per_vertex(function):
+    """Like :func:`per_ray`, for a large function (a whole vertex stage: light selection, a traced light
+    ray, sampling) called from several kernels: compiled once, then inlined by LLVM into each caller's
+    machine code (``forceinline``) rather than by numba into each caller's IR.
+
+    Why: numba's IR inlining recompiles the inlined function at every call site, and nested inlining
+    multiplies that: inlined so, the Lambertian vertex made the bounce-round kernel's cold compile ~1.5x
+    longer (its inlining pass alone took half the time). Called instead of inlined, it cost ~400 ns a
+    vertex on top of its ~200 ns of work (its arguments, the scene's ~70 tables, are copied field by field).
+    """
+    return kernel(function, _nrt=False, forceinline=True)
+
+
 def per_ray_call(function):
-    """Like :func:`per_ray`, but called rather than inlined: for a large function whose work dwarfs the
-    cost of a call (a Lambertian vertex: light selection, a traced light ray, sampling), inlined copies
-    of which would multiply the compile time of every kernel that uses it."""
+    """Like :func:`per_ray`, but called rather than inlined: for a branch that few rays take (a textured
+    emitter's lookup), which kernels should not compile into themselves. A call pays for copying its
+    arguments field by field (~400 ns for a function given the scene's ~70 tables), so nothing that
+    every ray or vertex runs is called."""
     return kernel(function, _nrt=False)
 
 

@@ -1,16 +1,20 @@
-"""Bounce rounds in one kernel: paths whose every vertex takes a fast path (Lambertian or mirror
-surfaces, absorbers) in a scene without media.
+"""Bounce rounds in one kernel: paths whose every vertex takes a fast path (Lambertian, mirror or smooth
+dielectric surfaces, absorbers) in a scene without media.
 
 The estimator is :mod:`~etendue.engine.integrator.path`'s, stage for stage: per round, each live path's
 ray finds its closest hit; the emission it meets (an emitter's face, the background, a sun) is added
 with the path throughput, weighted by the power heuristic against the light sampling of the vertex the
-ray left (recomputed there: the selection depends only on that point and its normal); then the vertex
+ray left (whose light pdf of the ray's direction the vertex computed with its own selection); then the vertex
 scatters: a Lambertian one by :func:`~etendue.engine.integrator.lambertian.vertex` (next-event
-estimation and cosine sampling), a mirror by reflection (a delta lobe: the next emission has weight 1);
-an absorber ends the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
+estimation and cosine sampling), a mirror by reflection (a delta lobe: the next emission has weight 1),
+a smooth dielectric of relative index eta (:class:`~etendue.engine.surfaces.base.FastPath`) by Fresnel
+reflection with probability F (weight 1) or else Snell refraction (weight 1 / etap^2, etap the far
+side's index over the near side's; the ray leaves from the far side), both deltas; an absorber ends
+the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
 beta)) (survivors divided by q), and a path still going at ``max_depth`` is cut and flagged as truncated.
 Survivors are compacted in place for the next round. Uniforms: six per path and round (three for the
-light sample, two for the direction, one for roulette), drawn by the caller from the task's stream.
+light sample, two for the direction, one for roulette; an interface's choice reads the first), drawn by
+the caller from the task's stream.
 """
 
 import math
@@ -20,9 +24,9 @@ import numpy as np
 from ..geometry.aggregate import closest_hit, surface_at
 from ..geometry.embree import ray_storage
 from ..jit import ray_loop
-from ..lights.sampler import pdf_at, select_at
 from ..sampling.scalar import power_heuristic
-from ..scene.materials import ABSORBER, LAMBERT, MIRROR
+from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC
+from ..surfaces.fresnel import dielectric_at
 from .emission import emitted_into
 from .lambertian import vertex
 
@@ -32,14 +36,15 @@ from .lambertian import vertex
 ROULETTE_DEPTH = 5
 
 #: Counters a round adds to, by position.
-COUNTERS = ("rays", "lambert", "mirror", "light_rays", "shadow_rays", "truncated")
+COUNTERS = ("rays", "lambert", "mirror", "light_rays", "shadow_rays", "truncated", "scatter")
 
 
 def eligible(cs):
     """Whether every path of the compiled scene ``cs`` can run in bounce rounds: no media, and every
-    material an absorber, Lambertian or a mirror; no textures (the wavefront driver looks them up)."""
+    material an absorber, Lambertian, a mirror or a smooth dielectric; no textures (the wavefront driver
+    looks them up)."""
     kinds = set(cs.kind[np.unique(cs.material_index)].tolist()) if len(cs.material_index) else set()
-    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR} and not cs.textures
+    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC} and not cs.textures
 
 
 def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
@@ -54,8 +59,7 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     # nothing scatters ends every path at its first hit and writes none of it.
     copy = np.array if effects.bounces else np.ascontiguousarray
     state = (copy(origins, dtype=np.float64), copy(directions, dtype=np.float64), np.ones((bins, m)),
-             np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros((3, m)),
-             np.zeros((3, m)))
+             np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros(m))
     lights = cs.lights
     n_cones, n_deltas = lights.n_cones, lights.n_deltas
     scratch = (np.zeros((lights.n_smooth + n_deltas, 1)), np.empty((n_cones, 3, 1)), np.empty((n_cones, 1)),
@@ -69,7 +73,7 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     while live:
         u = rng.random((6, live)) if effects.bounces else np.zeros((6, 0))  # read only at vertices
         live = _round(geometry, emission, lights.tables, lights.n_smooth, bool(effects.light_sampling),
-                      bool(effects.bounces), kinds, reflectance, depth, max_depth, float(roulette_floor), ROULETTE_DEPTH,
+                      bool(effects.bounces), kinds, reflectance, np.ascontiguousarray(cs.eta), depth, max_depth, float(roulette_floor), ROULETTE_DEPTH,
                       live, *state,
                       u, L, truncated, scratch, np.empty((bins, 1)), np.empty(bins), counts, ray_storage())
         depth += 1
@@ -80,12 +84,11 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
 
 
 @ray_loop
-def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, depth, max_depth,
-           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_point, prev_front, u, L, truncated,
+def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, eta, depth, max_depth,
+           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_light_pdf, u, L, truncated,
            scratch, contribution, seen, counts, storage):
     """One bounce of the ``live`` paths (state in the first ``live`` columns; see the module docstring);
     returns how many go on, their state compacted into the first columns."""
-    prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f = scratch
     ray, ids, address = storage
     material = emission[0]
     bins = beta.shape[0]
@@ -98,10 +101,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, seen):
             w = 1.0
             if not specular[i] and n_smooth > 0 and light_sampling:
-                qx, qy, qz = prev_point[0, i], prev_point[1, i], prev_point[2, i]
-                select_at(lights, 0, qx, qy, qz, prev_front[0, i], prev_front[1, i], prev_front[2, i], 0.5 * math.pi,
-                          True, prob, cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f)
-                w = power_heuristic(prev_pdf[i], pdf_at(lights, 0, qx, qy, qz, dx, dy, dz, prob, cone_axes, sin2))
+                w = power_heuristic(prev_pdf[i], prev_light_pdf[i])
             for b in range(bins):
                 L[b, p] += beta[b, i] * seen[b] * w
         if not bounces or prim < 0:
@@ -116,11 +116,13 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             continue
         px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
         nx, ny, nz, offset = surface_at(geometry, prim, part, px, py, pz)
-        if dx * nx + dy * ny + dz * nz >= 0.0:
+        front = dx * nx + dy * ny + dz * nz < 0.0
+        if not front:
             nx, ny, nz = -nx, -ny, -nz  # the normal on the side the ray arrived from
+        side, scale = 1.0, 1.0  # the ray leaves on the arrival side (-1: the far side); its weight
         if kind == LAMBERT:
             counts[1] += 1
-            wx, wy, wz, pdf, light_rays, shadow_rays = vertex(
+            wx, wy, wz, pdf, light_pdf, light_rays, shadow_rays = vertex(
                 geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, reflectance,
                 mat, u, i, 0, scratch, contribution, seen, storage)
             counts[3] += light_rays
@@ -128,13 +130,28 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             for b in range(bins):
                 L[b, p] += beta[b, i] * contribution[b, 0]
             delta = False
-        else:  # MIRROR
+        elif kind == MIRROR:
             counts[2] += 1
             c = 2.0 * (dx * nx + dy * ny + dz * nz)
-            wx, wy, wz, pdf, delta = dx - c * nx, dy - c * ny, dz - c * nz, 0.0, True
+            wx, wy, wz, pdf, light_pdf, delta = dx - c * nx, dy - c * ny, dz - c * nz, 0.0, 0.0, True
+        else:  # SMOOTH_DIELECTRIC
+            counts[6] += 1
+            cos_i = min(-(dx * nx + dy * ny + dz * nz), 1.0)
+            if not cos_i > 0.0:
+                continue  # grazing: weight 0
+            etap = eta[mat] if front else 1.0 / eta[mat]
+            pdf, light_pdf, delta = 0.0, 0.0, True
+            if u[0, i] < dielectric_at(cos_i if front else -cos_i, eta[mat]):
+                c = 2.0 * cos_i
+                wx, wy, wz = dx + c * nx, dy + c * ny, dz + c * nz
+            else:
+                cos_t = math.sqrt(max(1.0 - (1.0 - cos_i) * (1.0 + cos_i) / (etap * etap), 0.0))
+                c = cos_i / etap - cos_t
+                wx, wy, wz = dx / etap + c * nx, dy / etap + c * ny, dz / etap + c * nz
+                side, scale = -1.0, 1.0 / (etap * etap)
         q, largest = 1.0, 0.0
         for b in range(bins):
-            largest = max(largest, beta[b, i] * reflectance[b, mat])
+            largest = max(largest, beta[b, i] * reflectance[b, mat] * scale)
         if depth + 1 >= roulette_depth:
             q = min(max(largest, roulette_floor), 1.0)
             if not u[5, i] < q:
@@ -144,10 +161,9 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         j = survivors
         survivors += 1
         for b in range(bins):
-            beta[b, j] = beta[b, i] * reflectance[b, mat] / q
-        o[0, j], o[1, j], o[2, j] = px + nx * offset, py + ny * offset, pz + nz * offset
+            beta[b, j] = beta[b, i] * reflectance[b, mat] * scale / q
+        lift = side * offset
+        o[0, j], o[1, j], o[2, j] = px + nx * lift, py + ny * lift, pz + nz * lift
         d[0, j], d[1, j], d[2, j] = wx, wy, wz
-        path[j], specular[j], prev_pdf[j] = p, delta, pdf
-        prev_point[0, j], prev_point[1, j], prev_point[2, j] = px, py, pz
-        prev_front[0, j], prev_front[1, j], prev_front[2, j] = nx, ny, nz
+        path[j], specular[j], prev_pdf[j], prev_light_pdf[j] = p, delta, pdf, light_pdf
     return survivors
