@@ -21,6 +21,7 @@ from .geometry.transform import (
     scale,
     translate,
 )
+from .geometry.visibility import RayKind
 from .lights.base import Light
 from .lights.distant import DistantLight
 from .lights.point import PointLight, SpotProfile
@@ -65,7 +66,8 @@ __all__ = [
     "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Fluorescence",
     "HenyeyGreenstein", "Instances", "Lambertian", "Light", "Lobe", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
     "Material", "Mirror", "Mix", "Observer", "Principled",
-    "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "RayBatch", "Reading", "Rectangle", "Scene",
+    "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "RayBatch", "RayKind", "Reading", "Rectangle",
+    "Scene",
     "Session", "SightLine", "SpectralFunction", "Sphere", "SpotProfile", "TabulatedSpectrum", "ThinLambertian",
     "Transform", "Transparent",
     "TriangleMesh", "absorber", "emitter", "lambertian", "look_at", "mirror", "observe", "rotate_x",

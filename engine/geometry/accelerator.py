@@ -43,8 +43,13 @@ class Accelerator:
     use.
     """
 
-    def __init__(self, placements, instances=()):
+    def __init__(self, placements, instances=(), masks=None):
         self._tables(placements, instances)
+        # Each placement's visibility word (its Embree instance mask): rays whose mask shares no bit with
+        # it pass through (see :mod:`~etendue.engine.geometry.visibility`).
+        count = len(self._datablock)
+        self._masks = np.full(count, embree.ALL_MASK, dtype=np.int64) if masks is None else \
+            np.asarray(masks, dtype=np.int64).reshape(count)
         self._scenes = self._kernel_tables = None
         self._lock = threading.Lock()
         if len(self.frames):  # built here, in the compiling thread, once the tables' temporaries are freed
@@ -129,7 +134,8 @@ class Accelerator:
                     transforms[:, :, :3] = np.einsum("ij,kjl->kil", affine[:, :3], self._linear[members])
                     transforms[:, :, 3] = centres[members] @ affine[:, :3].T + affine[:, 3]
                     scenes.append(embree.instance_scene(
-                        members, [self._datablocks[k].embree_scene() for k in self._datablock[members]], transforms))
+                        members, [self._datablocks[k].embree_scene() for k in self._datablock[members]], transforms,
+                        self._masks[members]))
                 self._scenes = scenes
             return self._scenes
 
@@ -175,13 +181,14 @@ def _frame(order, centres, radii, sizes):
 
 
 @per_ray
-def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
+def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, mask, ray, ids, address):
     """Closest hit with t < ``t_max`` of one world ray among the placements of ``meshes``
-    (:meth:`Accelerator.tables`), frame by frame: (t (inf: none), placement (-1: none), triangle)."""
+    (:meth:`Accelerator.tables`) whose mask shares a bit with the ray's ``mask``, frame by frame:
+    (t (inf: none), placement (-1: none), triangle)."""
     t_best, entry, part = t_max, -1, 0
     for f in range(meshes[0].shape[0]):
         t, e, k = embree.closest_in_frame(meshes[0][f], meshes[1], f, meshes[2][f], ox, oy, oz, dx, dy, dz, t_best,
-                                          meshes[3], meshes[4], meshes[5], meshes[6], meshes[7], meshes[8],
+                                          mask, meshes[3], meshes[4], meshes[5], meshes[6], meshes[7], meshes[8],
                                           meshes[9], ray, ids, address)
         if e >= 0 and t < t_best:
             t_best, entry, part = t, e, k
@@ -227,4 +234,4 @@ def _intersect(meshes, origins, directions, t_max, t_out, entry_out, part_out, r
     for i in range(origins.shape[1]):
         t_out[i], entry_out[i], part_out[i] = closest_mesh_hit(
             meshes, origins[0, i], origins[1, i], origins[2, i], directions[0, i], directions[1, i],
-            directions[2, i], t_max[i], ray, ids, address)
+            directions[2, i], t_max[i], embree.ALL_MASK, ray, ids, address)

@@ -7,6 +7,10 @@ shape's local frame first and tested only where it passes within the shape's wor
 :func:`closest_hit` answers one ray; :func:`surface_at` gives the geometric normal and spawn offset of a
 hit. Both are called from the integrator's kernels, and :meth:`Aggregate.intersect` runs them over a batch.
 
+Visibility: each primitive has a word (:mod:`~etendue.engine.geometry.visibility`), each ray a mask;
+a primitive whose word shares no bit with the ray's mask is not met (meshes: Embree instance masks;
+analytic shapes: a test per row).
+
 Primitives are numbered as in the caller's list; a tie in t goes to the primitive added first among the
 analytic shapes and against a mesh. Geometric normals: outward for spheres, +Z for planar shapes,
 right-hand rule for triangles. Spawn offsets (m) bound a hit point's float error: the shape's own bound
@@ -21,6 +25,7 @@ from . import embree
 from .accelerator import Accelerator, closest_mesh_hit, mesh_normal, mesh_offset
 from .mesh import TriangleMesh
 from .shapes import ANALYTIC_RELATIVE_ERROR, SPHERE, Sphere, planar_hit, sphere_hit
+from .visibility import EVERY
 
 _EPS64 = np.finfo(np.float64).eps
 
@@ -28,26 +33,29 @@ _EPS64 = np.finfo(np.float64).eps
 class Aggregate:
     """Every shape of ``placements``, a list of (primitive index, shape, transform), and of ``instances``,
     (mesh, (k, 4, 4) local -> world matrices) pairs whose placements are the last primitives, numbered in
-    order; ``count`` is the number of primitives in the caller's numbering (indices lie in [0, count)).
+    order; ``count`` is the number of primitives in the caller's numbering (indices lie in [0, count));
+    ``words`` (count,) their visibility words (None: seen by every ray).
 
     Spheres under similarity transforms are intersected in world coordinates (centre and radius in m);
     every other analytic shape in its local frame. The tables for the kernels come from :meth:`tables`.
     """
 
-    def __init__(self, placements, count, instances=()):
+    def __init__(self, placements, count, instances=(), words=None):
         placements, instances = list(placements), list(instances)
         meshes = [(i, s, t) for i, s, t in placements if isinstance(s, TriangleMesh)]
         analytic = [(i, s, t) for i, s, t in placements if not isinstance(s, TriangleMesh)]
-        self.accelerator = Accelerator([(s, t) for _, s, t in meshes], instances)
+        words = np.full(count, EVERY, dtype=np.int64) if words is None else np.asarray(words, dtype=np.int64)
         placed = sum(len(matrices) for _, matrices in instances)
         self.mesh_prims = np.concatenate([np.array([i for i, _, _ in meshes], dtype=np.int64),
                                           np.arange(count - placed, count, dtype=np.int64)])
+        self.accelerator = Accelerator([(s, t) for _, s, t in meshes], instances, words[self.mesh_prims])
         # slot[prim]: its placement in the accelerator (>= 0) or -1 - its row in the analytic table.
         self.slot = np.zeros(count + 1, dtype=np.int64)
         self.slot[self.mesh_prims] = np.arange(len(self.mesh_prims))
         n = len(analytic)
         self.slot[[i for i, _, _ in analytic]] = -1 - np.arange(n)
         self.prim = np.array([i for i, _, _ in analytic], dtype=np.int64)
+        self.word = np.ascontiguousarray(words[self.prim])  # the analytic rows' visibility words
         self.kind = np.zeros(n, dtype=np.int64)
         self.size = np.zeros((n, 2))
         self.moved = np.zeros(n, dtype=np.bool_)  # points are mapped by inverse @ (p - offset)
@@ -78,20 +86,22 @@ class Aggregate:
         this aggregate alive while it is in use)."""
         return (self.accelerator.tables(), self.mesh_prims, self.slot, self.prim, self.kind, self.size,
                 self.moved, self.inverse, self.offset, self.turned, self.normal_matrix, self.scale, self.bound,
-                self.cull_centre, self.cull_radius)
+                self.cull_centre, self.cull_radius, self.word)
 
-    def intersect(self, origins, directions, t_max):
-        """Closest hits of world rays (``origins``, unit ``directions`` (3, m)) with t < ``t_max`` (m,):
+    def intersect(self, origins, directions, t_max, mask=EVERY):
+        """Closest hits of world rays (``origins``, unit ``directions`` (3, m)) with t < ``t_max`` (m,)
+        among the primitives seen by rays of ``mask`` (one for all or (m,)):
         (t, primitive (-1: none), part, point (3, m), normal (3, m), spawn offset (m,)).
 
         Rays that hit nothing get t = t_max, their origin as point, a zero normal and offset 0.
         """
         m = origins.shape[1]
+        mask = np.ascontiguousarray(np.broadcast_to(np.asarray(mask, dtype=np.int64), (m,)))
         t, prim, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
         point, normal, offset = np.empty((3, m)), np.empty((3, m)), np.empty(m)
         _intersect(self.tables(), np.ascontiguousarray(origins, dtype=np.float64),
                    np.ascontiguousarray(directions, dtype=np.float64), np.ascontiguousarray(t_max, dtype=np.float64),
-                   t, prim, part, point, normal, offset, *embree.ray_storage())
+                   mask, t, prim, part, point, normal, offset, *embree.ray_storage())
         return t, prim, part, point, normal, offset
 
 
@@ -107,9 +117,10 @@ def _local(moved, inverse, offset, j, px, py, pz):
 
 
 @per_ray
-def closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
-    """Closest hit with t < ``t_max`` of one world ray: (t (``t_max`` where none), primitive (-1: none),
-    part).
+def closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max, mask, ray, ids, address):
+    """Closest hit with t < ``t_max`` of one world ray of visibility ``mask`` (a ray kind's bit of
+    :mod:`~etendue.engine.geometry.visibility`) among the primitives it sees: (t (``t_max`` where none),
+    primitive (-1: none), part).
 
     ``geometry``: :meth:`Aggregate.tables`; ``ray``, ``ids``, ``address``: from
     :func:`~etendue.engine.geometry.embree.ray_storage`.
@@ -117,8 +128,8 @@ def closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
     meshes, mesh_prims, prim_of = geometry[0], geometry[1], geometry[3]
     kind, size, moved, inverse, offset, turned = geometry[4], geometry[5], geometry[6], geometry[7], \
         geometry[8], geometry[9]
-    cull_centre, cull_radius = geometry[13], geometry[14]
-    t_best, e, part = closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address)
+    cull_centre, cull_radius, word = geometry[13], geometry[14], geometry[15]
+    t_best, e, part = closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, mask, ray, ids, address)
     prim = mesh_prims[e] if e >= 0 else -1
     if e < 0:
         t_best = t_max
@@ -126,7 +137,8 @@ def closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
         cx, cy, cz = cull_centre[j, 0] - ox, cull_centre[j, 1] - oy, cull_centre[j, 2] - oz
         along = cx * dx + cy * dy + cz * dz
         r = cull_radius[j]
-        if cx * cx + cy * cy + cz * cz - along * along > r * r or along + r <= 0.0 or along - r >= t_best:
+        if cx * cx + cy * cy + cz * cz - along * along > r * r or along + r <= 0.0 or along - r >= t_best \
+                or not word[j] & mask:
             continue
         lx, ly, lz = _local(moved, inverse, offset, j, ox, oy, oz)
         vx, vy, vz = dx, dy, dz
@@ -176,12 +188,12 @@ def surface_at(geometry, prim, part, px, py, pz):
 
 
 @ray_loop
-def _intersect(geometry, origins, directions, t_max, t_out, prim_out, part_out, point, normal, offset, ray, ids,
-               address):
+def _intersect(geometry, origins, directions, t_max, mask, t_out, prim_out, part_out, point, normal, offset, ray,
+               ids, address):
     for i in range(origins.shape[1]):
         ox, oy, oz = origins[0, i], origins[1, i], origins[2, i]
         dx, dy, dz = directions[0, i], directions[1, i], directions[2, i]
-        t, prim, part = closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max[i], ray, ids, address)
+        t, prim, part = closest_hit(geometry, ox, oy, oz, dx, dy, dz, t_max[i], mask[i], ray, ids, address)
         t_out[i], prim_out[i], part_out[i] = t, prim, part
         if prim < 0:
             point[0, i], point[1, i], point[2, i] = ox, oy, oz

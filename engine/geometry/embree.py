@@ -37,6 +37,7 @@ FORMAT_UINT3 = 0x5003
 FORMAT_FLOAT3 = 0x9003
 FORMAT_FLOAT3X4_COLUMN_MAJOR = 0x9234
 INVALID_ID = 0xFFFFFFFF
+ALL_MASK = 0xFFFFFFFF  # a geometry or ray mask of every bit
 
 _LIBRARY = None
 _DEVICE = None
@@ -80,6 +81,7 @@ def library():
                 ("rtcSetNewGeometryBuffer", p, (p, i, u, i, ctypes.c_size_t, ctypes.c_size_t)),
                 ("rtcSetGeometryInstancedScene", None, (p, p)),
                 ("rtcSetGeometryTransform", None, (p, u, i, p)),
+                ("rtcSetGeometryMask", None, (p, u)),
                 ("rtcCommitGeometry", None, (p,)),
                 ("rtcAttachGeometryByID", None, (p, p, u)),
                 ("rtcReleaseGeometry", None, (p,)),
@@ -138,6 +140,7 @@ def mesh_scene(vertices, triangles):
     geometry = lib.rtcNewGeometry(device, GEOMETRY_TRIANGLE)
     _buffer(geometry, BUFFER_VERTEX, FORMAT_FLOAT3, 12, vertices)
     _buffer(geometry, BUFFER_INDEX, FORMAT_UINT3, 12, triangles)
+    lib.rtcSetGeometryMask(geometry, ALL_MASK)  # every ray: the instances' masks decide
     lib.rtcCommitGeometry(geometry)
     lib.rtcAttachGeometryByID(scene, geometry, 0)
     lib.rtcReleaseGeometry(geometry)
@@ -146,14 +149,16 @@ def mesh_scene(vertices, triangles):
     return Scene(scene)
 
 
-def instance_scene(ids, children, transforms):
+def instance_scene(ids, children, transforms, masks):
     """An Embree scene of instances: instance ``ids[k]`` (its instID) places scene ``children[k]`` by the
-    affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child -> this frame)."""
+    affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child -> this frame),
+    met by the rays whose mask shares a bit with ``masks[k]``."""
     lib, device = library(), _device()
     scene = lib.rtcNewScene(device)
-    for k, child, transform in zip(ids, children, transforms):
+    for k, child, transform, mask in zip(ids, children, transforms, masks):
         geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE)
         lib.rtcSetGeometryInstancedScene(geometry, child.handle)
+        lib.rtcSetGeometryMask(geometry, int(mask))
         column_major = np.ascontiguousarray(transform.T, dtype=np.float32)
         lib.rtcSetGeometryTransform(geometry, 0, FORMAT_FLOAT3X4_COLUMN_MAJOR, column_major.ctypes.data)
         lib.rtcCommitGeometry(geometry)
@@ -177,10 +182,11 @@ def ray_storage():
 
 
 @per_ray
-def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, identity, inverse, offset, centre,
-                     first, normals, plane, ray, ids, address):
+def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, mask, identity, inverse, offset,
+                     centre, first, normals, plane, ray, ids, address):
     """Closest hit with t < ``t_max`` of one float64 ray (origin ``o``, direction ``d``, input frame) in an
-    Embree scene: returns (t (inf: none), entry (-1: none), triangle).
+    Embree scene, among the instances whose geometry mask shares a bit with the ray's ``mask``: returns
+    (t (inf: none), entry (-1: none), triangle).
 
     ``scene``: Embree scene handle whose frame is the input frame mapped by the affine ``to_frame[f]``
     ((3, 4), float64: linear part, then translation); every geometry lies within ``radius`` of its origin. Entry e (the hit's instID, or its geomID without instances)
@@ -215,7 +221,7 @@ def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, 
         ray[4], ray[5], ray[6] = fdx, fdy, fdz
         ray[7] = 0.0
         ray[8] = np.float32(t_max - t0) * np.float32(1.0 + 2.0**-20)  # rounded up: no hit lost
-        ids[9], ids[10], ids[11] = np.uint32(INVALID_ID), np.uint32(0), np.uint32(0)
+        ids[9], ids[10], ids[11] = np.uint32(mask), np.uint32(0), np.uint32(0)
         ids[18], ids[19], ids[20] = np.uint32(INVALID_ID), np.uint32(INVALID_ID), np.uint32(INVALID_ID)
         _intersect1(scene, address, 0)
         if ids[18] == np.uint32(INVALID_ID):
@@ -256,8 +262,8 @@ def _trace(scene, to_frame, radius, origins, directions, t_max, identity, invers
     for i in range(origins.shape[1]):
         t_out[i], entry_out[i], part_out[i] = closest_in_frame(
             scene, to_frame, 0, radius, origins[0, i], origins[1, i], origins[2, i], directions[0, i],
-            directions[1, i], directions[2, i], t_max[i], identity, inverse, offset, centre, first, normals,
-            plane, ray, ids, address)
+            directions[1, i], directions[2, i], t_max[i], ALL_MASK, identity, inverse, offset, centre, first,
+            normals, plane, ray, ids, address)
 
 
 def trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,

@@ -4,7 +4,9 @@ One lookup, :func:`radiance_seen`, over the compiled scene's emission tables
 (:attr:`CompiledScene.emission_tables <etendue.engine.scene.compiled.CompiledScene.emission_tables>`):
 a ray that met primitive ``prim`` sees its material's radiance (W/m^2/sr/nm per bin) if the material
 emits and the ray arrives on its emitting face (the front, against the geometric normal, or either face
-if two-sided); a ray that met nothing sees the background plus every sun whose cone holds its direction.
+if two-sided); a ray that met nothing sees the background plus every sun whose cone holds its direction
+and whose visibility word shares a bit with the ray's mask (:mod:`~etendue.engine.geometry.visibility`;
+the primitives a ray does not see it has not met).
 :func:`emitted_into` finds the normal itself (kernels that hold only the hit), :func:`emitted` runs the
 lookup over a batch of :class:`~etendue.engine.scene.compiled.Hits`.
 """
@@ -12,14 +14,18 @@ lookup over a batch of :class:`~etendue.engine.scene.compiled.Hits`.
 import numpy as np
 
 from ..geometry.aggregate import surface_at
+from ..geometry.visibility import EVERY
 from ..jit import per_ray, ray_loop
 
 
 @per_ray
-def radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out):
-    """Radiance (bins) arriving back along a ray of direction d from its hit on ``prim`` with geometric
-    normal n (or from infinity where prim < 0), written into ``out``; returns whether any is non-zero."""
-    material, emits, two_sided, radiance, background, sun_axis, sun_sin2, sun_radiance = emission
+def radiance_seen(emission, prim, mask, dx, dy, dz, nx, ny, nz, out):
+    """Radiance (bins) arriving back along a ray of direction d and visibility ``mask`` from its hit on
+    ``prim`` with geometric normal n (or from infinity where prim < 0), written into ``out``; returns
+    whether any is non-zero."""
+    material, emits, two_sided, radiance, background = emission[0], emission[1], emission[2], emission[3], \
+        emission[4]
+    sun_axis, sun_sin2, sun_radiance, sun_word = emission[5], emission[6], emission[7], emission[8]
     bins = out.shape[0]
     for b in range(bins):
         out[b] = 0.0
@@ -29,6 +35,8 @@ def radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out):
             out[b] = background[b]
             seen = seen or background[b] != 0.0
         for s in range(sun_sin2.shape[0]):
+            if not sun_word[s] & mask:
+                continue
             ex, ey, ez = dx - sun_axis[s, 0], dy - sun_axis[s, 1], dz - sun_axis[s, 2]
             if 0.25 * (ex * ex + ey * ey + ez * ez) <= sun_sin2[s] or sun_sin2[s] >= 1.0:
                 for b in range(bins):
@@ -44,30 +52,31 @@ def radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out):
 
 
 @per_ray
-def emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, out):
-    """:func:`radiance_seen` of the ray o + t d that met ``prim`` (``part``) at ``t``; the normal is
-    looked up only where a one-sided emitter needs it."""
+def emitted_into(geometry, emission, prim, part, mask, t, ox, oy, oz, dx, dy, dz, out):
+    """:func:`radiance_seen` of the ray o + t d of visibility ``mask`` that met ``prim`` (``part``) at
+    ``t``; the normal is looked up only where a one-sided emitter needs it."""
     nx, ny, nz = 0.0, 0.0, 0.0
     if prim >= 0 and emission[1][emission[0][prim]] and not emission[2][emission[0][prim]]:
         nx, ny, nz, _ = surface_at(geometry, prim, part, ox + t * dx, oy + t * dy, oz + t * dz)
-    return radiance_seen(emission, prim, dx, dy, dz, nx, ny, nz, out)
+    return radiance_seen(emission, prim, mask, dx, dy, dz, nx, ny, nz, out)
 
 
 @ray_loop
-def _seen(emission, prim, directions, normals, value, out):
+def _seen(emission, prim, mask, directions, normals, value, out):
     for i in range(prim.shape[0]):
-        if radiance_seen(emission, prim[i], directions[0, i], directions[1, i], directions[2, i], normals[0, i],
-                         normals[1, i], normals[2, i], out):
+        if radiance_seen(emission, prim[i], mask[i], directions[0, i], directions[1, i], directions[2, i],
+                         normals[0, i], normals[1, i], normals[2, i], out):
             for b in range(out.shape[0]):
                 value[b, i] = out[b]
 
 
-def emitted(cs, directions, hits):
-    """Radiance (bins, m) arriving back along each ray (unit ``directions`` (3, m)) from its first hit
-    (``hits``), or from infinity."""
+def emitted(cs, directions, hits, mask=EVERY):
+    """Radiance (bins, m) arriving back along each ray (unit ``directions`` (3, m), visibility ``mask``:
+    one or (m,)) from its first hit (``hits``), or from infinity."""
     m = directions.shape[1]
     value = np.zeros((cs.bins, m))
-    _seen(cs.emission_tables, np.ascontiguousarray(hits.prim, dtype=np.int64),
+    mask = np.ascontiguousarray(np.broadcast_to(np.asarray(mask, dtype=np.int64), (m,)))
+    _seen(cs.emission_tables, np.ascontiguousarray(hits.prim, dtype=np.int64), mask,
           np.ascontiguousarray(directions, dtype=np.float64), np.ascontiguousarray(hits.normal, dtype=np.float64),
           value, np.empty(cs.bins))
     return value

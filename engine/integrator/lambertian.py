@@ -11,6 +11,10 @@ At a vertex with reflectance rho (per bin) and the normal ``front`` on the side 
   ``rho cos / pi * E / s`` where its shadow ray, stopped just short of the light, meets nothing;
 * BSDF sampling: the next direction from the cosine density, pdf cos / pi, throughput factor rho.
 
+Visibility (:mod:`~etendue.engine.geometry.visibility`): light rays are light rays of a diffuse
+vertex; a delta light lights the vertex only if its word has the DIFFUSE bit, and its shadow ray meets
+only what casts shadows (nothing where the light casts none).
+
 Rays leave ``point + front * offset``. Uniforms: five per vertex (three for the light sample, two for
 the direction). Emission and environment tables: :attr:`CompiledScene.emission_tables
 <etendue.engine.scene.compiled.CompiledScene.emission_tables>`. Scenes with media
@@ -23,10 +27,13 @@ import numpy as np
 
 from ..geometry.aggregate import closest_hit
 from ..geometry.embree import ray_storage
+from ..geometry.visibility import DIFFUSE, SHADOW, light_ray
 from ..jit import per_ray_call, ray_loop
 from ..lights.sampler import draw_at, pdf_at, select_at
 from ..sampling.scalar import cosine_hemisphere, frame_to_world, power_heuristic
 from .emission import emitted_into
+
+_LIGHT_RAY = light_ray(DIFFUSE)
 
 
 def scatter(geometry, emission, sampler, light_sampling, point, front, offset, rho, u, contribution, direction,
@@ -93,18 +100,19 @@ def vertex(geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx,
     if light_sampling and valid and cos > 0.0 and (light_pdf > 0.0 or not smooth):
         # A light ray sees what it meets first; a delta light's shadow ray stops just short of it.
         t_max = np.inf if smooth or not math.isfinite(distance) else distance * (1.0 - 1e-9)
-        t, prim, part = closest_hit(geometry, ox, oy, oz, wx, wy, wz, t_max, ray, ids, address)
+        mask = _LIGHT_RAY if smooth else SHADOW & emission[9][c - n_smooth]
+        t, prim, part = closest_hit(geometry, ox, oy, oz, wx, wy, wz, t_max, mask, ray, ids, address)
         f = cos / math.pi
         if smooth:
             light_rays = 1
-            if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, wx, wy, wz, seen):
+            if emitted_into(geometry, emission, prim, part, mask, t, ox, oy, oz, wx, wy, wz, seen):
                 scale = f * power_heuristic(light_pdf, f) / light_pdf
                 for b in range(bins):
                     contribution[b, i] = rho[b, r] * seen[b] * scale
         else:
             shadow_rays = 1
-            if prim < 0:
-                e = c - n_smooth
+            e = c - n_smooth
+            if prim < 0 and emission[9][e] & DIFFUSE:
                 scale = f * delta_f[e, i] / chosen
                 for b in range(bins):
                     contribution[b, i] = rho[b, r] * delta_values[e, b] * scale

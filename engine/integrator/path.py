@@ -22,6 +22,11 @@ sample each):
 
 Emission seen by the observer's own ray or after a delta lobe (mirror, smooth metal or glass,
 transparency) has weight 1. Refraction carries (n_o / n_i)^2 of the radiance (in the BSDF weight).
+Ray visibility (:mod:`~etendue.engine.geometry.visibility`): the observer's rays are camera rays; a
+bounced ray's kind follows from the event (:func:`_sampled_kinds`), a light ray is the light ray of
+its vertex's kinds (:func:`_vertex_kinds`), a shadow ray towards a delta light meets only what casts
+shadows, and a delta light lights only the kinds of vertex its word holds.
+
 Russian roulette starts at depth 5 (:data:`~etendue.engine.integrator.rounds.ROULETTE_DEPTH`) with survival probability q = max(floor, min(1, max_bins beta));
 survivors are divided by q, so roulette adds variance, not bias. A path still going at ``max_depth``
 is cut and counted as truncated (that is the only bias).
@@ -34,10 +39,23 @@ from functools import cached_property
 import numpy as np
 
 from ..geometry.vectors import angle_between, dot
+from ..geometry.visibility import (
+    CAMERA,
+    DIFFUSE,
+    EVERY,
+    GLOSSY,
+    SHADOW,
+    TRANSMISSION,
+    VOLUME_SCATTER,
+    bounce_mask,
+    light_ray,
+)
 from ..lights.sampler import Selection
 from ..media import fluorescence
+from ..media.phase import PhaseModel
 from ..sampling import warps
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SCATTER
+from ..surfaces.base import Lobe
 from ..surfaces.local import COSINE
 from . import lambertian, rounds, segments
 from .emission import emitted
@@ -51,13 +69,36 @@ def _shadow_limit(distances):
     return np.where(np.isfinite(distances), distances * (1.0 - 1e-9), np.inf)
 
 
-def _trace(cs, origins, directions, medium, leads, t_max=None):
-    """(first hit within t_max, transmittance (bins, m) or None) of light and shadow rays: beyond null
-    boundaries and through the media on the way when the scene has media (``medium`` their ids,
-    ``leads`` see :func:`~etendue.engine.integrator.segments.lead`)."""
+def _trace(cs, origins, directions, medium, leads, t_max=None, mask=None):
+    """(first hit within t_max, transmittance (bins, m) or None) of light and shadow rays of visibility
+    ``mask`` ((m,); None: every kind): beyond null boundaries and through the media on the way when the
+    scene has media (``medium`` their ids, ``leads`` see :func:`~etendue.engine.integrator.segments.lead`)."""
     if medium is None:
-        return cs.intersect(origins, directions, t_max), None
-    return segments.light_ray(cs, origins, directions, medium, leads, t_max)
+        return cs.intersect(origins, directions, t_max, mask=EVERY if mask is None else mask), None
+    return segments.light_ray(cs, origins, directions, medium, leads, t_max, mask)
+
+
+def _smooth_kinds(model):
+    """The kinds (visibility bits) of a bound model's smooth lobes: diffuse, glossy reflection,
+    transmission; a phase function's: volume scatter."""
+    if isinstance(model, PhaseModel):
+        return VOLUME_SCATTER
+    kinds = 0
+    for lobe in model.lobes:
+        if lobe.smooth:
+            kinds |= TRANSMISSION if lobe & Lobe.TRANSMISSION else (DIFFUSE if lobe & Lobe.DIFFUSE else GLOSSY)
+    return kinds
+
+
+def _sampled_kinds(model, wo, wi, delta):
+    """The kinds (k,) of the events that sampled the local directions ``wi`` (3, k) from ``wo``: a
+    transmission (the other side), a delta reflection (glossy), a smooth reflection (the model's smooth
+    reflection lobes' kinds: diffuse and/or glossy); a phase function's: volume scatter."""
+    if isinstance(model, PhaseModel):
+        return np.full(wi.shape[1], VOLUME_SCATTER)
+    reflection = _smooth_kinds(model) & (DIFFUSE | GLOSSY) or GLOSSY
+    kinds = np.where(delta, GLOSSY, reflection)
+    return np.where(wi[2] * wo[2] < 0, TRANSMISSION, kinds)
 
 
 def delta_irradiance(cs, points, axis, acceptance, offset):
@@ -72,26 +113,28 @@ def delta_irradiance(cs, points, axis, acceptance, offset):
     if not cs.lights.n_deltas:
         return total
     origins = points + axis[:, None] * offset
-    for w, r, value in cs.lights.delta_geometry(points):
+    for j, (w, r, value) in enumerate(cs.lights.delta_geometry(points)):
         cos = dot(w, axis[:, None])
         rows = np.flatnonzero((cos > 0) & (angle_between(w, axis[:, None]) < acceptance))
         if rows.size:
             o, d = origins[:, rows], w[:, rows]
             medium = cs.medium_at(o, d) if cs.has_media else None
-            hits, transmittance = _trace(cs, o, d, medium, np.zeros(rows.size), _shadow_limit(r[rows]))
+            hits, transmittance = _trace(cs, o, d, medium, np.zeros(rows.size), _shadow_limit(r[rows]),
+                                         np.full(rows.size, SHADOW & cs.delta_visibility[j]))
             seen = value[:, rows] * (cos[rows] * (hits.prim < 0))
             total[:, rows] += seen if transmittance is None else seen * transmittance
     return total
 
 
-def _next_event(cs, rng, point, axis, acceptance, scatter, trace, counters):
+def _next_event(cs, rng, point, axis, acceptance, kinds, scatter, trace, counters):
     """Light-sampled radiance contribution (bins, k) at the vertices ``point`` (3, k), and the light
     selection made there (kept to weight the next vertex's emission by MIS without recomputing it).
 
-    ``axis`` (3, k) and ``acceptance`` (k,) bound the directions the surfaces scatter into;
-    ``scatter(w)`` gives f |cos| (bins, k) and the BSDF pdf (k,) of directions ``w`` (3, k);
-    ``trace(w, rows, t_max)`` gives the first hit and transmittance (or None) of rays leaving the
-    vertices ``rows`` along ``w`` (see :func:`_trace`).
+    ``axis`` (3, k) and ``acceptance`` (k,) bound the directions the surfaces scatter into; ``kinds``
+    (k,) the vertices' kinds (:func:`_smooth_kinds`); ``scatter(w)`` gives f |cos| (bins, k) and the
+    BSDF pdf (k,) of directions ``w`` (3, k); ``trace(w, rows, t_max, mask)`` gives the first hit and
+    transmittance (or None) of rays of visibility ``mask`` leaving the vertices ``rows`` along ``w``
+    (see :func:`_trace`).
     """
     k = point.shape[1]
     sample = cs.lights.sample(rng.random((3, k)), point, axis, acceptance)
@@ -103,8 +146,9 @@ def _next_event(cs, rng, point, axis, acceptance, scatter, trace, counters):
     if cone.size:
         counters["light_rays"] += cone.size
         d = sample.direction[:, cone]
-        hits, transmittance = trace(d, cone, None)
-        seen = emitted(cs, d, hits)
+        mask = light_ray(kinds[cone])
+        hits, transmittance = trace(d, cone, None, mask)
+        seen = emitted(cs, d, hits, mask)
         if transmittance is not None:
             seen *= transmittance
         w = warps.power_heuristic(1, sample.pdf[cone], 1, bsdf_pdf[cone])
@@ -113,8 +157,9 @@ def _next_event(cs, rng, point, axis, acceptance, scatter, trace, counters):
     if delta.size:
         counters["shadow_rays"] += delta.size
         d = sample.direction[:, delta]
-        hits, transmittance = trace(d, delta, _shadow_limit(sample.distance[delta]))
-        scale = np.where(hits.prim < 0, 1.0 / sample.selection[delta], 0.0)
+        word = cs.delta_visibility[sample.choice[delta] - cs.lights.n_smooth]
+        hits, transmittance = trace(d, delta, _shadow_limit(sample.distance[delta]), SHADOW & word)
+        scale = np.where((hits.prim < 0) & (word & kinds[delta] != 0), 1.0 / sample.selection[delta], 0.0)
         contribution[:, delta] = f_cos[:, delta] * sample.delta_value[:, delta] * scale
         if transmittance is not None:
             contribution[:, delta] *= transmittance
@@ -125,8 +170,8 @@ def _next_event(cs, rng, point, axis, acceptance, scatter, trace, counters):
 class _Bounce:
     """What the surface stage makes of one bounce's vertices (k of them).
 
-    ``direction`` (3, k), ``origin`` (3, k), ``medium`` (k,) ids and ``lead`` (k,) (None without media,
-    see :func:`~etendue.engine.integrator.segments.lead`) of the continuing rays, ``weight`` (bins, k) the throughput factor f |cos| / pdf, ``pdf`` (k,) and
+    ``direction`` (3, k), ``origin`` (3, k), visibility ``mask`` (k,), ``medium`` (k,) ids and ``lead`` (k,)
+    (None without media, see :func:`~etendue.engine.integrator.segments.lead`) of the continuing rays, ``weight`` (bins, k) the throughput factor f |cos| / pdf, ``pdf`` (k,) and
     ``delta`` (k,) of the sampled directions;
     next-event estimation ran at the vertices ``nee`` (or None) and gave ``contribution`` (bins, |nee|),
     with the light ``selection`` there and each vertex's ``position`` in it (-1: none).
@@ -137,6 +182,7 @@ class _Bounce:
     weight: np.ndarray
     pdf: np.ndarray
     delta: np.ndarray
+    mask: np.ndarray = None
     medium: np.ndarray = None
     lead: np.ndarray = None
     nee: np.ndarray = None
@@ -155,7 +201,8 @@ def _scatter(cs, rng, v, mat, dr, counters):
     """
     kind = cs.kind[mat]
     k = mat.size
-    bounce = _Bounce(np.empty((3, k)), None, cs.reflectance_T[:, mat], np.zeros(k), kind == MIRROR)
+    bounce = _Bounce(np.empty((3, k)), None, cs.reflectance_T[:, mat], np.zeros(k), kind == MIRROR,
+                     np.where(kind == MIRROR, GLOSSY, DIFFUSE))
     lam = np.flatnonzero(kind == LAMBERT)
     groups = [(m, g, cs.models[m].at(v.wavelength[g]) if cs.models[m].dispersive else cs.models[m])
               for m, g in _scatter_groups(mat, kind)]
@@ -195,6 +242,7 @@ def _scatter(cs, rng, v, mat, dr, counters):
         bounce.weight[:, g] *= s.weight
         bounce.delta[g] = s.delta
         bounce.pdf[g] = s.pdf
+        bounce.mask[g] = bounce_mask(_sampled_kinds(model, wo[m], s.wi, s.delta))
     bounce.origin = v.leave(bounce.direction, np.arange(k)) if groups else v.reflected_origin
     if v.medium is not None:
         bounce.medium = segments.medium_after_crossing(cs, mat, bounce.direction, v.normal, v.medium)
@@ -253,17 +301,20 @@ def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, counters):
             pdf[at] = model.pdf(wo[m], wi)
         return f_cos, pdf
 
-    def trace(w, at, t_max):
+    def trace(w, at, t_max, mask):
         rows = nee[at]
         origins = v.reflected_origin[:, at] if every else v.leave(w, rows)
         if v.medium is None:
-            return _trace(cs, origins, w, None, None, t_max)
+            return _trace(cs, origins, w, None, None, t_max, mask)
         n = v.normal[:, rows]
         medium = segments.medium_after_crossing(cs, mat[rows], w, n, v.medium[rows])
-        return _trace(cs, origins, w, medium, segments.lead(v.offset[rows], w, n), t_max)
+        return _trace(cs, origins, w, medium, segments.lead(v.offset[rows], w, n), t_max, mask)
 
+    kinds = np.full(nee.size, DIFFUSE)
+    for _, g, model in smooth:
+        kinds[position[g]] = _smooth_kinds(model)
     contribution, selection = _next_event(
-        cs, rng, v.point if every else v.point[:, nee], front if every else v.front[:, nee], acceptance,
+        cs, rng, v.point if every else v.point[:, nee], front if every else v.front[:, nee], acceptance, kinds,
         scatter, trace, counters)
     return nee, contribution, selection
 
@@ -336,6 +387,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
     o, d = origins, directions
     beta = np.ones((cs.bins, m))
     specular = np.ones(m, dtype=bool)  # emission met by the observer's own ray is not MIS-weighted
+    mask = np.full(m, CAMERA)  # the observer's rays are camera rays
     prev_pdf = np.zeros(m)
     prev_selection, prev_index = None, np.zeros(m, dtype=np.int64)  # the light selection at the last vertex
     depth = 0
@@ -345,14 +397,14 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
     while path.size:
         counters["rays"] += path.size
         if medium is None:
-            hits, collided = cs.intersect(o, d), None
+            hits, collided = cs.intersect(o, d, mask=mask), None
         else:
-            segment = segments.traverse(cs, rng, o, d, medium, beta, L, path, counters, leads)
+            segment = segments.traverse(cs, rng, o, d, medium, beta, L, path, counters, leads, mask)
             hits, collided = segment.hits, segment.collided
             if segment.fluorescent is not None:
                 fluorescence.add_emission(cs, rng, segment.fluorescent, L, path, lambda ex, xo, xd: radiance(
                     ex, xo, xd, rng, max_depth, roulette_floor, counters)[0], counters)
-        seen = emitted(cs, d, hits)
+        seen = emitted(cs, d, hits, mask)
         if collided is not None:
             seen[:, collided] = 0.0  # rays that collided in a medium met no surface and did not escape
         mis = np.flatnonzero(~specular & seen.any(axis=0))
@@ -413,6 +465,6 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
             medium, leads = bounce.medium[keep], bounce.lead[keep]
         if wavelength is not None:
             wavelength = wavelength[rows]
-        path, beta = path[rows], new_beta[:, keep]
+        path, beta, mask = path[rows], new_beta[:, keep], bounce.mask[keep]
         specular, prev_pdf = bounce.delta[keep], bounce.pdf[keep]
     return L, truncated

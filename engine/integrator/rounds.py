@@ -9,7 +9,9 @@ scatters: a Lambertian one by :func:`~etendue.engine.integrator.lambertian.verte
 estimation and cosine sampling), a mirror by reflection (a delta lobe: the next emission has weight 1);
 an absorber ends the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
 beta)) (survivors divided by q), and a path still going at ``max_depth`` is cut and flagged as truncated.
-Survivors are compacted in place for the next round. Uniforms: six per path and round (three for the
+Survivors are compacted in place for the next round. Ray visibility
+(:mod:`~etendue.engine.geometry.visibility`): a path's first ray is a camera ray, one leaving a
+Lambertian vertex a diffuse ray, one leaving a mirror a glossy ray. Uniforms: six per path and round (three for the
 light sample, two for the direction, one for roulette), drawn by the caller from the task's stream.
 """
 
@@ -19,6 +21,7 @@ import numpy as np
 
 from ..geometry.aggregate import closest_hit, surface_at
 from ..geometry.embree import ray_storage
+from ..geometry.visibility import CAMERA, DIFFUSE, GLOSSY
 from ..jit import ray_loop
 from ..lights.sampler import pdf_at, select_at
 from ..sampling.scalar import power_heuristic
@@ -94,8 +97,9 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         p = path[i]
         ox, oy, oz, dx, dy, dz = o[0, i], o[1, i], o[2, i], d[0, i], d[1, i], d[2, i]
         counts[0] += 1
-        t, prim, part = closest_hit(geometry, ox, oy, oz, dx, dy, dz, np.inf, ray, ids, address)
-        if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, seen):
+        mask = CAMERA if depth == 0 else (GLOSSY if specular[i] else DIFFUSE)
+        t, prim, part = closest_hit(geometry, ox, oy, oz, dx, dy, dz, np.inf, mask, ray, ids, address)
+        if emitted_into(geometry, emission, prim, part, mask, t, ox, oy, oz, dx, dy, dz, seen):
             w = 1.0
             if not specular[i] and n_smooth > 0 and light_sampling:
                 qx, qy, qz = prev_point[0, i], prev_point[1, i], prev_point[2, i]

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.vectors import dot
+from ..geometry.visibility import EVERY
 from ..scene.compiled import Hits
 
 
@@ -54,8 +55,9 @@ class Segments:
     fluorescent: tuple = None
 
 
-def traverse(cs, rng, origins, directions, medium, beta, L, path, counters, leads):
-    """Follow rays to their next vertex (a surface that is not a null boundary, or a collision).
+def traverse(cs, rng, origins, directions, medium, beta, L, path, counters, leads, mask=None):
+    """Follow rays of visibility ``mask`` ((m,); None: every kind) to their next vertex (a surface they
+    see that is not a null boundary, or a collision).
 
     ``medium`` (m,) ids, updated in place at null crossings; ``beta`` (bins, m) throughputs, multiplied
     in place by the media's transmittance or collision weights; medium emission along the way is added
@@ -68,9 +70,10 @@ def traverse(cs, rng, origins, directions, medium, beta, L, path, counters, lead
     collided, collision = np.zeros(m, dtype=bool), np.zeros((3, m))
     active, o = np.arange(m), origins
     fluorescent = []
+    mask = np.full(m, EVERY) if mask is None else np.asarray(mask)
     while active.size:
         d = directions[:, active]
-        hits = cs.intersect(o, d)
+        hits = cs.intersect(o, d, mask=mask[active])
         med = medium[active]
         stopped = np.zeros(active.size, dtype=bool)
         inside = np.flatnonzero(media.present[med])
@@ -111,9 +114,10 @@ def traverse(cs, rng, origins, directions, medium, beta, L, path, counters, lead
     return Segments(Hits(t, prim, part, point, normal, offset), collided, collision, records)
 
 
-def light_ray(cs, origins, directions, medium, leads, t_max=None):
-    """First hit beyond null boundaries within ``t_max`` (default inf) and the transmittance (bins, m)
-    of the media crossed on the way there (or to t_max).
+def light_ray(cs, origins, directions, medium, leads, t_max=None, mask=None):
+    """First hit beyond null boundaries within ``t_max`` (default inf) among what rays of visibility
+    ``mask`` ((m,); None: every kind) see, and the transmittance (bins, m) of the media crossed on the
+    way there (or to t_max).
 
     Used by light sampling and shadow rays: their radiance is what the ray meets first, attenuated.
     ``leads`` (m,): see :func:`lead`.
@@ -124,9 +128,10 @@ def light_ray(cs, origins, directions, medium, leads, t_max=None):
     t, prim, part = np.full(m, np.inf), np.full(m, -1, dtype=np.int64), np.zeros(m, dtype=np.int64)
     point, normal, offset = np.zeros((3, m)), np.zeros((3, m)), np.zeros(m)
     active, o, medium = np.arange(m), origins, np.array(medium, copy=True)
+    mask = np.full(m, EVERY) if mask is None else np.asarray(mask)
     while active.size:
         d = directions[:, active]
-        hits = cs.intersect(o, d, remaining[active])
+        hits = cs.intersect(o, d, remaining[active], mask=mask[active])
         med = medium[active]
         inside = np.flatnonzero(cs.media.present[med])
         if inside.size:

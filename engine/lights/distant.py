@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from ..geometry.visibility import RayKind, visibility_flags
 from ..spectral.spectrum import as_spectrum
 from .base import DistantCones, DistantDeltas, Light
 
@@ -10,10 +11,13 @@ class DistantLight(Light):
     """Light from direction ``-direction`` (``direction`` is where the light travels).
 
     ``irradiance`` E(lambda) (W/m^2/nm) is measured on a surface facing the light; ``angular_radius``
-    (rad, [0, pi/2)) is the source's apparent radius, 0 for a delta direction.
+    (rad, [0, pi/2)) is the source's apparent radius, 0 for a delta direction. ``visibility``
+    (:class:`~etendue.engine.geometry.visibility.RayKind` flags): the kinds of ray that see the disk
+    (CAMERA, DIFFUSE, ...) or, for a delta, the kinds of vertex it lights and (SHADOW) whether it casts
+    shadows.
     """
 
-    def __init__(self, irradiance, direction, angular_radius=0.0):
+    def __init__(self, irradiance, direction, angular_radius=0.0, visibility=RayKind.ALL):
         self.irradiance = as_spectrum(irradiance, "irradiance")
         direction = np.asarray(direction, dtype=np.float64)
         norm = np.linalg.norm(direction)
@@ -23,6 +27,7 @@ class DistantLight(Light):
         if not (np.isfinite(angular_radius) and 0 <= angular_radius < np.pi / 2):
             raise ValueError(f"angular_radius must be in [0, pi/2) rad, got {angular_radius!r}")
         self.angular_radius = float(angular_radius)
+        self.visibility = visibility_flags(visibility)
 
     @property
     def sin2_half(self):

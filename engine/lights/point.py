@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.transform import Transform
+from ..geometry.visibility import RayKind, visibility_flags
 from ..sampling import warps
 from ..spectral.spectrum import as_spectrum
 from .base import Light, PointDeltas
@@ -41,15 +42,18 @@ class SpotProfile:
 class PointLight(Light):
     """Point emitter of intensity ``intensity`` (W/sr/nm) at the transform's origin.
 
-    With a ``spot`` profile the intensity is shaped around the local -Z axis.
+    With a ``spot`` profile the intensity is shaped around the local -Z axis. ``visibility``
+    (:class:`~etendue.engine.geometry.visibility.RayKind` flags): the kinds of vertex it lights (DIFFUSE,
+    GLOSSY, TRANSMISSION, VOLUME_SCATTER) and, with SHADOW, whether it casts shadows.
     """
 
-    def __init__(self, intensity, transform=None, spot=None):
+    def __init__(self, intensity, transform=None, spot=None, visibility=RayKind.ALL):
         self.intensity = as_spectrum(intensity, "intensity")
         self.transform = transform if transform is not None else Transform()
         if spot is not None and not isinstance(spot, SpotProfile):
             raise ValueError("spot must be a SpotProfile")
         self.spot = spot
+        self.visibility = visibility_flags(visibility)
 
     def spectra(self):
         return (self.intensity,)

@@ -423,12 +423,13 @@ class LightSampler:
             delta_value[:, rows] = self._delta_values[j].T * delta_f[j, rows]
         selection = Selection(prob, cone_axes, sin2, points, plane_omega)
         pdf = self.pdf_given(selection, directions)
-        return LightSample(valid, is_delta, directions, pdf, distance, delta_value, chosen, selection)
+        return LightSample(valid, is_delta, directions, pdf, distance, delta_value, chosen, selection, choice)
 
 
 @dataclass
 class LightSample:
-    """One light sample per point: see :meth:`LightSampler.sample`. Vectors (3, m), values (bins, m)."""
+    """One light sample per point: see :meth:`LightSampler.sample`. Vectors (3, m), values (bins, m);
+    ``choice`` (m,) the candidate drawn (delta lights from ``n_smooth``, points then suns)."""
 
     valid: np.ndarray
     is_delta: np.ndarray
@@ -438,6 +439,7 @@ class LightSample:
     delta_value: np.ndarray
     selection: np.ndarray
     selection_state: "Selection"
+    choice: np.ndarray = None
 
 
 @dataclass

@@ -13,6 +13,8 @@ import numpy as np
 
 from ..geometry.aggregate import Aggregate
 from ..geometry.mesh import TriangleMesh
+from ..geometry.visibility import EVERY, RayKind, light_word, primitive_word
+from ..lights.base import DistantCones, DistantDeltas, PointDeltas
 from ..lights.sampler import LightSampler
 from ..lights.surface import SurfaceEmitter
 from ..media.medium import MediaTables
@@ -87,13 +89,26 @@ class CompiledScene:
         self.background = None if scene.background is None else self._emission_bins(scene.background)
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler()
+        # Visibility words (see geometry.visibility): per primitive, and per sun cone and delta light in
+        # the sampler's order (each kind in the order of the scene's lights).
+        entry_words = [primitive_word(p.visibility, self.emits[entry_material[i]])
+                       for i, p in enumerate(self.primitives.entries)]
+        self.visibility = np.repeat(np.array(entry_words, dtype=np.int64).reshape(-1), self.primitives.counts)
+        bound = [(type(light.bind(self._emission_bins)), light_word(getattr(light, "visibility", RayKind.ALL)))
+                 for light in self._scene_lights]
+        self.sun_visibility, self.delta_visibility = (
+            np.array([word for kind, word in bound if kind in kinds], dtype=np.int64)
+            for kinds in ((DistantCones,), (PointDeltas,)))
+        self.delta_visibility = np.concatenate(
+            [self.delta_visibility, np.array([word for kind, word in bound if kind is DistantDeltas], dtype=np.int64)])
         # The closest-hit structure over every primitive (key None, built now: its Embree scenes in the
         # compiling thread) and over subsets (medium boundaries).
         self._aggregates = {}
         singles = scene.primitives
         self._aggregates[None] = Aggregate([(i, p.shape, p.transform) for i, p in enumerate(singles)],
                                            len(self.primitives),
-                                           [(group.shape, group.matrices) for group in scene.instances])
+                                           [(group.shape, group.matrices) for group in scene.instances],
+                                           self.visibility)
         self.contents = self.describe()
         self.effects = analyse(self.contents)
         # The largest world bounding radius: the accelerator's stacked one over the mesh placements.
@@ -194,13 +209,13 @@ class CompiledScene:
                 [(i, self.primitives[i].shape, self.primitives[i].transform) for i in key], len(self.primitives))
         return self._aggregates[key]
 
-    def intersect(self, origins, directions, t_max=None, among=None):
+    def intersect(self, origins, directions, t_max=None, among=None, mask=EVERY):
         """Closest hits of world rays (origins and unit directions (3, m)) with t < t_max (default inf),
-        among the primitives ``among`` (indices; default all): see
-        :class:`~etendue.engine.geometry.aggregate.Aggregate`."""
+        among the primitives ``among`` (indices; default all) that rays of visibility ``mask`` (one, or
+        (m,)) see: see :class:`~etendue.engine.geometry.aggregate.Aggregate`."""
         m = origins.shape[1]
         t_limit = np.full(m, np.inf) if t_max is None else np.asarray(t_max, dtype=np.float64)
-        return Hits(*self.aggregate(among).intersect(origins, directions, np.broadcast_to(t_limit, (m,))))
+        return Hits(*self.aggregate(among).intersect(origins, directions, np.broadcast_to(t_limit, (m,)), mask))
 
     def medium_at(self, origins, directions):
         """Medium ids (m,) at ``origins``, from the first medium boundary each ray along ``directions``
@@ -218,8 +233,9 @@ class CompiledScene:
     @cached_property
     def emission_tables(self):
         """Emission and environment as kernel tables: per primitive its material, per material whether it
-        emits, is two-sided and its radiance (materials, bins); the background (bins) (zeros if none) and
-        the suns' cones (axes (n, 3), sin^2(a/2) (n,)) and radiances (n, bins)."""
+        emits, is two-sided and its radiance (materials, bins); the background (bins) (zeros if none),
+        the suns' cones (axes (n, 3), sin^2(a/2) (n,)) and radiances (n, bins); the visibility words
+        of the sun cones (n,) and of the delta lights (deltas,)."""
         suns, bins = self.lights.suns, self.bins
         background = np.zeros(bins) if self.background is None else self.background
 
@@ -229,7 +245,8 @@ class CompiledScene:
 
         return (table(self.material_index, dtype=np.int64), table(self.emits, dtype=np.bool_),
                 table(self.two_sided, dtype=np.bool_), table(self.emission), table(background),
-                table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)))
+                table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)),
+                table(self.sun_visibility, dtype=np.int64), table(self.delta_visibility, dtype=np.int64))
 
 
 class _Primitives:

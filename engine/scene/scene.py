@@ -16,6 +16,7 @@ import numpy as np
 from ..geometry.mesh import TriangleMesh
 from ..geometry.shapes import Disk, Rectangle, Sphere
 from ..geometry.transform import Transform, affine_matrices
+from ..geometry.visibility import RayKind, visibility_flags
 from ..lights.base import Light
 from ..lights.surface import SurfaceEmitter
 from ..media.fluorescence import CompiledFluorescence
@@ -31,8 +32,10 @@ _SHAPES = (Sphere, Disk, Rectangle, TriangleMesh)
 class Primitive:
     """A shape placed in the world with a material.
 
-    ``target``: whether light sampling aims at this primitive (None: yes if it emits). Slotted: an
-    instance of a shared mesh costs five references and its :class:`Transform`.
+    ``target``: whether light sampling aims at this primitive (None: yes if it emits). ``visibility``:
+    the kinds of ray that see it (:class:`~etendue.engine.geometry.visibility.RayKind` flags, Cycles'
+    ray visibility; default all). Slotted: an instance of a shared mesh costs six references and its
+    :class:`Transform`.
     """
 
     shape: object
@@ -40,6 +43,7 @@ class Primitive:
     transform: Transform = field(default_factory=Transform)
     target: bool = None
     name: str = ""
+    visibility: RayKind = RayKind.ALL
 
     def __post_init__(self):
         if not isinstance(self.shape, _SHAPES):
@@ -50,6 +54,7 @@ class Primitive:
             raise ValueError("transform must be a Transform")
         if self.target is None:
             self.target = self.material.emission is not None
+        self.visibility = visibility_flags(self.visibility)
 
     def world_bounding_sphere(self):
         centre, radius = self.shape.bounding_sphere
@@ -63,12 +68,13 @@ class Instances:
     :class:`Primitive` and a :class:`Transform` per placement: ``matrices`` (k, 4, 4) float64, read-only,
     is all a placement costs here, and the compiled scene reads its rows straight into its stacked tables.
     Each placement is a primitive of the compiled scene all the same (hits, light sampling, names):
-    :meth:`placement` gives it as one. ``target`` and ``name`` as :class:`Primitive`'s, for every placement.
+    :meth:`placement` gives it as one. ``target``, ``name`` and ``visibility`` as :class:`Primitive`'s,
+    for every placement.
     """
 
-    __slots__ = ("shape", "material", "matrices", "target", "name")
+    __slots__ = ("shape", "material", "matrices", "target", "name", "visibility")
 
-    def __init__(self, shape, material, transforms, target=None, name=""):
+    def __init__(self, shape, material, transforms, target=None, name="", visibility=RayKind.ALL):
         if not isinstance(shape, TriangleMesh):
             raise ValueError(f"instances place a TriangleMesh, got {shape!r}")
         if not isinstance(material, Material):
@@ -82,13 +88,15 @@ class Instances:
         matrices.flags.writeable = False
         self.shape, self.material, self.matrices, self.name = shape, material, matrices, name
         self.target = material.emission is not None if target is None else target
+        self.visibility = visibility_flags(visibility)
 
     def __len__(self):
         return len(self.matrices)
 
     def placement(self, k):
         """Placement ``k`` as a :class:`Primitive` of its own (built on demand, e.g. as a light target)."""
-        return Primitive(self.shape, self.material, Transform(self.matrices[k]), self.target, self.name)
+        return Primitive(self.shape, self.material, Transform(self.matrices[k]), self.target, self.name,
+                         self.visibility)
 
 
 def sphere_light(intensity, radius, transform=None, name="", target=True):
@@ -124,17 +132,19 @@ class Scene:
         for light in lights:
             self.add_light(light)
 
-    def add(self, shape, material, transform=None, target=None, name=""):
-        """Add ``shape`` with ``material`` at ``transform`` (local -> world); returns the primitive."""
-        primitive = Primitive(shape, material, transform if transform is not None else Transform(), target, name)
+    def add(self, shape, material, transform=None, target=None, name="", visibility=RayKind.ALL):
+        """Add ``shape`` with ``material`` at ``transform`` (local -> world), seen by rays of
+        ``visibility``; returns the primitive."""
+        primitive = Primitive(shape, material, transform if transform is not None else Transform(), target, name,
+                              visibility)
         self.primitives.append(primitive)
         return primitive
 
-    def add_instances(self, mesh, material, transforms, target=None, name=""):
+    def add_instances(self, mesh, material, transforms, target=None, name="", visibility=RayKind.ALL):
         """Place ``mesh`` with ``material`` at each of ``transforms`` (a (k, 4, 4) array of local -> world
-        matrices, or Transforms); returns the :class:`Instances`. Their primitives come after every
-        :meth:`add`-ed one in the compiled scene, group by group."""
-        instances = Instances(mesh, material, transforms, target, name)
+        matrices, or Transforms), seen by rays of ``visibility``; returns the :class:`Instances`. Their
+        primitives come after every :meth:`add`-ed one in the compiled scene, group by group."""
+        instances = Instances(mesh, material, transforms, target, name, visibility)
         self.instances.append(instances)
         return instances
 
