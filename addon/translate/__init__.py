@@ -10,6 +10,7 @@ The translators, one module per kind of Blender data (each documents what it rea
 * :mod:`.units`: band-less Blender quantities (W, colours) -> spectra;
 * :mod:`.meshes`: mesh-like objects and their instances, and which instances are traced;
 * :mod:`.lights`: Blender lights, one converter per light type;
+* :mod:`.visibility`: ray-visibility flags of objects and lights; holdouts and shadow catchers refused;
 * :mod:`.surfaces`: a material's Surface shader (and Étendue's overrides), the world's background;
 * :mod:`.volumes`: Volume shaders -> media (a material's interior, the world medium);
 * :mod:`.vdb`: file-backed Volume objects (OpenVDB grids);
@@ -33,6 +34,7 @@ from .meshes import MESH_TYPES, hidden_in_render, instance_primitives, placeable
 from .nodes import etendue_settings
 from .surfaces import convert_material, convert_world
 from .vdb import convert_volume_object
+from .visibility import object_visibility, refuse_compositing
 from .volumes import convert_world_medium
 
 
@@ -114,7 +116,8 @@ def translate(depsgraph, warnings=None):
     """Translate an evaluated depsgraph into a :class:`Translation` (module docstring).
 
     ``warnings``: a list to append the warnings to (also returned as ``Translation.warnings``).
-    Raises ValueError for invalid Étendue settings (e.g. a bad emission table), naming the material.
+    Raises ValueError for invalid Étendue settings (e.g. a bad emission table), naming the material, and
+    for holdouts and shadow catchers, naming the object.
     """
     warn = _Warnings(warnings)
     scene_eval = depsgraph.scene_eval
@@ -146,6 +149,8 @@ def translate(depsgraph, warnings=None):
             observers.append(ObserverEntry(name, obj, inst.matrix_world.copy()))
             continue
         traced = obj.type == "LIGHT" or (obj.type in MESH_TYPES | {"VOLUME"} and inst.show_self)
+        if traced and obj.type != "LIGHT":  # bpy reads is_shadow_catcher True on light objects
+            refuse_compositing(obj, name)
         if traced and not placeable(inst.matrix_world, name, warn):
             continue
         if obj.type == "LIGHT":
@@ -163,7 +168,7 @@ def translate(depsgraph, warnings=None):
         if obj.type not in MESH_TYPES or not inst.show_self:
             continue
         for primitive in instance_primitives(obj, inst.matrix_world.copy(), metres_per_unit, name, geometry,
-                                             material_of, warn):
+                                             material_of, warn, object_visibility(inst)):
             scene.add_primitive(primitive)
 
     return Translation(scene=scene, observers=observers, metres_per_unit=metres_per_unit, camera=camera,

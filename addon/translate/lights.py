@@ -3,8 +3,7 @@
 Lights (Cycles' radiometric definitions; P = energy 2^exposure times the colour, per channel)
     * point, radius r = 0: ``PointLight`` of intensity I = P / (4 pi) W/sr (P / pi with normalize off).
     * point, r > 0, soft falloff off: an emitting sphere of radius r (m) with radiance
-      L = P / (4 pi^2 r^2) (P / pi with normalize off). Blender lights are invisible to camera rays by
-      default; the engine's emitters are always visible, which is reported when visible_camera is off.
+      L = P / (4 pi^2 r^2) (P / pi with normalize off).
     * point, r > 0, soft falloff on (Blender's default): approximated by a delta point light of the
       same intensity (pi r^2 L), with a warning of its measured size.
     * spot: ``PointLight`` with ``SpotProfile(spot_size / 2, spot_blend)``; the intensity is the point
@@ -20,6 +19,10 @@ Lights (Cycles' radiometric definitions; P = energy 2^exposure times the colour,
       linear Rec.709 colour of a Planck spectrum over 380-780 nm scaled to luminance 1.
     * The point/spot radius is ``shadow_soft_size`` x scale_length (Cycles ignores the object scale
       for it).
+    * Ray visibility (:mod:`.visibility`): the light object's visible_camera, visible_diffuse, ...
+      flags and Cast Shadow as Cycles reads them, for every type. Cast Shadow off is honoured for delta
+      lights (point, spot, a sun of angle 0); on an emitting surface (area, sphere) or a sun disk it is
+      not (their light stays occluded), with a warning.
     * Measured sizes (stated in the warnings, asserted in tests/addon/test_cycles_parity.py): the image
       regions of a Cycles parity scene, a grey floor and sphere under the light 2 m above: soft falloff
       of radius 0.3 m -8 % to +5 %; a spot of radius 0.2 m -29 % to +4 %; spread 120 deg -49 % to -16 %.
@@ -34,10 +37,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...engine import Disk, DistantLight, Material, PointLight, Primitive, Rectangle, Sphere, SpotProfile, Transform
+from ...engine import (
+    Disk,
+    DistantLight,
+    Material,
+    PointLight,
+    Primitive,
+    RayKind,
+    Rectangle,
+    Sphere,
+    SpotProfile,
+    Transform,
+)
 from ...engine import translate as translate_to
 from ..settings import to_metres
 from .units import blackbody_rgb, spectral
+from .visibility import light_visibility
 
 # Rotation by pi about local X: the engine's planar shapes face +Z, Blender area lights emit along -Z.
 _FLIP_Z = Transform(np.diag([1.0, -1.0, -1.0, 1.0]))
@@ -49,8 +64,9 @@ class Emitter:
 
     ``light``: the Light datablock; ``colour``: its linear Rec.709 colour (temperature applied);
     ``energy``: P = energy 2^exposure (W for point, spot and area lights, W/m^2 for the sun);
-    ``normalize``: Blender's Normalize; ``transform``: local BU -> world metres; ``visible``: visible to
-    camera rays in Blender; ``owner``: "light 'name'" for warnings.
+    ``normalize``: Blender's Normalize; ``transform``: local BU -> world metres; ``visibility``: the
+    light's :class:`~etendue.engine.RayKind` word (:func:`.visibility.light_visibility`); ``owner``:
+    "light 'name'" for warnings.
     """
 
     light: object
@@ -60,12 +76,20 @@ class Emitter:
     normalize: bool
     transform: Transform
     metres_per_unit: float
-    visible: bool
+    visibility: RayKind
     warn: object
 
     @property
     def owner(self):
         return f"light '{self.name}'"
+
+    def surface_visibility(self):
+        """The word of the light's emitting surface: its flags without SHADOW (a light is not an occluder);
+        Cast Shadow off cannot be honoured there (warned)."""
+        if not self.visibility & RayKind.SHADOW:
+            self.warn(f"{self.owner}: Cast Shadow off is not supported for emitting surfaces and sun disks "
+                      "(its light is still occluded)")
+        return self.visibility & ~RayKind.SHADOW
 
 
 def _light_colour(light):
@@ -99,13 +123,11 @@ def _point(e):
         e.warn(f"{e.owner}: soft falloff approximated by a point light (turn Soft Falloff off for an "
                "emitting sphere; radius 0.3 m, 2 m above a floor: parity regions -8 % to +5 %)")
     elif radius > 0:
-        if not e.visible:
-            e.warn(f"{e.owner}: the emitting sphere is visible to camera rays (Blender's light is not)")
         centre = translate_to(*e.transform.origin)  # the radius is in metres already: no scale
         primitive = Primitive(Sphere(radius), Material(emission=spectral(radiance, e.colour)), centre, True,
-                              e.name)
+                              e.name, e.surface_visibility())
         return [], [primitive]
-    return [PointLight(spectral(intensity, e.colour), e.transform)], []
+    return [PointLight(spectral(intensity, e.colour), e.transform, visibility=e.visibility)], []
 
 
 def _spot(e):
@@ -115,7 +137,7 @@ def _spot(e):
         e.warn(f"{e.owner}: spot radius {e.light.shadow_soft_size:g} ignored (traced as a point spot; radius "
                "0.2 m, 2 m above a floor: parity regions -29 % to +4 %)")
     spot = SpotProfile(0.5 * float(e.light.spot_size), float(e.light.spot_blend))
-    return [PointLight(spectral(intensity, e.colour), e.transform, spot=spot)], []
+    return [PointLight(spectral(intensity, e.colour), e.transform, spot=spot, visibility=e.visibility)], []
 
 
 def _sun(e):
@@ -128,7 +150,8 @@ def _sun(e):
     if not e.normalize and half > 0:
         irradiance *= np.pi * np.sin(half) ** 2
     direction = -e.transform.axis_z
-    return [DistantLight(spectral(irradiance, e.colour), direction, half)], []
+    visibility = e.surface_visibility() if half > 0 else e.visibility  # a disk is a surface: a delta casts shadows
+    return [DistantLight(spectral(irradiance, e.colour), direction, half, visibility)], []
 
 
 def _area(e):
@@ -153,10 +176,9 @@ def _area(e):
     if area <= 0:
         return [], []
     radiance = e.energy / (np.pi * area) if e.normalize else e.energy / np.pi
-    if not e.visible:
-        e.warn(f"{e.owner}: the emitting surface is visible to camera rays (Blender's light is not)")
     placed = e.transform @ _FLIP_Z if local is None else e.transform @ _FLIP_Z @ local
-    return [], [Primitive(surface, Material(emission=spectral(radiance, e.colour)), placed, True, e.name)]
+    return [], [Primitive(surface, Material(emission=spectral(radiance, e.colour)), placed, True, e.name,
+                          e.surface_visibility())]
 
 
 LIGHTS = {"POINT": _point, "SPOT": _spot, "SUN": _sun, "AREA": _area}
@@ -176,5 +198,4 @@ def convert_light(obj, matrix_world, metres_per_unit, name, warn):
         warn(f"light '{name}': light type {light.type} is not supported: skipped")
         return [], []
     return convert(Emitter(light, name, colour, energy, bool(getattr(light, "normalize", True)),
-                           to_metres(matrix_world, metres_per_unit), metres_per_unit,
-                           bool(getattr(obj, "visible_camera", True)), warn))
+                           to_metres(matrix_world, metres_per_unit), metres_per_unit, light_visibility(obj), warn))

@@ -19,7 +19,7 @@ import hashlib
 
 import numpy as np
 
-from ...engine import DegenerateMeshError, Disk, Primitive, Rectangle, Sphere, Transform, TriangleMesh
+from ...engine import DegenerateMeshError, Disk, Primitive, RayKind, Rectangle, Sphere, Transform, TriangleMesh
 from ...engine import translate as translate_to
 from ..settings import to_metres
 from .nodes import etendue_settings
@@ -129,8 +129,10 @@ def slot_material(obj, slot):
 _TARGET = {"AUTO": None, "YES": True, "NO": False}
 
 
-def instance_primitives(obj, matrix_world, metres_per_unit, name, geometry, material_of, warn):
-    """The primitives of one instance of a mesh-like object, placed by its ``matrix_world`` (BU).
+def instance_primitives(obj, matrix_world, metres_per_unit, name, geometry, material_of, warn,
+                        visibility=RayKind.ALL):
+    """The primitives of one instance of a mesh-like object, placed by its ``matrix_world`` (BU), seen by
+    the rays of ``visibility`` (:func:`.visibility.object_visibility`).
 
     ``geometry``: the shapes already built, by :func:`geometry_key` and by content (filled here: instances
     of one evaluated datablock, or of datablocks of the same geometry, share its shapes); ``material_of(material)``: the engine Material of a Blender
@@ -146,7 +148,7 @@ def instance_primitives(obj, matrix_world, metres_per_unit, name, geometry, mate
     settings = etendue_settings(obj)
     target = _TARGET.get(getattr(settings, "light_target", "AUTO") if settings is not None else "AUTO")
     return [Primitive(surface, material_of(slot_material(obj, slot)),
-                      transform if local is None else transform @ local, target, name)
+                      transform if local is None else transform @ local, target, name, visibility)
             for slot, surface, local in parts]
 
 

@@ -140,6 +140,9 @@ def _shader(socket, inputs):
 
 
 def _convert_shader(node, notes):
+    if node.bl_idname == "ShaderNodeHoldout":  # compositing, not radiometry (translate.visibility)
+        raise ValueError(f"{notes.owner}: the Holdout shader node '{node.name}' is not rendered by Étendue: "
+                         "remove it")
     convert = _SHADERS.get(node.bl_idname)
     if convert is None:
         notes(f"shader node '{node.name}' ({node.bl_idname}) is not supported: traced as Lambertian grey "

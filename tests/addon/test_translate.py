@@ -368,6 +368,9 @@ def light_object(kind, location=(0.0, 0.0, H), rotation=(0.0, 0.0, 0.0), **setti
         setattr(light, key, value)
     obj = bpy.data.objects.new(kind.title(), light)
     obj.location, obj.rotation_euler = location, rotation
+    # Blender makes lights invisible to camera rays by default, and observers' own rays are camera rays:
+    # the pixels here look at the lights.
+    obj.visible_camera = True
     bpy.context.scene.collection.objects.link(obj)
     return obj
 
@@ -390,19 +393,21 @@ def test_point_light_inverse_square(scene, exposure, normalize):
 def test_point_light_sphere_soft_falloff_off(scene):
     """Point of radius r = 0.1 m, soft falloff off: an emitting sphere of L = P / (4 pi^2 r^2), whose
     on-axis irradiance is L pi sin^2(alpha) = L pi r^2 / H^2 = P / (4 pi H^2) (exactly the point's).
-    Power = E A within 4 sigma (targeted pixel). The light is invisible to camera rays in Blender and
-    the engine's sphere is not: one warning."""
+    Power = E A within 4 sigma (targeted pixel), no warning. With the light's visible_camera off the
+    pixel's own rays (camera rays) do not see the sphere: power exactly 0."""
     P = 100.0
     obj = light_object("POINT", energy=P, shadow_soft_size=0.1, use_soft_falloff=False)
-    obj.visible_camera = False
     translation = tr.translate(depsgraph())
     assert translation.scene.lights == []
     [sphere] = translation.scene.primitives
     assert isinstance(sphere.shape, et.Sphere) and sphere.shape.radius == pytest.approx(0.1)
     assert sphere.material.emission.integral(380, 780) == pytest.approx(P / (4 * math.pi**2 * 0.01), rel=1e-6)
-    assert len(translation.warnings) == 1 and "camera" in translation.warnings[0]
+    assert translation.warnings == []
     reading = pixel_reading(translation, samples=20_000, sampling="targeted")
     within_sigma(reading, P / (4 * math.pi * H**2) * PIX**2)
+    obj.visible_camera = False
+    hidden = tr.translate(depsgraph())
+    assert pixel_reading(hidden, samples=2000, sampling="targeted").power_W == 0.0
 
 
 def test_point_light_soft_falloff_on_is_a_point_with_a_warning(scene):
