@@ -24,8 +24,9 @@ Emission seen by the observer's own ray or after a delta lobe (mirror, smooth me
 transparency) has weight 1. Refraction carries (n_o / n_i)^2 of the radiance (in the BSDF weight).
 Ray visibility (:mod:`~etendue.engine.geometry.visibility`): the observer's rays are camera rays; a
 bounced ray's kind follows from the event (:func:`_sampled_kinds`), a light ray is the light ray of
-its vertex's kinds (:func:`_vertex_kinds`), a shadow ray towards a delta light meets only what casts
-shadows, and a delta light lights only the kinds of vertex its word holds.
+the event that would scatter its light (the same function of its direction), a shadow ray towards a
+delta light meets only what casts shadows, and a delta light lights only the kinds of event its word
+holds.
 
 Russian roulette starts at depth 5 (:data:`~etendue.engine.integrator.rounds.ROULETTE_DEPTH`) with survival probability q = max(floor, min(1, max_bins beta));
 survivors are divided by q, so roulette adds variance, not bias. A path still going at ``max_depth``
@@ -78,25 +79,25 @@ def _trace(cs, origins, directions, medium, leads, t_max=None, mask=None):
     return segments.light_ray(cs, origins, directions, medium, leads, t_max, mask)
 
 
-def _smooth_kinds(model):
-    """The kinds (visibility bits) of a bound model's smooth lobes: diffuse, glossy reflection,
-    transmission; a phase function's: volume scatter."""
-    if isinstance(model, PhaseModel):
-        return VOLUME_SCATTER
+def _reflection_kinds(model):
+    """The kinds (visibility bits) of a bound model's smooth reflection lobes: diffuse and/or glossy
+    (glossy if it has none)."""
     kinds = 0
     for lobe in model.lobes:
-        if lobe.smooth:
-            kinds |= TRANSMISSION if lobe & Lobe.TRANSMISSION else (DIFFUSE if lobe & Lobe.DIFFUSE else GLOSSY)
-    return kinds
+        if lobe.smooth and lobe & Lobe.REFLECTION:
+            kinds |= DIFFUSE if lobe & Lobe.DIFFUSE else GLOSSY
+    return kinds or GLOSSY
 
 
 def _sampled_kinds(model, wo, wi, delta):
-    """The kinds (k,) of the events that sampled the local directions ``wi`` (3, k) from ``wo``: a
-    transmission (the other side), a delta reflection (glossy), a smooth reflection (the model's smooth
-    reflection lobes' kinds: diffuse and/or glossy); a phase function's: volume scatter."""
+    """The kinds (k,) of the events that scatter between the local directions ``wo`` and ``wi`` (3, k),
+    ``delta`` (k,) or one for all: a transmission (the other side), a delta reflection (glossy), a smooth
+    reflection (the model's smooth reflection lobes' kinds: diffuse and/or glossy, both where it has both:
+    an approximation, the ray then sees what either sees); a phase function's: volume scatter. Cycles
+    excludes a light per closure the same way (``_surface_shader_exclude``)."""
     if isinstance(model, PhaseModel):
         return np.full(wi.shape[1], VOLUME_SCATTER)
-    reflection = _smooth_kinds(model) & (DIFFUSE | GLOSSY) or GLOSSY
+    reflection = _reflection_kinds(model)
     kinds = np.where(delta, GLOSSY, reflection)
     return np.where(wi[2] * wo[2] < 0, TRANSMISSION, kinds)
 
@@ -130,8 +131,10 @@ def _next_event(cs, rng, point, axis, acceptance, kinds, scatter, trace, counter
     """Light-sampled radiance contribution (bins, k) at the vertices ``point`` (3, k), and the light
     selection made there (kept to weight the next vertex's emission by MIS without recomputing it).
 
-    ``axis`` (3, k) and ``acceptance`` (k,) bound the directions the surfaces scatter into; ``kinds``
-    (k,) the vertices' kinds (:func:`_smooth_kinds`); ``scatter(w)`` gives f |cos| (bins, k) and the
+    ``axis`` (3, k) and ``acceptance`` (k,) bound the directions the surfaces scatter into;
+    ``kinds(w)`` gives the kinds (k,) of the events that would scatter light from directions ``w``
+    (:func:`_sampled_kinds`: the light rays' kinds, and which kinds of vertex a delta light must light);
+    ``scatter(w)`` gives f |cos| (bins, k) and the
     BSDF pdf (k,) of directions ``w`` (3, k); ``trace(w, rows, t_max, mask)`` gives the first hit and
     transmittance (or None) of rays of visibility ``mask`` leaving the vertices ``rows`` along ``w``
     (see :func:`_trace`).
@@ -139,6 +142,7 @@ def _next_event(cs, rng, point, axis, acceptance, kinds, scatter, trace, counter
     k = point.shape[1]
     sample = cs.lights.sample(rng.random((3, k)), point, axis, acceptance)
     f_cos, bsdf_pdf = scatter(sample.direction)
+    kinds = kinds(sample.direction)
     usable = sample.valid & (f_cos.max(axis=0) > 0)
     contribution = np.zeros((cs.bins, k))
     # A direction within rounding of a tiny cone's edge can test as outside it (pdf 0): dropped.
@@ -310,9 +314,13 @@ def _light_sample(cs, rng, v, mat, lam, smooth, wo, nee, counters):
         medium = segments.medium_after_crossing(cs, mat[rows], w, n, v.medium[rows])
         return _trace(cs, origins, w, medium, segments.lead(v.offset[rows], w, n), t_max, mask)
 
-    kinds = np.full(nee.size, DIFFUSE)
-    for _, g, model in smooth:
-        kinds[position[g]] = _smooth_kinds(model)
+    def kinds(w):
+        k = np.full(nee.size, DIFFUSE)
+        for m, g, model in smooth:
+            at = position[g]
+            k[at] = _sampled_kinds(model, wo[m], warps.to_local(w[:, at], v.normal[:, g]), False)
+        return k
+
     contribution, selection = _next_event(
         cs, rng, v.point if every else v.point[:, nee], front if every else v.front[:, nee], acceptance, kinds,
         scatter, trace, counters)

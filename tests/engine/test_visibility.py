@@ -42,7 +42,7 @@ def _scene(driver, position):
 def _radiance(scene, driver, observer, samples, seed=3):
     """(mean radiance per nm, its standard error: None where unknown, as for an estimate of exactly 0)
     of ``observer``, after checking the driver."""
-    assert rounds.eligible(scene.compile(BAND)) == (driver == "rounds")
+    assert rounds.eligible(scene.compile(BAND)) == (driver == "rounds")  # "general": the wavefront too
     reading = et.observe(scene, observer, samples, band=BAND, seed=seed, threads=1)
     assert reading.status == "complete" and reading.truncated_paths == 0
     error = reading.radiance_error_W_m2_sr
@@ -85,12 +85,14 @@ def test_a_camera_invisible_emitter_is_still_seen_in_a_mirror_and_a_glossy_invis
 
 
 def _floor_under_a_point_light(driver, occluder_shape, occluder_visibility, light_visibility):
-    """A Lambertian floor (rho = 0.5, 20 m square) under a point light of intensity I at height h over
-    the origin, an absorbing 0.4 m square at h / 2 between them; the sight line looks at the origin
-    from the side, past the occluder."""
+    """A Lambertian floor (rho = 0.5, 20 m square; for the "general" driver a thin diffuser of
+    reflectance rho and transmittance 0: the wavefront's bound-model stage) under a point light of
+    intensity I at height h over the origin, an absorbing 0.4 m square at h / 2 between them; the sight
+    line looks at the origin from the side, past the occluder."""
     I, h, rho = 2.0, 1.0, 0.5
-    scene = _scene(driver, (0.0, 0.0, -3.0))  # under the floor: no light reaches it
-    scene.add(_square(20.0, "analytic"), et.lambertian(rho))
+    scene = _scene("rounds" if driver == "general" else driver, (0.0, 0.0, -3.0))  # under the floor: unlit
+    floor = et.Material(bsdf=et.ThinLambertian(rho, 0.0)) if driver == "general" else et.lambertian(rho)
+    scene.add(_square(20.0, "analytic"), floor)
     scene.add(_square(0.4, occluder_shape), et.absorber(), et.translate(0.0, 0.0, 0.5 * h),
               visibility=occluder_visibility)
     scene.add_light(et.PointLight(I, et.translate(0.0, 0.0, h), visibility=light_visibility))
@@ -99,7 +101,7 @@ def _floor_under_a_point_light(driver, occluder_shape, occluder_visibility, ligh
 
 
 @pytest.mark.parametrize("occluder_shape", SHAPES)
-@pytest.mark.parametrize("driver", DRIVERS)
+@pytest.mark.parametrize("driver", (*DRIVERS, "general"))
 def test_an_occluder_invisible_to_shadow_rays_lets_a_point_light_through(driver, occluder_shape):
     """The floor point under the light and the occluder: L = rho E / pi with E = I cos(0) / h^2 when the
     occluder's shadow bit is off (or the light casts no shadows), 0 when it casts its shadow, 0 when
