@@ -62,6 +62,7 @@ from . import lambertian, rounds, segments
 from .emission import emitted
 
 HEMISPHERE = np.pi / 2
+_IN_SCATTER = int(bounce_mask(VOLUME_SCATTER))  # rays gathering a medium's excitation: volume-scatter rays
 
 
 
@@ -378,15 +379,16 @@ def _scatter_groups(mat, kind):
         yield m, rows[mat[rows] == m]
 
 
-def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, counters=None):
+def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, counters=None, first=CAMERA):
     """Spectral radiance (bins, m) arriving at ``origins`` along ``-directions``, and truncation flags.
 
     ``origins`` (3, m) world points, ``directions`` (3, m) unit vectors. Returns ``(L, truncated)``,
     L in the scene's emission units (W/m^2/sr/nm for spectral scenes), ``truncated`` (m,) bool.
-    ``counters`` (a Counter) receives ray counts per stage.
+    ``counters`` (a Counter) receives ray counts per stage. ``first``: the visibility mask of the rays
+    given (an observer's: camera rays; the bounce rounds take only those).
     """
     counters = Counter() if counters is None else counters
-    if rounds.eligible(cs):  # every vertex a fast path, no media: the whole bounce loop in one kernel
+    if rounds.eligible(cs) and first == CAMERA:  # every vertex a fast path, no media: bounces in one kernel
         return rounds.radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters)
     m = origins.shape[1]
     L = np.zeros((cs.bins, m))
@@ -395,7 +397,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
     o, d = origins, directions
     beta = np.ones((cs.bins, m))
     specular = np.ones(m, dtype=bool)  # emission met by the observer's own ray is not MIS-weighted
-    mask = np.full(m, CAMERA)  # the observer's rays are camera rays
+    mask = np.full(m, first)
     prev_pdf = np.zeros(m)
     prev_selection, prev_index = None, np.zeros(m, dtype=np.int64)  # the light selection at the last vertex
     depth = 0
@@ -411,7 +413,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
             hits, collided = segment.hits, segment.collided
             if segment.fluorescent is not None:
                 fluorescence.add_emission(cs, rng, segment.fluorescent, L, path, lambda ex, xo, xd: radiance(
-                    ex, xo, xd, rng, max_depth, roulette_floor, counters)[0], counters)
+                    ex, xo, xd, rng, max_depth, roulette_floor, counters, _IN_SCATTER)[0], counters)
         seen = emitted(cs, d, hits, mask)
         if collided is not None:
             seen[:, collided] = 0.0  # rays that collided in a medium met no surface and did not escape
