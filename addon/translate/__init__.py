@@ -34,7 +34,7 @@ from .meshes import MESH_TYPES, hidden_in_render, instance_primitives, placeable
 from .nodes import etendue_settings
 from .surfaces import convert_material, convert_world
 from .vdb import convert_volume_object
-from .visibility import object_visibility, refuse_compositing
+from .visibility import object_visibility, refuse_compositing, world_visibility
 from .volumes import convert_world_medium
 
 
@@ -129,7 +129,8 @@ def translate(depsgraph, warnings=None):
     enabled = render_collections(original_scene) if viewport else None
 
     scene = Scene(background=convert_world(scene_eval.world, warn),
-                  medium=convert_world_medium(scene_eval.world, warn, metres_per_unit))
+                  medium=convert_world_medium(scene_eval.world, warn, metres_per_unit),
+                  background_visibility=world_visibility(scene_eval.world))
     observers = []
     geometry = {}
     materials = {}

@@ -15,6 +15,9 @@ light (they are not met by shadow rays): their surfaces carry no SHADOW bit. Wha
 (Cast Shadow off on an area light, a sphere light or a sun of finite size) is reported by the light
 converters (:mod:`.lights`).
 
+The world (World > Ray Visibility, ``World.cycles_visibility``: camera, diffuse, glossy, transmission,
+scatter): the kinds of ray that see the background.
+
 Holdout (``Object.is_holdout``, a Holdout shader node) and Shadow Catcher (``Object.is_shadow_catcher``)
 make images for compositing, not radiometry: :func:`refuse_compositing` stops the render with a clear
 error naming the object (the material's Holdout node: :mod:`.surfaces`).
@@ -56,6 +59,18 @@ def light_visibility(obj):
     occluders) and, with Cast Shadow on, SHADOW (its light is occluded)."""
     word = _flags(obj, OBJECT_FLAGS[:-1])
     return word | RayKind.SHADOW if casts_shadow(obj.data) else word
+
+
+#: World ray-visibility property (``World.cycles_visibility``) -> the ray kind it switches.
+WORLD_FLAGS = (("camera", RayKind.CAMERA), ("diffuse", RayKind.DIFFUSE), ("glossy", RayKind.GLOSSY),
+               ("transmission", RayKind.TRANSMISSION), ("scatter", RayKind.VOLUME_SCATTER))
+
+
+def world_visibility(world):
+    """The :class:`RayKind` word of the world's background (every kind without a world or the Cycles
+    settings)."""
+    settings = getattr(world, "cycles_visibility", None) if world is not None else None
+    return RayKind.ALL if settings is None else _flags(settings, WORLD_FLAGS) | RayKind.SHADOW
 
 
 def refuse_compositing(obj, name):

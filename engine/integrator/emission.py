@@ -4,8 +4,8 @@ One lookup, :func:`radiance_seen`, over the compiled scene's emission tables
 (:attr:`CompiledScene.emission_tables <etendue.engine.scene.compiled.CompiledScene.emission_tables>`):
 a ray that met primitive ``prim`` sees its material's radiance (W/m^2/sr/nm per bin) if the material
 emits and the ray arrives on its emitting face (the front, against the geometric normal, or either face
-if two-sided); a ray that met nothing sees the background plus every sun whose cone holds its direction
-and whose visibility word shares a bit with the ray's mask (:mod:`~etendue.engine.geometry.visibility`;
+if two-sided); a ray that met nothing sees the background plus every sun whose cone holds its direction,
+each where its visibility word shares a bit with the ray's mask (:mod:`~etendue.engine.geometry.visibility`;
 the primitives a ray does not see it has not met).
 :func:`emitted_into` finds the normal itself (kernels that hold only the hit), :func:`emitted` runs the
 lookup over a batch of :class:`~etendue.engine.scene.compiled.Hits`.
@@ -31,9 +31,10 @@ def radiance_seen(emission, prim, mask, dx, dy, dz, nx, ny, nz, out):
         out[b] = 0.0
     if prim < 0:
         seen = False
-        for b in range(bins):
-            out[b] = background[b]
-            seen = seen or background[b] != 0.0
+        if emission[10][0] & mask:
+            for b in range(bins):
+                out[b] = background[b]
+                seen = seen or background[b] != 0.0
         for s in range(sun_sin2.shape[0]):
             if not sun_word[s] & mask:
                 continue

@@ -87,6 +87,7 @@ class CompiledScene:
         # (bins, materials) copies: columns gathered per ray give (bins, m) structure-of-arrays.
         self.reflectance_T = np.ascontiguousarray(self.reflectance.T)
         self.background = None if scene.background is None else self._emission_bins(scene.background)
+        self.background_visibility = light_word(scene.background_visibility)
         self._scene_lights = list(scene.lights)
         self.lights = self._light_sampler()
         # Visibility words (see geometry.visibility): per primitive, and per sun cone and delta light in
@@ -235,7 +236,7 @@ class CompiledScene:
         """Emission and environment as kernel tables: per primitive its material, per material whether it
         emits, is two-sided and its radiance (materials, bins); the background (bins) (zeros if none),
         the suns' cones (axes (n, 3), sin^2(a/2) (n,)) and radiances (n, bins); the visibility words
-        of the sun cones (n,) and of the delta lights (deltas,)."""
+        of the sun cones (n,), of the delta lights (deltas,) and of the background (1,)."""
         suns, bins = self.lights.suns, self.bins
         background = np.zeros(bins) if self.background is None else self.background
 
@@ -246,7 +247,8 @@ class CompiledScene:
         return (table(self.material_index, dtype=np.int64), table(self.emits, dtype=np.bool_),
                 table(self.two_sided, dtype=np.bool_), table(self.emission), table(background),
                 table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)),
-                table(self.sun_visibility, dtype=np.int64), table(self.delta_visibility, dtype=np.int64))
+                table(self.sun_visibility, dtype=np.int64), table(self.delta_visibility, dtype=np.int64),
+                table([self.background_visibility], dtype=np.int64))
 
 
 class _Primitives:

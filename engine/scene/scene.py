@@ -116,14 +116,16 @@ class Scene:
     uniform background radiance and a world medium.
 
     ``medium``: the :class:`~etendue.engine.media.medium.Medium` filling space outside every closed boundary
-    (None: clear).
+    (None: clear). ``background_visibility``: the kinds of ray that see the background
+    (:class:`~etendue.engine.geometry.visibility.RayKind` flags; default all).
     """
 
-    def __init__(self, primitives=(), lights=(), background=None, medium=None):
+    def __init__(self, primitives=(), lights=(), background=None, medium=None, background_visibility=RayKind.ALL):
         self.primitives = []
         self.instances = []
         self.lights = []
         self.background = None if background is None else as_spectrum(background, "background")
+        self.background_visibility = visibility_flags(background_visibility, "background_visibility")
         if medium is not None and not isinstance(medium, Medium):
             raise ValueError(f"medium must be a Medium, got {medium!r}")
         self.medium = medium

@@ -95,6 +95,17 @@ def test_light_flags_and_cast_shadow(blank):
     assert len(warnings) == 1 and "Cast Shadow" in warnings[0] and area.name in warnings[0]
 
 
+def test_the_worlds_ray_visibility_reaches_the_background(blank):
+    """World > Ray Visibility: Camera and Glossy off leave the background seen by every other kind."""
+    world = bpy.data.worlds.new("World")
+    world.color = (0.2, 0.2, 0.2)
+    bpy.context.scene.world = world
+    world.cycles_visibility.camera = world.cycles_visibility.glossy = False
+    scene = _translate().scene
+    assert scene.background is not None
+    assert scene.background_visibility == ALL & ~RayKind.CAMERA & ~RayKind.GLOSSY
+
+
 @pytest.mark.parametrize("prop", ["is_holdout", "is_shadow_catcher"])
 def test_holdouts_and_shadow_catchers_are_refused_naming_the_object(blank, prop):
     setattr(_plane("Catcher"), prop, True)

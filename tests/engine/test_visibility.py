@@ -153,6 +153,23 @@ def test_an_emitter_invisible_to_diffuse_rays_is_gone_from_the_indirect_light_on
     assert _radiance(hidden, driver, looking_up, 4)[0] == pytest.approx(L, rel=1e-12)
 
 
+@pytest.mark.parametrize("driver", DRIVERS)
+def test_a_background_invisible_to_camera_rays_still_lights_the_floor(driver):
+    """A uniform background L_b over a Lambertian floor (rho = 0.5, 20 m square, nothing above): the
+    floor point's radiance is rho L_b exactly (no light is sampled; every cosine-sampled bounce escapes
+    and sees L_b, weight rho). Camera bit off: a sight line into the sky sees 0, the floor still rho L_b;
+    diffuse bit off: the sky is seen (L_b) and the floor is dark (0)."""
+    L_b, rho = 1.5, 0.5
+    sight = et.SightLine(et.look_at((2.0, 0.0, 0.5), (0.0, 0.0, 0.0)))
+    sky = et.SightLine(et.rotate_x(np.pi))
+    for visibility, floor, seen in ((ALL & ~RayKind.CAMERA, rho * L_b, 0.0), (ALL & ~RayKind.DIFFUSE, 0.0, L_b)):
+        scene = _scene(driver, (0.0, 0.0, -3.0))
+        scene.background, scene.background_visibility = et.ConstantSpectrum(L_b), visibility
+        scene.add(_square(20.0, "analytic"), et.lambertian(rho))
+        assert _radiance(scene, driver, sight, 400)[0] == pytest.approx(floor, rel=1e-12, abs=1e-300)
+        assert _radiance(scene, driver, sky, 4)[0] == pytest.approx(seen, rel=1e-12, abs=1e-300)
+
+
 def test_visibility_must_be_ray_kind_flags():
     """A bad visibility names the setting."""
     for bad in (-1, 64, 1.5, True, "camera"):
@@ -160,3 +177,5 @@ def test_visibility_must_be_ray_kind_flags():
             et.Primitive(et.Sphere(1.0), et.absorber(), visibility=bad)
         with pytest.raises(ValueError, match="visibility"):
             et.PointLight(1.0, visibility=bad)
+        with pytest.raises(ValueError, match="background_visibility"):
+            et.Scene(background=1.0, background_visibility=bad)
