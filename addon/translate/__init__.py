@@ -10,6 +10,7 @@ The translators, one module per kind of Blender data (each documents what it rea
 * :mod:`.units`: band-less Blender quantities (W, colours) -> spectra;
 * :mod:`.meshes`: mesh-like objects and their instances, and which instances are traced;
 * :mod:`.lights`: Blender lights, one converter per light type;
+* :mod:`.visibility`: ray-visibility flags of objects and lights; holdouts and shadow catchers refused;
 * :mod:`.surfaces`: a material's Surface shader (and Étendue's overrides), the world's background;
 * :mod:`.volumes`: Volume shaders -> media (a material's interior, the world medium);
 * :mod:`.vdb`: file-backed Volume objects (OpenVDB grids);
@@ -33,6 +34,7 @@ from .meshes import MESH_TYPES, MeshPlacements, RenderVisibility, placeable
 from .nodes import etendue_settings
 from .surfaces import convert_material, convert_world
 from .vdb import convert_volume_object
+from .visibility import object_visibility, refuse_compositing, world_visibility
 from .volumes import convert_world_medium
 
 
@@ -114,7 +116,8 @@ def translate(depsgraph, warnings=None):
     """Translate an evaluated depsgraph into a :class:`Translation` (module docstring).
 
     ``warnings``: a list to append the warnings to (also returned as ``Translation.warnings``).
-    Raises ValueError for invalid Étendue settings (e.g. a bad emission table), naming the material.
+    Raises ValueError for invalid Étendue settings (e.g. a bad emission table), naming the material, and
+    for holdouts and shadow catchers, naming the object.
     """
     warn = _Warnings(warnings)
     scene_eval = depsgraph.scene_eval
@@ -126,7 +129,8 @@ def translate(depsgraph, warnings=None):
     visibility = RenderVisibility(original_scene) if viewport else None
 
     scene = Scene(background=convert_world(scene_eval.world, warn),
-                  medium=convert_world_medium(scene_eval.world, warn, metres_per_unit))
+                  medium=convert_world_medium(scene_eval.world, warn, metres_per_unit),
+                  background_visibility=world_visibility(scene_eval.world))
     observers = []
     materials = {}
 
@@ -145,9 +149,11 @@ def translate(depsgraph, warnings=None):
         if _observer_kind(obj) != "NONE":
             observers.append(ObserverEntry(name, obj, inst.matrix_world.copy()))
             continue
+        if obj.type in MESH_TYPES | {"VOLUME"} and inst.show_self:  # bpy reads is_shadow_catcher True on lights
+            refuse_compositing(obj, name)
         if obj.type in MESH_TYPES:
-            if inst.show_self:
-                meshes.add(obj, inst.matrix_world, name)  # placeable or not: checked stacked, in add_to
+            if inst.show_self:  # placeable or not: checked stacked, in add_to
+                meshes.add(obj, inst.matrix_world, name, object_visibility(inst))
             continue
         traced = obj.type == "LIGHT" or (obj.type == "VOLUME" and inst.show_self)
         if traced and not placeable(inst.matrix_world, name, warn):

@@ -22,7 +22,8 @@ import hashlib
 
 import numpy as np
 
-from ...engine import DegenerateMeshError, Disk, Primitive, Rectangle, Sphere, Transform, TriangleMesh
+from ...engine import (DegenerateMeshError, Disk, Primitive, RayKind, Rectangle, Sphere, Transform,
+                       TriangleMesh)
 from ...engine import translate as translate_to
 from ...engine.geometry.transform import affine_matrices
 from .nodes import etendue_settings
@@ -145,8 +146,8 @@ class MeshPlacements:
     (k, 4, 4) stack of matrices, not a Primitive and a Transform each.
 
     Instances share a group when they share the evaluated geometry's shapes (:func:`geometry_key`,
-    :func:`build_geometry`), the engine material of every slot (object-linked slots differ per object)
-    and the light-target setting. :meth:`add_to` places a group of one instance, and every instance of
+    :func:`build_geometry`), the engine material of every slot (object-linked slots differ per object),
+    the light-target setting and the ray visibility. :meth:`add_to` places a group of one instance, and every instance of
     an analytic shape (``etendue.shape``), as a :class:`~etendue.engine.Primitive` named after its object,
     and a larger mesh group as one :class:`~etendue.engine.Instances` named after its first instance
     (" + k - 1 more" when the names differ). Groups are placed in the order of their first instance.
@@ -161,9 +162,10 @@ class MeshPlacements:
         self.geometry = {}  # shapes by geometry_key and by content (build_geometry)
         self.groups = {}  # (shapes, materials, target) -> _Group
 
-    def add(self, obj, matrix_world, name):
+    def add(self, obj, matrix_world, name, visibility=RayKind.ALL):
         """One instance of a mesh-like evaluated object at ``matrix_world`` (BU, read now: a depsgraph
-        instance's matrix changes as its iterator moves on), named ``name`` in warnings and primitives."""
+        instance's matrix changes as its iterator moves on), named ``name`` in warnings and primitives,
+        seen by the rays of ``visibility`` (:func:`.visibility.object_visibility`)."""
         key = geometry_key(obj)
         if key not in self.geometry:
             self.geometry[key] = build_geometry(obj, name, self.warn, self.geometry)
@@ -173,9 +175,9 @@ class MeshPlacements:
         materials = tuple(self.material_of(slot_material(obj, slot)) for slot, _, _ in parts)
         settings = etendue_settings(obj)
         target = _TARGET.get(getattr(settings, "light_target", "AUTO") if settings is not None else "AUTO")
-        group_key = (id(parts), tuple(id(m) for m in materials), target)
+        group_key = (id(parts), tuple(id(m) for m in materials), target, int(visibility))
         if group_key not in self.groups:
-            self.groups[group_key] = _Group(parts, materials, target)
+            self.groups[group_key] = _Group(parts, materials, target, visibility)
         group = self.groups[group_key]
         group.matrices.append(np.array(matrix_world, dtype=np.float64))
         group.names.append(name)
@@ -197,20 +199,22 @@ class MeshPlacements:
             for (_, surface, local), material in zip(group.parts, group.materials):
                 placed = matrices if local is None else matrices @ local.matrix
                 if len(placed) > 1 and isinstance(surface, TriangleMesh):
-                    scene.add_instances(surface, material, placed, group.target, name)
+                    scene.add_instances(surface, material, placed, group.target, name, group.visibility)
                     continue
                 for matrix, single in zip(placed, names):
-                    scene.add_primitive(Primitive(surface, material, Transform(matrix), group.target, single))
+                    scene.add_primitive(Primitive(surface, material, Transform(matrix), group.target, single,
+                                                  group.visibility))
 
 
 class _Group:
     """Instances of one :class:`MeshPlacements` group: the shared shapes ((slot, shape, local Transform
-    or None) each), their engine materials and target, and per instance its matrix (BU) and name."""
+    or None) each), their engine materials, target and ray visibility, and per instance its matrix (BU)
+    and name."""
 
-    __slots__ = ("parts", "materials", "target", "matrices", "names")
+    __slots__ = ("parts", "materials", "target", "visibility", "matrices", "names")
 
-    def __init__(self, parts, materials, target):
-        self.parts, self.materials, self.target = parts, materials, target
+    def __init__(self, parts, materials, target, visibility):
+        self.parts, self.materials, self.target, self.visibility = parts, materials, target, visibility
         self.matrices, self.names = [], []
 
 

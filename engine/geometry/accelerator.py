@@ -48,8 +48,13 @@ class Accelerator:
     use.
     """
 
-    def __init__(self, placements, instances=()):
+    def __init__(self, placements, instances=(), masks=None):
         self._tables(placements, instances)
+        # Each placement's visibility word (its Embree instance mask): rays whose mask shares no bit with
+        # it pass through (see :mod:`~etendue.engine.geometry.visibility`).
+        count = len(self._datablock)
+        self._masks = np.full(count, embree.ALL_MASK, dtype=np.int64) if masks is None else \
+            np.asarray(masks, dtype=np.int64).reshape(count)
         self._scenes = self._kernel_tables = None
         self._lock = threading.Lock()
         if len(self.frames):  # built here, in the compiling thread, once the tables' temporaries are freed
@@ -130,7 +135,9 @@ class Accelerator:
         with self._lock:
             if self._scenes is None:
                 scenes, centres = [], self._placed_centres()
-                once = np.bincount(self._datablock, minlength=len(self._datablocks))[self._datablock] == 1
+                # Merged: the meshes placed once and seen by every ray (a merged geometry has one mask).
+                once = (np.bincount(self._datablock, minlength=len(self._datablocks))[self._datablock] == 1) \
+                    & (self._masks == embree.ALL_MASK)
                 start, entries, parts, rows = [], [], [], 0
                 for members, affine in zip(self.frames, self.to_frame):
                     # Recentred mesh frame -> frame: x = A (L (x_rc + c) + b) = (A L) x_rc + A (L c + b) + a.
@@ -149,7 +156,7 @@ class Accelerator:
                         start.append(-1)
                     scenes.append(embree.frame_scene(
                         members[shared], [self._datablocks[k].embree_scene() for k in self._datablock[members[shared]]],
-                        transforms[shared], merged))
+                        transforms[shared], self._masks[members[shared]], merged))
                 self._merged_tables = (np.array(start, dtype=np.int64),
                                        np.concatenate(entries or [np.zeros(0, dtype=np.int64)]),
                                        np.concatenate(parts or [np.zeros(0, dtype=np.int64)]))
@@ -215,13 +222,14 @@ def _frame(order, centres, radii, sizes):
 
 
 @per_ray
-def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, ray, ids, address):
+def closest_mesh_hit(meshes, ox, oy, oz, dx, dy, dz, t_max, mask, ray, ids, address):
     """Closest hit with t < ``t_max`` of one world ray among the placements of ``meshes``
-    (:meth:`Accelerator.tables`), frame by frame: (t (inf: none), placement (-1: none), triangle)."""
+    (:meth:`Accelerator.tables`) whose mask shares a bit with the ray's ``mask``, frame by frame:
+    (t (inf: none), placement (-1: none), triangle)."""
     t_best, entry, part = t_max, -1, 0
     for f in range(meshes[0].shape[0]):
         t, e, k = embree.closest_in_frame(meshes[0][f], meshes[1], f, meshes[2][f], ox, oy, oz, dx, dy, dz, t_best,
-                                          meshes[3], meshes[4], meshes[5], meshes[6], meshes[7], meshes[8],
+                                          mask, meshes[3], meshes[4], meshes[5], meshes[6], meshes[7], meshes[8],
                                           meshes[9], meshes[12], ray, ids, address)
         if e >= 0 and t < t_best:
             t_best, entry, part = t, e, k
@@ -275,4 +283,4 @@ def _intersect(meshes, origins, directions, t_max, t_out, entry_out, part_out, r
     for i in range(origins.shape[1]):
         t_out[i], entry_out[i], part_out[i] = closest_mesh_hit(
             meshes, origins[0, i], origins[1, i], origins[2, i], directions[0, i], directions[1, i],
-            directions[2, i], t_max[i], ray, ids, address)
+            directions[2, i], t_max[i], embree.ALL_MASK, ray, ids, address)

@@ -12,9 +12,12 @@ reflection with probability F (weight 1) or else Snell refraction (weight 1 / et
 side's index over the near side's; the ray leaves from the far side), both deltas; an absorber ends
 the path. Russian roulette from depth ``ROULETTE_DEPTH`` with survival q = max(floor, min(1, max_b
 beta)) (survivors divided by q), and a path still going at ``max_depth`` is cut and flagged as truncated.
-Survivors are compacted in place for the next round. Uniforms: six per path and round (three for the
-light sample, two for the direction, one for roulette; an interface's choice reads the first), drawn by
-the caller from the task's stream.
+Survivors are compacted in place for the next round. Ray visibility
+(:mod:`~etendue.engine.geometry.visibility`): a path's first ray is a camera ray, one leaving a
+Lambertian vertex a diffuse ray, one leaving a mirror or an interface's reflection a glossy ray, one
+refracted by an interface a transmission ray. Uniforms: six per path and round (three for the light
+sample, two for the direction, one for roulette; an interface's choice reads the first), drawn by the
+caller from the task's stream.
 """
 
 import math
@@ -23,6 +26,7 @@ import numpy as np
 
 from ..geometry.aggregate import closest_hit, surface_at
 from ..geometry.embree import ray_storage
+from ..geometry.visibility import CAMERA, DIFFUSE, GLOSSY, TRANSMISSION
 from ..jit import ray_loop
 from ..sampling.scalar import power_heuristic
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC
@@ -59,7 +63,8 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     # nothing scatters ends every path at its first hit and writes none of it.
     copy = np.array if effects.bounces else np.ascontiguousarray
     state = (copy(origins, dtype=np.float64), copy(directions, dtype=np.float64), np.ones((bins, m)),
-             np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros(m))
+             np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros(m),
+             np.full(m, CAMERA, dtype=np.int64))
     lights = cs.lights
     n_cones, n_deltas = lights.n_cones, lights.n_deltas
     scratch = (np.zeros((lights.n_smooth + n_deltas, 1)), np.empty((n_cones, 3, 1)), np.empty((n_cones, 1)),
@@ -85,7 +90,8 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
 
 @ray_loop
 def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, eta, depth, max_depth,
-           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_light_pdf, u, L, truncated,
+           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_light_pdf, ray_mask, u, L,
+           truncated,
            scratch, contribution, seen, counts, storage):
     """One bounce of the ``live`` paths (state in the first ``live`` columns; see the module docstring);
     returns how many go on, their state compacted into the first columns."""
@@ -97,8 +103,9 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         p = path[i]
         ox, oy, oz, dx, dy, dz = o[0, i], o[1, i], o[2, i], d[0, i], d[1, i], d[2, i]
         counts[0] += 1
-        t, prim, part = closest_hit(geometry, ox, oy, oz, dx, dy, dz, np.inf, ray, ids, address)
-        if emitted_into(geometry, emission, prim, part, t, ox, oy, oz, dx, dy, dz, seen):
+        mask = ray_mask[i]
+        t, prim, part = closest_hit(geometry, ox, oy, oz, dx, dy, dz, np.inf, mask, ray, ids, address)
+        if emitted_into(geometry, emission, prim, part, mask, t, ox, oy, oz, dx, dy, dz, seen):
             w = 1.0
             if not specular[i] and n_smooth > 0 and light_sampling:
                 w = power_heuristic(prev_pdf[i], prev_light_pdf[i])
@@ -129,18 +136,19 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             counts[4] += shadow_rays
             for b in range(bins):
                 L[b, p] += beta[b, i] * contribution[b, 0]
-            delta = False
+            delta, next_mask = False, DIFFUSE
         elif kind == MIRROR:
             counts[2] += 1
             c = 2.0 * (dx * nx + dy * ny + dz * nz)
             wx, wy, wz, pdf, light_pdf, delta = dx - c * nx, dy - c * ny, dz - c * nz, 0.0, 0.0, True
+            next_mask = GLOSSY
         else:  # SMOOTH_DIELECTRIC
             counts[6] += 1
             cos_i = min(-(dx * nx + dy * ny + dz * nz), 1.0)
             if not cos_i > 0.0:
                 continue  # grazing: weight 0
             etap = eta[mat] if front else 1.0 / eta[mat]
-            pdf, light_pdf, delta = 0.0, 0.0, True
+            pdf, light_pdf, delta, next_mask = 0.0, 0.0, True, GLOSSY
             if u[0, i] < dielectric_at(cos_i if front else -cos_i, eta[mat]):
                 c = 2.0 * cos_i
                 wx, wy, wz = dx + c * nx, dy + c * ny, dz + c * nz
@@ -148,7 +156,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
                 cos_t = math.sqrt(max(1.0 - (1.0 - cos_i) * (1.0 + cos_i) / (etap * etap), 0.0))
                 c = cos_i / etap - cos_t
                 wx, wy, wz = dx / etap + c * nx, dy / etap + c * ny, dz / etap + c * nz
-                side, scale = -1.0, 1.0 / (etap * etap)
+                side, scale, next_mask = -1.0, 1.0 / (etap * etap), TRANSMISSION
         q, largest = 1.0, 0.0
         for b in range(bins):
             largest = max(largest, beta[b, i] * reflectance[b, mat] * scale)
@@ -165,5 +173,5 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         lift = side * offset
         o[0, j], o[1, j], o[2, j] = px + nx * lift, py + ny * lift, pz + nz * lift
         d[0, j], d[1, j], d[2, j] = wx, wy, wz
-        path[j], specular[j], prev_pdf[j], prev_light_pdf[j] = p, delta, pdf, light_pdf
+        path[j], specular[j], prev_pdf[j], prev_light_pdf[j], ray_mask[j] = p, delta, pdf, light_pdf, next_mask
     return survivors
