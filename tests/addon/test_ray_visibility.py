@@ -70,9 +70,9 @@ def test_an_instance_inherits_its_instancers_flags(blank):
     child = _plane("Child")
     child.parent, child.visible_shadow = parent, False
     translation = _translate()
-    instanced = [p for p in translation.scene.primitives if "/" in p.name]
-    assert len(instanced) == 4
-    assert all(p.visibility == ALL & ~RayKind.GLOSSY & ~RayKind.SHADOW for p in instanced)
+    [group] = translation.scene.instances  # the four instances share the plane: one group
+    assert len(group.matrices) == 4 and group.name.startswith("Plane/Child")
+    assert group.visibility == ALL & ~RayKind.GLOSSY & ~RayKind.SHADOW
 
 
 def test_light_flags_and_cast_shadow(blank):
