@@ -26,7 +26,7 @@ Bad values (one object or value never sinks the render; each is warned, naming t
 
 from dataclasses import dataclass, field
 
-from ...engine import Scene
+from ...engine import RayKind, Scene
 from .. import settings as run_settings
 from ..settings import to_metres
 from .lights import convert_light
@@ -34,7 +34,7 @@ from .meshes import MESH_TYPES, MeshPlacements, RenderVisibility, placeable
 from .nodes import etendue_settings
 from .surfaces import convert_material, convert_world
 from .vdb import convert_volume_object
-from .visibility import object_visibility, refuse_compositing, world_visibility
+from .visibility import light_visibility, object_visibility, refuse_compositing, world_visibility
 from .volumes import convert_world_medium
 
 
@@ -141,6 +141,7 @@ def translate(depsgraph, warnings=None):
         return materials[key]
 
     meshes = MeshPlacements(metres_per_unit, material_of, warn)
+    unseen_lights = []  # lights an observer could look at whose Camera ray visibility is off
     for inst in depsgraph.object_instances:
         obj = inst.object
         if viewport and visibility.hidden(inst):
@@ -160,6 +161,9 @@ def translate(depsgraph, warnings=None):
             continue
         if obj.type == "LIGHT":
             lights, primitives = convert_light(obj, inst.matrix_world.copy(), metres_per_unit, name, warn)
+            seen_directly = primitives or (obj.data.type == "SUN" and getattr(obj.data, "angle", 0.0) > 0.0)
+            if seen_directly and not light_visibility(obj) & RayKind.CAMERA:
+                unseen_lights.append(name)
             for light in lights:
                 scene.add_light(light)
             for primitive in primitives:
@@ -171,5 +175,9 @@ def translate(depsgraph, warnings=None):
                 scene.add_primitive(primitive)
 
     meshes.add_to(scene)
+    if observers and unseen_lights:
+        warn(f"light(s) {', '.join(unseen_lights)} have Camera ray visibility off (Object > Visibility > Ray "
+             f"Visibility; Blender's default for lights) and observers' own rays are camera rays: observers see "
+             f"their light only by its reflections, not directly; turn Camera on to measure a light directly")
     return Translation(scene=scene, observers=observers, metres_per_unit=metres_per_unit, camera=camera,
                        warnings=warn.list)

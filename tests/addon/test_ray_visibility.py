@@ -75,6 +75,23 @@ def test_an_instance_inherits_its_instancers_flags(blank):
     assert group.visibility == ALL & ~RayKind.GLOSSY & ~RayKind.SHADOW
 
 
+def test_observers_are_told_of_lights_their_rays_do_not_see(blank):
+    """An observer's rays are camera rays, and Blender makes lights with Camera visibility off: a fibre in
+    a scene with such an area light gets one warning naming it (a radius-0 point light, reached only by
+    light sampling, is not named); with the area light's Camera flag on, or without an observer, none."""
+    area = _light("AREA", size=1.0)
+    area.name = "Panel"
+    _light("POINT", shadow_soft_size=0.0)
+    assert _translate().warnings == []  # no observer: a camera render follows Cycles silently
+    fibre = bpy.data.objects.new("Fibre", None)
+    bpy.context.scene.collection.objects.link(fibre)
+    fibre.etendue.observer.kind = "FIBRE"
+    [warning] = _translate().warnings
+    assert "Panel" in warning and "Point" not in warning and "Camera ray visibility off" in warning
+    area.visible_camera = True
+    assert _translate().warnings == []
+
+
 def test_light_flags_and_cast_shadow(blank):
     """An area light's flags reach its emitting surface (never an occluder: no SHADOW bit, as Cycles'
     lights); a point light's Cast Shadow off clears its SHADOW bit without a warning; an area light's
