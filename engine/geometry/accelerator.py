@@ -30,6 +30,7 @@ import numpy as np
 from ..jit import per_ray, ray_loop
 from . import embree
 from .mesh import float32_offset
+from .visibility import EVERY
 
 # Largest ratio of the Embree frame's radius to a traced placement's size: float32 errors of the shared
 # frame then stay within 2**-24 * 1024 ~ 6e-5 of each placement's size (edge and silhouette choices only).
@@ -135,9 +136,9 @@ class Accelerator:
         with self._lock:
             if self._scenes is None:
                 scenes, centres = [], self._placed_centres()
-                # Merged: the meshes placed once and seen by every ray (a merged geometry has one mask).
+                # Merged: the meshes placed once and seen by every kind of ray (a merged geometry has one mask).
                 once = (np.bincount(self._datablock, minlength=len(self._datablocks))[self._datablock] == 1) \
-                    & (self._masks == embree.ALL_MASK)
+                    & ((self._masks & EVERY) == EVERY)
                 start, entries, parts, rows = [], [], [], 0
                 for members, affine in zip(self.frames, self.to_frame):
                     # Recentred mesh frame -> frame: x = A (L (x_rc + c) + b) = (A L) x_rc + A (L c + b) + a.

@@ -168,3 +168,32 @@ def test_a_stack_of_instances_costs_its_matrix_and_table_rows():
     np.testing.assert_allclose(hits.t, 4.5, rtol=0, atol=1e-14)
     assert np.all(hits.prim == 0) and sum(map(len, compiled.aggregate().accelerator.frames)) == count
     assert per_placement < 500, f"{per_placement:.0f} B per placement"
+
+
+def test_meshes_placed_once_share_one_merged_geometry_and_trace_the_same():
+    """Meshes placed once, seen by every kind of ray, are one merged Embree geometry per frame (their
+    triangles' placements in a table); a mesh placed twice stays instanced, and so does one whose
+    visibility word lacks a ray kind (a merged geometry has one mask). Hits are the same either way:
+    a ray straight down onto each box's top face (z = 1, closed form) finds that box's primitive."""
+    from etendue.engine.geometry.aggregate import Aggregate
+    from etendue.engine.geometry.visibility import EVERY, RayKind, primitive_word
+
+    boxes = [et.TriangleMesh.box((1.0, 1.0, 1.0)) for _ in range(3)]
+    shared = et.TriangleMesh.box((1.0, 1.0, 1.0))
+    shapes = boxes + [shared, shared]
+    placements = [(i, mesh, et.translate(2.0 * i, 0.0, 0.5)) for i, mesh in enumerate(shapes)]
+    words = np.full(len(shapes), EVERY, dtype=np.int64)
+    words[2] = primitive_word(RayKind.ALL & ~RayKind.GLOSSY, False)
+    accelerator = Aggregate(placements, len(shapes), (), words).accelerator
+    accelerator.tables()
+    start, entry, part = accelerator._merged_tables
+    assert start.tolist() == [0]
+    assert sorted(set(entry.tolist())) == [0, 1]  # box 2 (not every ray sees it) and the shared mesh: instanced
+    assert len(entry) == 24 and sorted(part[entry == 0].tolist()) == list(range(12))
+    origins = np.array([[2.0 * i for i in range(len(shapes))], np.zeros(len(shapes)), np.full(len(shapes), 5.0)])
+    directions = np.tile([[0.0], [0.0], [-1.0]], (1, len(shapes)))
+    t, prim, _, point, normal, _ = Aggregate(placements, len(shapes), (), words).intersect(
+        origins, directions, np.full(len(shapes), np.inf))
+    assert prim.tolist() == list(range(len(shapes)))
+    np.testing.assert_allclose(t, 4.0, rtol=1e-12)
+    np.testing.assert_allclose(normal, directions * -1.0, atol=1e-12)
