@@ -37,6 +37,10 @@ def affine_matrices(matrices, name="transform matrix"):
     return m
 
 
+_IDENTITY = np.eye(4)
+_IDENTITY.flags.writeable = False
+
+
 class Transform:
     """Local -> world affine map ``x_world = M @ x_local + b`` held as one read-only 4x4 float64 matrix.
 
@@ -50,7 +54,10 @@ class Transform:
     __slots__ = ("matrix", "is_identity", "_inverse_linear", "_max_scale")
 
     def __init__(self, matrix=None):
-        m = np.eye(4) if matrix is None else np.array(matrix, dtype=np.float64)
+        if matrix is None:  # the identity: one shared read-only matrix, known to be valid
+            self.matrix, self.is_identity, self._inverse_linear, self._max_scale = _IDENTITY, True, None, None
+            return
+        m = np.array(matrix, dtype=np.float64)
         if m.shape != (4, 4):
             raise ValueError("transform matrix must be a finite 4x4 array")
         self.__setstate__((affine_matrices(m),))

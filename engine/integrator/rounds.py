@@ -61,8 +61,10 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     effects = cs.effects
     # The rays' state, compacted in place round by round (copies of the caller's arrays); a scene where
     # nothing scatters ends every path at its first hit and writes none of it.
+    # Throughputs start at 1; where nothing scatters the kernel reads none but the first column's.
     copy = np.array if effects.bounces else np.ascontiguousarray
-    state = (copy(origins, dtype=np.float64), copy(directions, dtype=np.float64), np.ones((bins, m)),
+    state = (copy(origins, dtype=np.float64), copy(directions, dtype=np.float64),
+             np.ones((bins, m if effects.bounces else 1)),
              np.arange(m, dtype=np.int64), np.ones(m, dtype=np.bool_), np.zeros(m), np.zeros(m),
              np.full(m, CAMERA, dtype=np.int64))
     lights = cs.lights
@@ -110,7 +112,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             if not specular[i] and n_smooth > 0 and light_sampling:
                 w = power_heuristic(prev_pdf[i], prev_light_pdf[i])
             for b in range(bins):
-                L[b, p] += beta[b, i] * seen[b] * w
+                L[b, p] += beta[b, i if bounces else 0] * seen[b] * w
         if not bounces or prim < 0:
             continue
         mat = material[prim]

@@ -26,7 +26,9 @@ Cameras and sight lines have no area (G = 0): their weight is 1 and they estimat
 import numpy as np
 
 from .. import arguments
+from ..jit import ray_loop
 from ..sampling import warps as samplers
+from ..sampling.scalar import concentric_disk, cosine_hemisphere, uniform_cone
 from .base import Observer, RayBatch, pixel_counts, rigid_frame
 
 TARGETED_PROBABILITY = 0.9
@@ -43,8 +45,22 @@ class ApertureObserver(Observer):
         self.sampling_name = sampling_name
         self._own = own
         self._targeted = targeted
-        self._aperture = aperture
         self.axis = -self.transform.axis_z
+        # What the ray kernel (:func:`_own_rays`) draws from: the aperture (a disk of radius r: extent
+        # (r, r); a rectangle: (width, height)), the cells' layout (:meth:`_cell_layout`), the own
+        # distribution (cosine, or a uniform cone of sin^2(half-angle / 2)) and the frame (3, 4).
+        self._disk = isinstance(aperture, samplers.DiskSampler)
+        self._extent = (aperture.radius,) * 2 if self._disk else (aperture.width, aperture.height)
+        self._cells = self._cell_layout()
+        self._cosine = isinstance(own, samplers.CosineHemisphere)
+        self._sin2_half = 0.0 if self._cosine else float(own.sin2_half)
+        self._frame = np.ascontiguousarray(self.transform.matrix[:3])
+
+    def _cell_layout(self):
+        """(nx, cell width, cell height, x of cell 0's left edge, y of row 0's top edge) in the local
+        plane (m): cell (col, row) of a pixel index p = row nx + col is centred at (x0 + (col + 1/2) w,
+        y0 - (row + 1/2) h). One cell at the origin here; detectors of many override it."""
+        return 1, 0.0, 0.0, 0.0, 0.0
 
     @property
     def dimensions(self):
@@ -55,16 +71,12 @@ class ApertureObserver(Observer):
         """Rays for samples of ``pixel`` (k,): a :class:`RayBatch` of power weights W (m^2 sr) whose area
         points are the ray origins (see :meth:`Observer.generate`)."""
         k = len(pixel)
-        u = rng.random((self.dimensions, k)) if uniforms is None else uniforms
-        local = self._aperture.sample(u[:2])
-        if self.pixels != (1, 1):
-            local += self._cell_offsets(pixel)
-        points = self.transform.point(local)
-        own = self._own.sample(u[2:4])
-        own[2] = -own[2]  # the observer looks along its local -Z
-        directions = self.transform.vector(own)
+        u = rng.random((self.dimensions, k)) if uniforms is None else np.ascontiguousarray(uniforms, dtype=np.float64)
+        points, directions, cos = np.empty((3, k)), np.empty((3, k)), np.empty(k)
+        _own_rays(u, np.ascontiguousarray(pixel, dtype=np.int64), self._disk, *self._extent, *self._cells, self._cosine,
+                  self._sin2_half, self._frame, points, directions, cos)
         if not self._targeted:
-            return RayBatch(points, directions, self._own_weight(-own[2]), points)
+            return RayBatch(points, directions, self._own_weight(cos), points)
         light = lights.sample(u[5:8], points, self.axis, self.acceptance, with_deltas=False)
         c = self._light_probability(light)
         choose_light = u[4] < c
@@ -111,6 +123,35 @@ class ApertureObserver(Observer):
         return (self._own.solid_angle * self.area) * cos
 
 
+@ray_loop
+def _own_rays(u, pixel, disk, extent_x, extent_y, nx, cell_w, cell_h, x0, y0, cosine, sin2_half, frame, points,
+              directions, cos):
+    """Rays drawn from an aperture's own distribution, one per column of uniforms ``u`` (>= 4, k): a point
+    uniform on the aperture (``u[0:2]``; a disk of radius ``extent_x`` by the concentric map, or an
+    ``extent_x`` x ``extent_y`` rectangle) in the cell of ``pixel`` (see :meth:`ApertureObserver._cell_layout`),
+    and a direction (``u[2:4]``) cosine-distributed or uniform in the cone of ``sin2_half`` about local -Z,
+    the observer's view axis. Writes world ``points`` (3, k) (m) and unit ``directions`` (3, k) through the
+    rigid ``frame`` (3, 4) and each direction's ``cos`` (k,) to the axis."""
+    for i in range(u.shape[1]):
+        if disk:
+            x, y = concentric_disk(u[0, i], u[1, i])
+            x, y = extent_x * x, extent_y * y
+        else:
+            x, y = (u[0, i] - 0.5) * extent_x, (u[1, i] - 0.5) * extent_y
+        col, row = pixel[i] % nx, pixel[i] // nx
+        x += x0 + (col + 0.5) * cell_w
+        y += y0 - (row + 0.5) * cell_h
+        if cosine:
+            lx, ly, lz = cosine_hemisphere(u[2, i], u[3, i])
+        else:
+            lx, ly, lz = uniform_cone(u[2, i], u[3, i], sin2_half)
+        cos[i] = lz
+        lz = -lz  # the observer looks along its local -Z
+        for r in range(3):
+            points[r, i] = frame[r, 0] * x + frame[r, 1] * y + frame[r, 3]
+            directions[r, i] = frame[r, 0] * lx + frame[r, 1] * ly + frame[r, 2] * lz
+
+
 class CCDArray(ApertureObserver):
     """A ``width`` x ``height`` (m) detector of ``pixels`` = (nx, ny) square-packed pixels.
 
@@ -144,14 +185,8 @@ class CCDArray(ApertureObserver):
             return Pixel(self.width, self.height, sampling, self.transform, targets)
         return CCDArray(self.pixels, self.width, self.height, sampling, self.transform, targets)
 
-    def _cell_offsets(self, pixel):
-        """Local centres (3, k) of the cells of ``pixel``."""
-        nx, ny = self.pixels
-        col, row = pixel % nx, pixel // nx
-        offsets = np.zeros((3, len(pixel)))
-        offsets[0] = (col + 0.5) * self.pixel_width - 0.5 * self.width
-        offsets[1] = 0.5 * self.height - (row + 0.5) * self.pixel_height
-        return offsets
+    def _cell_layout(self):
+        return self.pixels[0], self.pixel_width, self.pixel_height, -0.5 * self.width, 0.5 * self.height
 
 
 class Pixel(CCDArray):

@@ -36,7 +36,11 @@ deviations neither overflow (values up to the float64 limit) nor underflow (valu
 rescaling by a power of two is exact. An accumulator that has seen only zeros has scale 0.
 """
 
+import math
+
 import numpy as np
+
+from ..jit import ray_loop
 
 TRUSTED_VARIANCE_REL_ERROR = 0.5
 TRUSTED_PEAK_SHARE = 0.1
@@ -44,12 +48,99 @@ TRUSTED_NONZERO = 10
 TRUSTED_IMAGE_SHARE = 0.9
 
 
-def _power_of_two_above(x):
-    """A power of two >= x (x > 0 finite), or 0 for x == 0 (nothing to scale: all values are 0)."""
-    if x <= 0:
+@ray_loop
+def _batch_moments(pixel, values, totals, count, nonzero, mean, m2, total_mean, total_m2, total_m3, total_m4,
+                   total_peak, drift):
+    """One batch's per-pixel statistics, written into the zeroed arrays of an :class:`Accumulator`: samples
+    ``values`` (bins, k) and ``totals`` (k,) of pixels ``pixel`` (k,), in units of the returned scale (the
+    power of two above their largest magnitude, 0 if all are 0: dividing by it is exact).
+
+    Means by the corrected two-pass algorithm (Chan, Golub & LeVeque 1983): a first pass sums, a second
+    sums the deviations d from that mean and their powers; M2 = sum d^2 - (sum d)^2 / n, and the mean moves
+    by (sum d) / n (the first pass's rounding, removed). M3 and M4, which only judge the error bar, are
+    taken about the first pass's mean. ``drift`` (P, bins + 1), zeroed, holds the sums of deviations."""
+    bins, k = values.shape
+    peak = 0.0
+    for j in range(k):
+        peak = max(peak, abs(totals[j]))
+    for b in range(bins):  # bin by bin: the rows of ``values`` are contiguous
+        for j in range(k):
+            peak = max(peak, abs(values[b, j]))
+    if not peak > 0.0:
+        for j in range(k):
+            count[pixel[j]] += 1
         return 0.0
-    _, exponent = np.frexp(x)
-    return float(np.ldexp(1.0, int(exponent)))
+    _, exponent = math.frexp(peak)
+    scale = math.ldexp(1.0, exponent)
+    # x * (1 / scale) is x / scale exactly where 1 / scale is finite (both are scalings by a power of two,
+    # rounded once); below 2^-1023 only the division is.
+    inv = 1.0 / scale
+    exact = math.isfinite(inv)
+    # Samples of one pixel come in runs (a task's samples are grouped by pixel): sums are kept in
+    # registers along a run and added to the pixel's at its end.
+    start = 0
+    while start < k:
+        p = pixel[start]
+        stop = start + 1
+        while stop < k and pixel[stop] == p:
+            stop += 1
+        count[p] += stop - start
+        total_sum = 0.0
+        for j in range(start, stop):
+            total = totals[j] * inv if exact else totals[j] / scale
+            nonzero[p] += total != 0.0
+            total_sum += total
+            total_peak[p] = max(total_peak[p], abs(total))
+        total_mean[p] += total_sum
+        for b in range(bins):
+            row_sum = 0.0
+            for j in range(start, stop):
+                row_sum += values[b, j] * inv if exact else values[b, j] / scale
+            mean[p, b] += row_sum
+        start = stop
+    for p in range(count.shape[0]):
+        if count[p]:
+            total_mean[p] /= count[p]
+            for b in range(bins):
+                mean[p, b] /= count[p]
+    start = 0
+    while start < k:
+        p = pixel[start]
+        stop = start + 1
+        while stop < k and pixel[stop] == p:
+            stop += 1
+        centre = total_mean[p]
+        d_sum = d2_sum = d3_sum = d4_sum = 0.0
+        for j in range(start, stop):
+            d = (totals[j] * inv if exact else totals[j] / scale) - centre
+            d2 = d * d
+            d_sum += d
+            d2_sum += d2
+            d3_sum += d2 * d
+            d4_sum += d2 * d2
+        drift[p, bins] += d_sum
+        total_m2[p] += d2_sum
+        total_m3[p] += d3_sum
+        total_m4[p] += d4_sum
+        for b in range(bins):
+            centre = mean[p, b]
+            e_sum = e2_sum = 0.0
+            for j in range(start, stop):
+                e = (values[b, j] * inv if exact else values[b, j] / scale) - centre
+                e_sum += e
+                e2_sum += e * e
+            drift[p, b] += e_sum
+            m2[p, b] += e2_sum
+        start = stop
+    for p in range(count.shape[0]):
+        if count[p]:
+            n = count[p]
+            total_m2[p] = max(total_m2[p] - drift[p, bins] ** 2 / n, 0.0)
+            total_mean[p] += drift[p, bins] / n
+            for b in range(bins):
+                m2[p, b] = max(m2[p, b] - drift[p, b] ** 2 / n, 0.0)
+                mean[p, b] += drift[p, b] / n
+    return scale
 
 
 def variance_rel_error(count, m2, m4):
@@ -145,40 +236,14 @@ class Accumulator:
 
     @classmethod
     def from_samples(cls, n_pixels, pixel, values, totals):
-        """Statistics of one batch: ``values`` (bins, k) and ``totals`` (k,) for samples of ``pixel``."""
+        """Statistics of one batch: ``values`` (bins, k) and ``totals`` (k,) for samples of ``pixel``
+        (:func:`_batch_moments`)."""
         acc = cls(n_pixels, values.shape[0])
-        peak = max(float(np.max(np.abs(values), initial=0.0)), float(np.max(np.abs(totals), initial=0.0)))
-        acc.scale = _power_of_two_above(peak)
-        if acc.scale > 0:
-            values, totals = values / acc.scale, totals / acc.scale
-        if n_pixels == 1:
-            acc.count[0] = len(totals)
-            acc.nonzero[0] = np.count_nonzero(totals)
-            acc._mean[0] = values.mean(axis=1)
-            acc._m2[0] = ((values - acc._mean[0][:, None]) ** 2).sum(axis=1)
-            acc._total_mean[0] = totals.mean()
-            d = totals - acc._total_mean[0]
-            d2 = d * d
-            acc._total_m2[0] = d2.sum()
-            acc._total_m3[0] = (d2 * d).sum()
-            acc._total_m4[0] = (d2 * d2).sum()
-            acc._total_peak[0] = np.max(np.abs(totals), initial=0.0)
-            return acc
-        count = np.bincount(pixel, minlength=n_pixels)
-        safe = np.maximum(count, 1)
-        acc.count = count.astype(np.int64)
-        acc.nonzero = np.bincount(pixel, weights=(totals != 0), minlength=n_pixels).astype(np.int64)
-        for b, row in enumerate(values):
-            mean = np.bincount(pixel, weights=row, minlength=n_pixels) / safe
-            acc._mean[:, b] = mean
-            acc._m2[:, b] = np.bincount(pixel, weights=(row - mean[pixel]) ** 2, minlength=n_pixels)
-        acc._total_mean = np.bincount(pixel, weights=totals, minlength=n_pixels) / safe
-        d = totals - acc._total_mean[pixel]
-        d2 = d * d
-        acc._total_m2 = np.bincount(pixel, weights=d2, minlength=n_pixels)
-        acc._total_m3 = np.bincount(pixel, weights=d2 * d, minlength=n_pixels)
-        acc._total_m4 = np.bincount(pixel, weights=d2 * d2, minlength=n_pixels)
-        np.maximum.at(acc._total_peak, pixel, np.abs(totals))
+        acc.scale = _batch_moments(np.ascontiguousarray(pixel, dtype=np.int64),
+                                   np.ascontiguousarray(values, dtype=np.float64),
+                                   np.ascontiguousarray(totals, dtype=np.float64), acc.count, acc.nonzero,
+                                   acc._mean, acc._m2, acc._total_mean, acc._total_m2, acc._total_m3,
+                                   acc._total_m4, acc._total_peak, np.zeros((n_pixels, values.shape[0] + 1)))
         return acc
 
     def _rescale(self, scale):

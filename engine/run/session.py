@@ -237,12 +237,13 @@ class Session:
 
         The accumulator holds per pixel a mean and M2 per traced bin and eight per-pixel scalars
         (P (16 B + 64) bytes, times R randomisations for quasi-random sampling); each running task
-        (one per thread) about 128 B per ray and traced bin (56 B where the whole bounce loop runs in
-        one kernel, :mod:`~etendue.engine.integrator.rounds`: it keeps only L, the throughput and the
-        task's weighted values per bin) plus 512 B per ray (the integrator's
+        (one per thread) about 128 B per ray and traced bin (32 B where the whole bounce loop runs in
+        one kernel, :mod:`~etendue.engine.integrator.rounds`: it keeps only L, which then holds the task's
+        weighted values, and the throughput per bin, plus a temporary) plus 512 B per ray (the integrator's
         spectral throughputs and its per-ray geometry; measured with tracemalloc on scattering
         scenes: 40-110 B and ~2-4 kB per ray at 40 bins); up to the runner's window of finished tasks
-        wait to be merged; quasi-random tasks add their points (3 x 8 B per dimension and ray); the reading adds about (4 B + 2 B_band + 6) doubles per pixel.
+        wait to be merged; quasi-random tasks add their points (3 x 8 B per dimension and ray); the reading adds about (4 B + 2 B_band + 6) doubles per pixel (4 times that with quasi-random
+        sampling: the randomisations' estimates are combined into it; measured).
         """
         batch = self.batch if batch is None else batch
         pixels, bins, band_bins = self.observer.n_pixels, self.compiled.bins, self.band.bins
@@ -251,8 +252,8 @@ class Session:
             batch = min(batch, per_task * pixels)
         parts = self.randomisations if self.quasi_random else 1
         accumulator = parts * pixels * (16 * bins + 64)
-        reading = 8 * pixels * (4 * bins + 2 * band_bins + 6) * (3 if self.quasi_random else 1)
-        per_bin = 56 if rounds.eligible(self.compiled) else 128
+        reading = 8 * pixels * (4 * bins + 2 * band_bins + 6) * (4 if self.quasi_random else 1)
+        per_bin = 32 if rounds.eligible(self.compiled) else 128
         tasks = self.threads * batch * (per_bin * bins + 512)
         waiting = 2 * self.threads * min(pixels, batch) * (16 * bins + 64)
         # Quasi-random tasks hold their points, shifted per pixel, and the dither: ~3 copies of
@@ -324,7 +325,9 @@ class Session:
         counters = Counter()
         L, truncated = path.radiance(self.compiled, rays.origins, rays.directions, rng, self.max_depth,
                                            self.roulette_floor, counters)
-        value = L * rays.weights
+        value = L  # the radiance's array becomes the samples' values W L (W per nm, or radiance)
+        with np.errstate(over="ignore", invalid="ignore"):
+            value *= rays.weights
         if rays.area_points is not None and self.compiled.lights.n_deltas:
             offset = 64 * np.finfo(float).eps * (np.abs(rays.area_points).max(axis=0) + self.compiled.scale)
             value += obs.area * path.delta_irradiance(self.compiled, rays.area_points, obs.axis, obs.acceptance,
@@ -332,7 +335,9 @@ class Session:
         width = self.band.bin_width_nm if value.shape[0] > 1 else self.band.width_nm
         with np.errstate(over="ignore", invalid="ignore"):
             totals = value.sum(axis=0) * width
-        if not (np.all(np.isfinite(value)) and np.all(np.isfinite(totals))):
+        # A non-finite value makes its sample's total non-finite (NaN and inf propagate through the sum),
+        # so the totals alone tell.
+        if not np.all(np.isfinite(totals)):
             raise FloatingPointError(f"non-finite radiance or power in task {task.index}: the scene's "
                                      "spectra or geometry produce overflow (values beyond float64 range)")
         acc = Accumulator.from_samples(task.pixel_stop - task.pixel_start, pixels - task.pixel_start, value, totals)

@@ -39,6 +39,17 @@ def cosine_hemisphere(u1, u2):
 
 
 @per_ray
+def uniform_cone(u1, u2, sin2_half):
+    """A local direction (x, y, z) uniform in solid angle within the cone about +z whose half-angle a has
+    sin^2(a/2) = ``sin2_half`` (1: the whole sphere): s = sin^2(theta/2) = u1 sin2_half is uniform, so
+    cos theta = 1 - 2 s and sin theta = 2 sqrt(s (1 - s)) hold to full precision for tiny cones."""
+    s = u1 * sin2_half
+    sin_theta = 2.0 * math.sqrt((1.0 - s) * s)
+    phi = 2.0 * math.pi * u2
+    return sin_theta * math.cos(phi), sin_theta * math.sin(phi), 1.0 - 2.0 * s
+
+
+@per_ray
 def power_heuristic(f_pdf, g_pdf):
     """Veach's power heuristic f^2 / (f^2 + g^2) of one sample from strategy f (0 where f is 0)."""
     if not f_pdf > 0.0:

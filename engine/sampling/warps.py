@@ -23,10 +23,9 @@ import numpy as np
 
 from .. import arguments
 from ..jit import ray_loop
-from .scalar import concentric_disk, cosine_hemisphere
+from .scalar import concentric_disk, cosine_hemisphere, uniform_cone
 
 _Z = np.array([0.0, 0.0, 1.0])
-_TWO_PI = 2.0 * np.pi
 
 
 def _rows(a, d, name):
@@ -145,27 +144,24 @@ def _uniforms(u):
     return np.ascontiguousarray(_rows(u, 2, "u"), dtype=np.float64)
 
 
+@ray_loop
+def _cone_directions(u, sin2_half, out):
+    """Columns of a (3, m) array: uniforms (2, m) mapped by
+    :func:`~etendue.engine.sampling.scalar.uniform_cone` into cones of ``sin2_half`` (m,)."""
+    for i in range(u.shape[1]):
+        out[0, i], out[1, i], out[2, i] = uniform_cone(u[0, i], u[1, i], sin2_half[i])
+
+
 def _cone_local(u, sin2_half):
     """Unit directions (3, m) uniform in cones about +z with ``sin^2(half-angle / 2)`` = ``sin2_half``.
 
     ``s = sin^2(theta/2)`` is uniform on [0, sin2_half), which is uniform in
     solid angle; ``sin2_half`` is a scalar or (m,) array, 1 meaning the sphere.
     """
-    u = _rows(u, 2, "u")
-    out = np.empty((3,) + np.broadcast_shapes(u.shape[1:], np.shape(sin2_half)))
-    x, y, z = out
-    s = np.multiply(u[0], sin2_half, out=y)  # y holds s until phi replaces it
-    np.multiply(s, 2.0, out=z)
-    np.subtract(1.0, z, out=z)  # z = 1 - 2 s
-    sin_theta = np.subtract(1.0, s, out=x)
-    sin_theta *= s
-    np.sqrt(sin_theta, out=sin_theta)
-    sin_theta *= 2.0  # x = sin(theta) = 2 sqrt(s (1 - s))
-    phi = np.multiply(u[1], _TWO_PI, out=y)
-    cos_phi = np.cos(phi)
-    np.sin(phi, out=y)
-    y *= sin_theta
-    x *= cos_phi
+    u = _uniforms(u)
+    sin2_half = np.ascontiguousarray(np.broadcast_to(np.asarray(sin2_half, dtype=np.float64), u.shape[1:]))
+    out = np.empty((3,) + u.shape[1:])
+    _cone_directions(u, sin2_half, out)
     return out
 
 
@@ -174,10 +170,12 @@ class UniformHemisphere:
 
     #: Solid angle of the support, sr.
     solid_angle = 2.0 * np.pi
+    #: ``sin^2(half-angle / 2)`` of the hemisphere as a cone of half-angle pi/2.
+    sin2_half = 0.5
 
     def sample(self, u):
         """Local unit directions (3, m) from uniforms ``u`` (2, m); z lies in (0, 1]."""
-        return _cone_local(u, 0.5)
+        return _cone_local(u, self.sin2_half)
 
     def pdf(self, w):
         """Density (m,) per sr of local unit directions ``w`` (3, m): 1/(2 pi) where z > 0, else 0."""

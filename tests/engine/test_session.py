@@ -40,6 +40,41 @@ def test_chan_merge_equals_one_pass_statistics():
     assert merged.count.tolist() == whole.count.tolist()
 
 
+@pytest.mark.parametrize("magnitude", [1.0, 1e-300, 3e-310, 1e300])
+def test_batch_statistics_match_numpy_per_pixel(magnitude):
+    """One batch's per-pixel statistics (count, non-zero count, mean, M2 per bin and for the totals, M3,
+    M4 and the peak of the totals) equal numpy's, computed here pixel by pixel about numpy's mean, for
+    samples grouped in runs of a pixel and scattered, a pixel with no samples, zeros, and magnitudes from
+    subnormal (3e-310: the scale's reciprocal overflows, so values are divided) to 1e300 (squares would
+    overflow without the scale). The statistics are in units of the returned scale."""
+    rng = np.random.default_rng(8)
+    k = 3000
+    values = magnitude * (2.0 + rng.normal(size=(2, k)))
+    values[:, rng.random(k) < 0.2] = 0.0
+    totals = values.sum(axis=0)
+    runs = np.repeat(np.array([0, 2, 3, 2]), k // 4)  # pixel 1 has none; pixel 2 two runs
+    for pixel in (runs, rng.permutation(runs)):
+        acc = Accumulator.from_samples(4, pixel, values, totals)
+        for p in (0, 2, 3):
+            v, t = values[:, pixel == p] / acc.scale, totals[pixel == p] / acc.scale
+            d = t - t.mean()
+            assert acc.count[p] == t.size and acc.nonzero[p] == np.count_nonzero(t)
+            np.testing.assert_allclose(acc._mean[p], v.mean(axis=1), rtol=1e-13)
+            np.testing.assert_allclose(acc._m2[p], ((v - v.mean(axis=1)[:, None]) ** 2).sum(axis=1), rtol=1e-12)
+            np.testing.assert_allclose([acc._total_mean[p], acc._total_m2[p], acc._total_m4[p], acc._total_peak[p]],
+                                       [t.mean(), (d**2).sum(), (d**4).sum(), np.abs(t).max()], rtol=1e-12)
+            np.testing.assert_allclose(acc._total_m3[p], (d**3).sum(), rtol=1e-9, atol=1e-12 * (d**2).sum() ** 1.5)
+        assert acc.count[1] == 0 and acc._mean[1].tolist() == [0.0, 0.0] and acc._total_m2[1] == 0.0
+        peak = max(np.abs(values).max(), np.abs(totals).max())
+        assert 0.5 <= peak / acc.scale < 1.0  # the power of two just above the largest magnitude
+
+
+def test_batch_of_zeros_has_scale_zero_and_counts():
+    """A batch whose samples are all 0 keeps scale 0 (nothing to scale) and counts its samples."""
+    acc = Accumulator.from_samples(2, np.array([0, 0, 1]), np.zeros((3, 3)), np.zeros(3))
+    assert acc.scale == 0.0 and acc.count.tolist() == [2, 1] and acc.nonzero.tolist() == [0, 0]
+
+
 @pytest.mark.parametrize("observer", [
     et.Fibre(1e-3, 0.1, sampling="targeted"),
     et.CCDArray((7, 5), 0.02, 0.01),
