@@ -32,7 +32,7 @@ import numpy as np
 from ..geometry.shapes import Disk
 from ..jit import per_ray, ray_loop
 from ..sampling import warps
-from ..sampling.scalar import concentric_disk, frame_to_world
+from ..sampling.scalar import concentric_disk, frame_to_world, uniform_cone
 from .base import BoundingSpheres, DistantCones, DistantDeltas, PointDeltas
 from .planar import PlanarTarget
 
@@ -239,11 +239,8 @@ def draw_at(lights, n_smooth, i, u0, u1, u2, px, py, pz, prob, cone_axes, sin2, 
     c = min(c, n - 1)
     distance = np.inf
     if c < n_cones:
-        s = u1 * sin2[c, i]
-        sin_t = 2.0 * math.sqrt(s * (1.0 - s))
-        phi = u2 * 2.0 * math.pi
-        wx, wy, wz = frame_to_world(sin_t * math.cos(phi), sin_t * math.sin(phi), 1.0 - 2.0 * s,
-                                    cone_axes[c, 0, i], cone_axes[c, 1, i], cone_axes[c, 2, i])
+        lx, ly, lz = uniform_cone(u1, u2, sin2[c, i])
+        wx, wy, wz = frame_to_world(lx, ly, lz, cone_axes[c, 0, i], cone_axes[c, 1, i], cone_axes[c, 2, i])
     elif c < n_smooth:
         j = c - n_cones
         if plane_shape[j] == _DISK:

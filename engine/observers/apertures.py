@@ -23,10 +23,13 @@ their irradiance on the sampled aperture point, A E_delta, to each sample.
 Cameras and sight lines have no area (G = 0): their weight is 1 and they estimate radiance only.
 """
 
+import math
+
 import numpy as np
 
 from .. import arguments
-from ..jit import ray_loop
+from ..jit import per_ray, ray_loop
+from ..lights.sampler import draw_at, pdf_at, select_at
 from ..sampling import warps as samplers
 from ..sampling.scalar import concentric_disk, cosine_hemisphere, uniform_cone
 from .base import Observer, RayBatch, pixel_counts, rigid_frame
@@ -48,13 +51,13 @@ class ApertureObserver(Observer):
         self.axis = -self.transform.axis_z
         # What the ray kernel (:func:`_own_rays`) draws from: the aperture (a disk of radius r: extent
         # (r, r); a rectangle: (width, height)), the cells' layout (:meth:`_cell_layout`), the own
-        # distribution (cosine, or a uniform cone of sin^2(half-angle / 2)) and the frame (3, 4).
+        # distribution (cosine, or a uniform cone of sin^2(half-angle / 2)) and the frame (3 x 4, by rows).
         self._disk = isinstance(aperture, samplers.DiskSampler)
         self._extent = (aperture.radius,) * 2 if self._disk else (aperture.width, aperture.height)
         self._cells = self._cell_layout()
         self._cosine = isinstance(own, samplers.CosineHemisphere)
         self._sin2_half = 0.0 if self._cosine else float(own.sin2_half)
-        self._frame = np.ascontiguousarray(self.transform.matrix[:3])
+        self._frame = tuple(self.transform.matrix[:3].ravel().tolist())
 
     def _cell_layout(self):
         """(nx, cell width, cell height, x of cell 0's left edge, y of row 0's top edge) in the local
@@ -72,45 +75,21 @@ class ApertureObserver(Observer):
         points are the ray origins (see :meth:`Observer.generate`)."""
         k = len(pixel)
         u = rng.random((self.dimensions, k)) if uniforms is None else np.ascontiguousarray(uniforms, dtype=np.float64)
-        points, directions, cos = np.empty((3, k)), np.empty((3, k)), np.empty(k)
-        _own_rays(u, np.ascontiguousarray(pixel, dtype=np.int64), self._disk, *self._extent, *self._cells, self._cosine,
-                  self._sin2_half, self._frame, points, directions, cos)
+        pixel = np.ascontiguousarray(pixel, dtype=np.int64)
+        points, directions = np.empty((3, k)), np.empty((3, k))
+        own = (self._disk, *self._extent, *self._cells, self._cosine, self._sin2_half, self._frame)
         if not self._targeted:
+            cos = np.empty(k)
+            _own_rays(u, pixel, *own, points, directions, cos)
             return RayBatch(points, directions, self._own_weight(cos), points)
-        light = lights.sample(u[5:8], points, self.axis, self.acceptance, with_deltas=False)
-        c = self._light_probability(light)
-        choose_light = u[4] < c
-        directions[:, choose_light] = light.direction[:, choose_light]
-        local_dirs = self.transform.to_local_vector(directions)
-        local_dirs[2] = -local_dirs[2]
-        own_pdf = self._own.pdf(local_dirs)
-        pdf = c * lights.pdf_given(light.selection_state, directions) + (1.0 - c) * own_pdf
-        accepted = (pdf > 0) & (own_pdf > 0)
-        weight = np.where(accepted, self.area * local_dirs[2] / np.where(accepted, pdf, 1.0), 0.0)
-        return RayBatch(points, directions, weight, points)
-
-    def _light_probability(self, light):
-        """Per-point probability c of sampling the lights in the targeted mixture.
-
-        TARGETED_PROBABILITY when the selected emitters' bounding cones are small, falling as
-        (Omega_light / 2 pi)^2 as they approach a hemisphere (a bounding sphere seen from close by is
-        mostly empty of emitter for a flat or irregular source, and there the observer's own
-        distribution is the better one), and in proportion Omega_acceptance / Omega_light when the
-        light cones are wider than the acceptance (most light samples would fall outside it; 0 below
-        1 %). 0 where no emitter is in reach. Any c in [0, 1) keeps the mixture unbiased: the pdf uses the same c.
-        """
-        state = light.selection_state
-        omega = np.zeros(len(light.valid))
-        for k, solid_angle in enumerate(state.solid_angles()):
-            omega += state.prob[k] * solid_angle
-        fill = np.minimum(omega / (2.0 * np.pi), 1.0)
-        # Light cones far wider than the acceptance send most of their samples outside it. Below 1 %
-        # useful the lights are not sampled at all: the few light samples that would land inside the
-        # acceptance are then too rare to show in the sample variance (a heavy tail, not a bias).
-        acceptance = samplers.cone_solid_angle(np.sin(0.5 * self.acceptance) ** 2)
-        useful = np.minimum(1.0, acceptance / np.maximum(omega, 1e-300))
-        c = TARGETED_PROBABILITY * (1.0 - fill * fill) * np.where(useful >= 0.01, useful, 0.0)
-        return np.where(light.valid, c, 0.0)
+        weights = np.empty(k)
+        cones, planes, deltas = lights.n_cones, len(lights.planes), lights.n_deltas
+        scratch = (np.zeros((lights.n_smooth, 1)), np.empty((cones, 3, 1)), np.empty((cones, 1)),
+                   np.zeros((planes, 1)), np.empty((deltas, 3, 1)), np.empty((deltas, 1)), np.empty((deltas, 1)))
+        _targeted_rays(u, pixel, *own, self.area, np.cos(self.acceptance), np.sin(self.acceptance),
+                       float(samplers.cone_solid_angle(np.sin(0.5 * self.acceptance) ** 2)), lights.tables,
+                       lights.n_smooth, points, directions, weights, *scratch)
+        return RayBatch(points, directions, weights, points)
 
     def with_sampling(self, sampling):
         """The same observer (geometry, placement, targets) with another sampling strategy."""
@@ -123,33 +102,111 @@ class ApertureObserver(Observer):
         return (self._own.solid_angle * self.area) * cos
 
 
+@per_ray
+def _own_ray(u, i, pixel, disk, extent_x, extent_y, nx, cell_w, cell_h, x0, y0, cosine, sin2_half, frame):
+    """Sample ``i`` of an aperture's own distribution, from uniforms ``u[0:4, i]``: a point uniform on the
+    aperture (``u[0:2]``; a disk of radius ``extent_x`` by the concentric map, or an ``extent_x`` x
+    ``extent_y`` rectangle) in the cell of ``pixel`` (see :meth:`ApertureObserver._cell_layout`), and a
+    direction (``u[2:4]``) cosine-distributed or uniform in the cone of ``sin2_half`` about local -Z, the
+    observer's view axis. Returns the world point (m) and unit direction through the rigid ``frame`` (the
+    rows of its 3 x 4 matrix, 12 numbers: a tuple, which the compiler keeps in registers, where an array's
+    entries would be re-read after every store and the loop not vectorised), and the direction's cosine
+    to the axis."""
+    if disk:
+        x, y = concentric_disk(u[0, i], u[1, i])
+        x, y = extent_x * x, extent_y * y
+    else:
+        x, y = (u[0, i] - 0.5) * extent_x, (u[1, i] - 0.5) * extent_y
+    row = pixel // nx if nx > 1 else 0  # one integer division, none for a single cell
+    col = pixel - row * nx
+    x += x0 + (col + 0.5) * cell_w
+    y += y0 - (row + 0.5) * cell_h
+    if cosine:
+        lx, ly, lz = cosine_hemisphere(u[2, i], u[3, i])
+    else:
+        lx, ly, lz = uniform_cone(u[2, i], u[3, i], sin2_half)
+    cos = lz
+    lz = -lz  # the observer looks along its local -Z
+    px = frame[0] * x + frame[1] * y + frame[3]
+    py = frame[4] * x + frame[5] * y + frame[7]
+    pz = frame[8] * x + frame[9] * y + frame[11]
+    wx = frame[0] * lx + frame[1] * ly + frame[2] * lz
+    wy = frame[4] * lx + frame[5] * ly + frame[6] * lz
+    wz = frame[8] * lx + frame[9] * ly + frame[10] * lz
+    return px, py, pz, wx, wy, wz, cos
+
+
 @ray_loop
 def _own_rays(u, pixel, disk, extent_x, extent_y, nx, cell_w, cell_h, x0, y0, cosine, sin2_half, frame, points,
               directions, cos):
-    """Rays drawn from an aperture's own distribution, one per column of uniforms ``u`` (>= 4, k): a point
-    uniform on the aperture (``u[0:2]``; a disk of radius ``extent_x`` by the concentric map, or an
-    ``extent_x`` x ``extent_y`` rectangle) in the cell of ``pixel`` (see :meth:`ApertureObserver._cell_layout`),
-    and a direction (``u[2:4]``) cosine-distributed or uniform in the cone of ``sin2_half`` about local -Z,
-    the observer's view axis. Writes world ``points`` (3, k) (m) and unit ``directions`` (3, k) through the
-    rigid ``frame`` (3, 4) and each direction's ``cos`` (k,) to the axis."""
+    """Rays of :func:`_own_ray`, one per column of ``u`` (>= 4, k): world ``points`` and ``directions``
+    (3, k) and the cosines ``cos`` (k,) to the axis."""
     for i in range(u.shape[1]):
-        if disk:
-            x, y = concentric_disk(u[0, i], u[1, i])
-            x, y = extent_x * x, extent_y * y
-        else:
-            x, y = (u[0, i] - 0.5) * extent_x, (u[1, i] - 0.5) * extent_y
-        col, row = pixel[i] % nx, pixel[i] // nx
-        x += x0 + (col + 0.5) * cell_w
-        y += y0 - (row + 0.5) * cell_h
+        points[0, i], points[1, i], points[2, i], directions[0, i], directions[1, i], directions[2, i], cos[i] = \
+            _own_ray(u, i, pixel[i], disk, extent_x, extent_y, nx, cell_w, cell_h, x0, y0, cosine, sin2_half, frame)
+
+
+@ray_loop
+def _targeted_rays(u, pixel, disk, extent_x, extent_y, nx, cell_w, cell_h, x0, y0, cosine, sin2_half, frame,
+                   area, cos_acc, sin_acc, acceptance, lights, n_smooth, points, directions, weights, prob,
+                   cone_axes, sin2, plane_omega, delta_w, delta_r, delta_f):
+    """Targeted rays, one per column of ``u`` (8, k): the point and own direction of :func:`_own_ray`, the
+    lights' selection at the point for the acceptance cone (``cos_acc``, ``sin_acc``; ``acceptance`` its solid
+    angle, sr) and a light
+    direction (``u[5:8]``; :func:`~etendue.engine.lights.sampler.draw_at`), one of the two by ``u[4]``
+    against the mixture probability c (:func:`_light_probability`), and the weight A cos / (c p_light +
+    (1 - c) p_own) (m^2 sr; 0 outside the acceptance). Writes ``points``, ``directions`` (3, k) and
+    ``weights`` (k,); the selection arrays are one column of scratch space."""
+    ax, ay, az = -frame[2], -frame[6], -frame[10]  # the view axis, local -Z
+    own_density = 1.0 / math.pi if cosine else 1.0 / (4.0 * math.pi * sin2_half)
+    for i in range(u.shape[1]):
+        px, py, pz, wx, wy, wz, _ = _own_ray(u, i, pixel[i], disk, extent_x, extent_y, nx, cell_w, cell_h, x0, y0,
+                                             cosine, sin2_half, frame)
+        select_at(lights, 0, px, py, pz, ax, ay, az, cos_acc, sin_acc, False, prob, cone_axes, sin2, plane_omega,
+                  delta_w, delta_r, delta_f)
+        valid, _, _, lx, ly, lz, _ = draw_at(lights, n_smooth, 0, u[5, i], u[6, i], u[7, i], px, py, pz, prob,
+                                             cone_axes, sin2, delta_w, delta_r)
+        c = _light_probability(prob, sin2, plane_omega, acceptance) if valid else 0.0
+        if u[4, i] < c:
+            wx, wy, wz = lx, ly, lz
+        cos = wx * ax + wy * ay + wz * az
+        # The own density of the chosen direction: within the cone |w - axis|^2 / 4 <= sin^2(half / 2)
+        # (no cancellation for narrow cones), or cos / pi.
         if cosine:
-            lx, ly, lz = cosine_hemisphere(u[2, i], u[3, i])
+            own_pdf = max(cos, 0.0) * own_density
         else:
-            lx, ly, lz = uniform_cone(u[2, i], u[3, i], sin2_half)
-        cos[i] = lz
-        lz = -lz  # the observer looks along its local -Z
-        for r in range(3):
-            points[r, i] = frame[r, 0] * x + frame[r, 1] * y + frame[r, 3]
-            directions[r, i] = frame[r, 0] * lx + frame[r, 1] * ly + frame[r, 2] * lz
+            dx, dy, dz = wx - ax, wy - ay, wz - az
+            own_pdf = own_density if 0.25 * (dx * dx + dy * dy + dz * dz) <= sin2_half else 0.0
+        pdf = c * pdf_at(lights, 0, px, py, pz, wx, wy, wz, prob, cone_axes, sin2) + (1.0 - c) * own_pdf
+        points[0, i], points[1, i], points[2, i] = px, py, pz
+        directions[0, i], directions[1, i], directions[2, i] = wx, wy, wz
+        weights[i] = area * cos / pdf if pdf > 0.0 and own_pdf > 0.0 else 0.0
+
+
+@per_ray
+def _light_probability(prob, sin2, plane_omega, acceptance):
+    """The probability c of sampling the lights in the targeted mixture, at the point whose selection is
+    column 0 of ``prob``, ``sin2`` and ``plane_omega``, for an acceptance cone of solid angle ``acceptance`` (sr).
+
+    TARGETED_PROBABILITY when the selected emitters' bounding cones are small, falling as
+    (Omega_light / 2 pi)^2 as they approach a hemisphere (a bounding sphere seen from close by is
+    mostly empty of emitter for a flat or irregular source, and there the observer's own
+    distribution is the better one), and in proportion Omega_acceptance / Omega_light when the
+    light cones are wider than the acceptance (most light samples would fall outside it; 0 below
+    1 %: the few light samples that would land inside the acceptance are then too rare to show in the
+    sample variance, a heavy tail, not a bias). Omega_light = sum_k s_k Omega_k over the candidates
+    (cones exactly, flat emitters by their estimate). Any c in [0, 1) keeps the mixture unbiased: the
+    pdf uses the same c.
+    """
+    n_cones = sin2.shape[0]
+    omega = 0.0
+    for k in range(n_cones):
+        omega += prob[k, 0] * 4.0 * math.pi * sin2[k, 0]
+    for j in range(plane_omega.shape[0]):
+        omega += prob[n_cones + j, 0] * plane_omega[j, 0]
+    fill = min(omega / (2.0 * math.pi), 1.0)
+    useful = min(1.0, acceptance / max(omega, 1e-300))
+    return TARGETED_PROBABILITY * (1.0 - fill * fill) * (useful if useful >= 0.01 else 0.0)
 
 
 class CCDArray(ApertureObserver):

@@ -19,16 +19,63 @@ def frame_to_world(lx, ly, lz, nx, ny, nz):
     return sx * lx + tx * ly + nx * lz, sy * lx + ty * ly + ny * lz, sz * lx + tz * ly + nz * lz
 
 
+# Taylor coefficients (-1)^k / (2k + 1)! of sin and (-1)^k / (2k)! of cos, to x^15 and x^16: on |x| <= pi/4
+# the first terms left out are below 5e-17 and 2e-18, under half an ulp of the results.
+_SIN = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 8))
+_COS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(1, 9))
+
+
+@per_ray
+def _cos_sin_octant(x):
+    """(cos x, sin x) for |x| <= pi/4, by the polynomials of ``_SIN`` and ``_COS`` in Horner form: within
+    2 ulp of the correctly rounded values, several times cheaper than libm's two calls."""
+    x2 = x * x
+    s = _SIN[6]
+    s = _SIN[5] + x2 * s
+    s = _SIN[4] + x2 * s
+    s = _SIN[3] + x2 * s
+    s = _SIN[2] + x2 * s
+    s = _SIN[1] + x2 * s
+    s = _SIN[0] + x2 * s
+    c = _COS[7]
+    c = _COS[6] + x2 * c
+    c = _COS[5] + x2 * c
+    c = _COS[4] + x2 * c
+    c = _COS[3] + x2 * c
+    c = _COS[2] + x2 * c
+    c = _COS[1] + x2 * c
+    c = _COS[0] + x2 * c
+    return 1.0 + x2 * c, x + x * x2 * s
+
+
+@per_ray
+def cos_sin_turn(u):
+    """(cos 2 pi u, sin 2 pi u) for u in [0, 1]: u is reduced to the nearest quarter turn n / 4 exactly
+    (4u - n is exact), the rest is an angle |x| <= pi/4 for :func:`_cos_sin_octant`, and the quarter
+    turn swaps and negates its cosine c and sine s: (c, s), (-s, c), (-c, -s), (s, -c) for n = 0..3.
+    Branch-free (selects), as the quarter of a random u is unpredictable."""
+    n = math.floor(4.0 * u + 0.5)
+    c, s = _cos_sin_octant((4.0 * u - n) * (0.5 * math.pi))
+    quarter = int(n) & 3
+    odd = quarter & 1
+    first, second = (s, c) if odd else (c, s)
+    cos_sign = 1.0 - 2.0 * (((quarter + 1) >> 1) & 1)
+    sin_sign = 1.0 - 2.0 * (quarter >> 1)
+    return cos_sign * first, sin_sign * second
+
+
 @per_ray
 def concentric_disk(u1, u2):
-    """A point (x, y) of the unit disk from uniforms (u1, u2), area-preserving (Shirley & Chiu 1997)."""
+    """A point (x, y) of the unit disk from uniforms (u1, u2), area-preserving (Shirley & Chiu 1997): with
+    a, b = 2 u - 1, radius a and angle pi/4 (b / a) where |a| > |b|, else radius b and angle
+    pi/2 - pi/4 (a / b) (cos(pi/2 - x) = sin x); both angles' cosine and sine from
+    :func:`_cos_sin_octant`. Branch-free (selects): which case holds is unpredictable."""
     a, b = 2.0 * u1 - 1.0, 2.0 * u2 - 1.0
-    if abs(a) > abs(b):
-        r, phi = a, 0.25 * math.pi * (b / a)
-    else:
-        r = b
-        phi = 0.5 * math.pi - 0.25 * math.pi * (a / b if b != 0.0 else a)
-    return r * math.cos(phi), r * math.sin(phi)
+    wide = abs(a) > abs(b)
+    r, other = (a, b) if wide else (b, a)
+    c, s = _cos_sin_octant(0.25 * math.pi * (other / r if r != 0.0 else 0.0))
+    x, y = (c, s) if wide else (s, c)
+    return r * x, r * y
 
 
 @per_ray
@@ -45,8 +92,8 @@ def uniform_cone(u1, u2, sin2_half):
     cos theta = 1 - 2 s and sin theta = 2 sqrt(s (1 - s)) hold to full precision for tiny cones."""
     s = u1 * sin2_half
     sin_theta = 2.0 * math.sqrt((1.0 - s) * s)
-    phi = 2.0 * math.pi * u2
-    return sin_theta * math.cos(phi), sin_theta * math.sin(phi), 1.0 - 2.0 * s
+    cos_phi, sin_phi = cos_sin_turn(u2)
+    return sin_theta * cos_phi, sin_theta * sin_phi, 1.0 - 2.0 * s
 
 
 @per_ray

@@ -505,3 +505,29 @@ def test_old_row_layout_is_rejected(call, shape):
     d = int(shape[1])
     with pytest.raises(ValueError, match=re.escape(shape)):
         call(np.full((5, d), 0.5))
+
+
+def test_turn_and_disk_angles_are_within_two_ulp():
+    """The kernels' polynomial cosine and sine (``scalar.cos_sin_turn``: cos 2 pi u, sin 2 pi u; and the
+    concentric disk's) against x87 extended precision (64-bit mantissa, ~1e-19 here), at random u and at
+    the quarter turns and octant edges where the reduction switches: within 2 ulp of 1 (4.4e-16)."""
+    from etendue.engine.sampling import scalar
+
+    assert np.finfo(np.longdouble).nmant >= 63, "needs x87 extended precision as the reference"
+    rng = np.random.default_rng(5)
+    edges = np.array([0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0])
+    u = np.concatenate([rng.random(4000), edges, np.nextafter(edges, 2.0), np.nextafter(edges, -1.0)])
+    u = np.clip(u, 0.0, 1.0)
+    got = np.array([scalar.cos_sin_turn(x) for x in u])
+    angle = np.longdouble(2) * np.arccos(np.longdouble(-1)) * u.astype(np.longdouble)
+    assert np.abs(got[:, 0] - np.cos(angle)).max() <= 4.5e-16
+    assert np.abs(got[:, 1] - np.sin(angle)).max() <= 4.5e-16
+    v = rng.random((2, 4000))
+    disk = np.array([scalar.concentric_disk(a, b) for a, b in v.T])
+    a, b = (2 * v.astype(np.longdouble) - 1)
+    wide = np.abs(a) > np.abs(b)
+    quarter = np.arccos(np.longdouble(-1)) / 4
+    r = np.where(wide, a, b)
+    phi = np.where(wide, quarter * (b / a), 2 * quarter - quarter * (a / b))
+    np.testing.assert_allclose(disk[:, 0], r * np.cos(phi), rtol=0, atol=4.5e-16)
+    np.testing.assert_allclose(disk[:, 1], r * np.sin(phi), rtol=0, atol=4.5e-16)
