@@ -304,9 +304,18 @@ def _raysect_cos(cs):
     return 1.0 / np.sqrt(1.0 + X**2 + Y**2)
 
 
+def _known_errors(err):
+    """Étendue's error image with its unknown errors (NaN: a pixel whose every sample was 0, whose error
+    Étendue does not claim to know) as 0, the sample deviation Raysect reports for such a pixel, for sums
+    over the image; and how many there were."""
+    unknown = np.isnan(err)
+    return np.where(unknown, 0.0, err), int(unknown.sum())
+
+
 def _camera_common(cs, et_c, rs_c, agreement):
     """Same lit-pixel mask for both images; Raysect's cos-weighted image turned into radiance."""
     e_mean, e_err = et_c["_image"]
+    e_err, unknown = _known_errors(e_err)
     r_mean, r_err = rs_c["_image"]
     cos = _raysect_cos(cs)
     r_mean, r_err = r_mean / cos, r_err / cos
@@ -329,6 +338,7 @@ def _camera_common(cs, et_c, rs_c, agreement):
             "raysect": [float(m_r[rest].mean()), float(np.sqrt(np.sum(r_err[rest] ** 2)) / rest.sum())],
         },
         "lit_pixels_in_both": int(both.sum()),
+        "etendue_pixels_with_unknown_error (every sample 0; counted as 0 in the sums)": unknown,
     }
 
 
@@ -361,6 +371,7 @@ def _block_sums(img, var, block):
 def _ccd_common(cd, flips, et_d, rs_d, agreement, et_b, rs_b):
     """Same lit-pixel mask for both images; summed power against (b) and the exact value; pixel checks."""
     e_mean, e_err = et_d["_image"]
+    e_err, unknown = _known_errors(e_err)
     r_mean, r_err = rs_d["_image"]
     r_mean, r_err = r_mean[::flips[0], ::flips[1]], r_err[::flips[0], ::flips[1]]
     both = (e_mean > 0) & (r_mean > 0)
@@ -401,6 +412,7 @@ def _ccd_common(cd, flips, et_d, rs_d, agreement, et_b, rs_b):
         "pixel_z2_mean (etendue - raysect)^2 / (sigma_e^2 + sigma_r^2)": float(np.mean(z**2)),
         f"block_chi2_per_dof ({block}x{block} blocks, {eb.size} dof)": float(np.mean((eb - rb) ** 2 / (evar + rvar))),
         "lit_pixels_in_both": int(both.sum()),
+        "etendue_pixels_with_unknown_error (every sample 0; counted as 0 in the sums)": unknown,
     }
 
 

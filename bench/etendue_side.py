@@ -66,9 +66,21 @@ def observe(scene, observer, samples, batch, threads=2, max_depth=1000, seed=0, 
     ``et.Session(...).run()`` is exactly what ``et.observe()`` does; the session is kept to read its batch.
     """
     start = time.perf_counter()
-    session = et.Session(scene, observer, band=band, seed=seed, threads=threads, batch=batch, max_depth=max_depth)
+    return {**measure(session(scene, observer, batch, threads, max_depth, seed, band), samples, start), "batch": batch}
+
+
+def session(scene, observer, batch=None, threads=2, max_depth=1000, seed=0, band=BAND):
+    """The session that observes ``scene`` with ``observer`` (it compiles the scene for the band)."""
+    return et.Session(scene, observer, band=band, seed=seed, threads=threads, batch=batch, max_depth=max_depth)
+
+
+def measure(session, samples, start=None):
+    """One timed ``session.run(samples)`` -> a measurement dict (see :func:`observe`), timed from ``start``
+    (a ``time.perf_counter()`` reading; None: from the run's start)."""
+    start = time.perf_counter() if start is None else start
     reading = session.run(samples)
     wall = time.perf_counter() - start
+    observer, threads, max_depth = session.observer, session.threads, session.max_depth
     n_pixels = observer.pixels[0] * observer.pixels[1]
     if reading.power_W is not None and np.ndim(reading.power_W) == 0:  # a single aperture
         value, value_error = float(reading.power_W), float(reading.power_error_W)
@@ -96,7 +108,7 @@ def observe(scene, observer, samples, batch, threads=2, max_depth=1000, seed=0, 
         "value_error": value_error,
         "rays": int(reading.counters.get("rays", 0)) + int(reading.counters.get("light_rays", 0))
         + int(reading.counters.get("shadow_rays", 0)),
-        "batch": batch,
+        "batch": session.batch,
         "batch_used": session.batch,
         "threads": threads,
         "max_depth": max_depth,

@@ -5,7 +5,9 @@ Each (tool, count, flat | instanced) case runs in a fresh process of its own, so
 its own: the resident set grown by building the scene and a warm-up observation (Embree's or the
 kd-tree's memory included) is the scene's memory; Étendue first observes a one-box scene with the
 pilot's sample count, so that the compiled kernels, the Embree device and the ray batches' buffers (the
-process's, not the scene's) are loaded before. The timed observation then runs for about
+process's, not the scene's) are loaded before. Étendue's session is made once per case (it compiles the
+scene, Embree's BVHs included: the build time includes it), as Raysect's world builds its kd-tree once,
+on its first observe() (the warm-up); each timed run then traces. The timed observation runs for about
 ``seconds`` (its sample count from a second, warm pilot's rate). Targets (issue 10): samples/s at 10,000
 objects >= 1/3 of one object's; instances < 1/10 of the flat copies' memory.
 """
@@ -41,10 +43,12 @@ def _case(tool, count, instanced, seconds):
     if tool == "etendue":
         from . import etendue_side as E
 
-        scene, obs = E.box_field(spec, instanced)
+        # The session compiles the scene (Embree's BVHs included) once, as Raysect's world builds its
+        # kd-tree once on the first observe(): each timed run() then traces, as each observe() does.
+        session = E.session(*E.box_field(spec, instanced))
 
         def observe(n):
-            return E.observe(scene, obs, n, None)
+            return E.measure(session, n)
     else:
         from . import raysect_side as R
 

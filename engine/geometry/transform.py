@@ -15,26 +15,41 @@ def _apply(matrix, v):
     return np.einsum("ij,j...->i...", matrix, v)
 
 
+_CHECK_BLOCK = 4096  # matrices checked at a time: the checks' temporaries stay under ~1 MB for any stack
+
+
 def affine_matrices(matrices, name="transform matrix"):
     """``matrices`` (..., 4, 4) as float64, checked: finite, affine (last row 0, 0, 0, 1) and not singular
     (|det M| above 1e-300 and above 1e-12 max|M_ij|^3: no zero scale collapses the object). A stack's
-    error names the first bad one, ``name[k]``."""
+    error names its first bad one, ``name[k]`` (checked block by block of ``_CHECK_BLOCK``)."""
     m = np.asarray(matrices, dtype=np.float64)
     if m.ndim not in (2, 3) or m.shape[-2:] != (4, 4):
         raise ValueError(f"{name} must be a finite 4x4 array (or a stack of them), got shape {m.shape}")
-    linear = m[..., :3, :3]
+    stack = m.reshape(-1, 4, 4)
+    for start in range(0, len(stack), _CHECK_BLOCK):
+        fault = _first_fault(stack[start:start + _CHECK_BLOCK])
+        if fault is not None:
+            what, k = fault
+            raise ValueError(f"{name}{'' if m.ndim == 2 else f'[{start + k}]'} {what}")
+    return m
+
+
+def _first_fault(m):
+    """(what is wrong, index) of the first of matrices ``m`` (k, 4, 4) that :func:`affine_matrices` refuses,
+    by kind of fault in the order checked; None if all pass."""
+    linear = m[:, :3, :3]
     with np.errstate(invalid="ignore", over="ignore"):
-        det = np.linalg.det(linear) if np.all(np.isfinite(linear)) else np.full(m.shape[:-2], np.nan)
+        det = np.linalg.det(linear) if np.all(np.isfinite(linear)) else np.full(len(m), np.nan)
         faults = (("must be a finite 4x4 array", ~np.all(np.isfinite(m), axis=(-2, -1))),
                   ("must be affine (last row 0, 0, 0, 1)",
-                   ~np.all(np.abs(m[..., 3, :] - (0.0, 0.0, 0.0, 1.0)) <= 1e-12, axis=-1)),
+                   ~np.all(np.abs(m[:, 3, :] - (0.0, 0.0, 0.0, 1.0)) <= 1e-12, axis=-1)),
                   ("is singular (a zero scale collapses the object)",
                    ~(np.isfinite(det) & (np.abs(det) > 1e-300)
                      & ~(np.abs(det) < 1e-12 * np.abs(linear).max(axis=(-2, -1)) ** 3))))
     for what, bad in faults:
         if np.any(bad):
-            raise ValueError(f"{name}{'' if m.ndim == 2 else f'[{int(np.argmax(bad))}]'} {what}")
-    return m
+            return what, int(np.argmax(bad))
+    return None
 
 
 _IDENTITY = np.eye(4)
