@@ -114,8 +114,10 @@ def test_replicate_spread_matches_the_closed_form_error():
 
     Checked: sum over the points of (R - 1) m^2 / rho^2 lies in the 99 % interval of chi-square with
     n (R - 1) degrees of freedom (scipy); at least n - 1 of the n 95 % intervals contain rho (0.96
-    probability if they are honest); the mean self-reported error is within 5 % of rho (the runs' own
-    variance estimates are good to ~1/sqrt(N R)); the efficiency interval contains 1 / (rho^2 N c),
+    probability if they are honest); the mean self-reported error mean(sigma_i) / |x_bar| is within 4 of
+    its standard deviations of rho, sqrt(rho^2 / R + 1 / (2 N R)) relative (x_bar's own scatter, rho /
+    sqrt(R), and the runs' variance estimates', about 1 / sqrt(2 N) each for these bounded values: 22 % at
+    N = 64, 2.7 % at N = 4096); the efficiency interval contains 1 / (rho^2 N c),
     with c the measured seconds per sample; the pooled mean agrees with dl L G / 2.
     """
     c = np.cos(np.radians(5.0))
@@ -134,7 +136,7 @@ def test_replicate_spread_matches_the_closed_form_error():
     covered = sum(p.measured_low <= e <= p.measured_high for p, e in zip(pts, rho))
     assert covered >= len(pts) - 1, covered
     for p, e in zip(pts, rho):
-        assert p.reported == pytest.approx(e, rel=0.05)
+        assert p.reported == pytest.approx(e, rel=4.0 * np.sqrt(e**2 / r + 1.0 / (2.0 * p.samples * r)))
     row = convergence.table(all_runs)[0]
     assert row["status"] == "asymptotic"
     true_efficiency = 1.0 / (v_rel * pts[-1].seconds / pts[-1].samples)

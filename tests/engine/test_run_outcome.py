@@ -177,16 +177,26 @@ def test_heavy_tail_guard_waits_for_ten_caustic_hits(background):
     the variance's relative error r ~ 1 / sqrt(hits) is below 0.5 from 5 on. With the session's non-zero
     floor off, the trust rule holds the run: without a background its evidence floor (10 non-zero
     samples); with a dim background (1e-5: every sample non-zero, ~8 % of the mean) the peak share,
-    ~1 / (1.08 hits) <= 10 %. Every seed must stop with >= 9.5 hits counted from its estimate (planted:
+    1 / (hits + B) <= 10 %, with B = N b G / (Omega A) the background's sum in units of one hit (~1 at
+    ~10^5 samples). Every seed must stop with hits + B >= 9.9, hits counted from its estimate (planted:
     without the trust test in the stop rule seeds stop at 7 hits; without the peak share, the
-    background case stops at 6-7). The first check comes after 40,000 samples (~5 hits; these seeds have
-    at least one by then): before any hit the background alone looks smooth, a tail no diagnostic sees."""
+    background case stops at 6-7). The first check comes after 40,000 samples (~5 hits): before any hit
+    the background alone looks smooth, a tail no diagnostic sees, so the seeds are the first 8 whose
+    first 40,000 samples hold a hit (P(none) = e^-5 per seed)."""
     scene, fibre, _ = _caustic(background)
-    for seed in range(8):
+
+    def first_samples_hit(seed):
+        session = et.Session(scene, fibre, band=BAND, seed=seed, batch=2048, threads=1)
+        return _hits(session.run(40_000), fibre, background) > 0.5
+
+    seeds = [seed for seed in range(40) if first_samples_hit(seed)][:8]
+    assert len(seeds) == 8
+    for seed in seeds:
         session = et.Session(scene, fibre, band=BAND, seed=seed, batch=2048, threads=1)
         reading = session.run(10**7, target_rel_error=0.4, min_samples=40_000, min_nonzero=0)
         assert reading.target_reached and reading.rel_error <= 0.4
-        assert _hits(reading, fibre, background) >= 9.5, seed
+        hit = 2 * np.pi * (1 - np.cos(fibre.acceptance)) * fibre.area
+        assert _hits(reading, fibre, background) + reading.samples * background * fibre.etendue / hit >= 9.9, seed
 
 
 def test_error_bar_trust_on_a_caustic_and_on_a_smooth_case():
