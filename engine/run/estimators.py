@@ -40,12 +40,21 @@ import math
 
 import numpy as np
 
-from ..jit import ray_loop
+from ..jit import per_ray, ray_loop
 
 TRUSTED_VARIANCE_REL_ERROR = 0.5
 TRUSTED_PEAK_SHARE = 0.1
 TRUSTED_NONZERO = 10
 TRUSTED_IMAGE_SHARE = 0.9
+
+
+@per_ray
+def _run_end(pixel, start):
+    """Where the run of samples of pixel ``pixel[start]`` that begins at ``start`` ends (exclusive)."""
+    stop = start + 1
+    while stop < pixel.shape[0] and pixel[stop] == pixel[start]:
+        stop += 1
+    return stop
 
 
 @ray_loop
@@ -80,10 +89,7 @@ def _batch_moments(pixel, values, totals, count, nonzero, mean, m2, total_mean, 
     # registers along a run and added to the pixel's at its end.
     start = 0
     while start < k:
-        p = pixel[start]
-        stop = start + 1
-        while stop < k and pixel[stop] == p:
-            stop += 1
+        p, stop = pixel[start], _run_end(pixel, start)
         count[p] += stop - start
         total_sum = 0.0
         for j in range(start, stop):
@@ -105,10 +111,7 @@ def _batch_moments(pixel, values, totals, count, nonzero, mean, m2, total_mean, 
                 mean[p, b] /= count[p]
     start = 0
     while start < k:
-        p = pixel[start]
-        stop = start + 1
-        while stop < k and pixel[stop] == p:
-            stop += 1
+        p, stop = pixel[start], _run_end(pixel, start)
         centre = total_mean[p]
         d_sum = d2_sum = d3_sum = d4_sum = 0.0
         for j in range(start, stop):

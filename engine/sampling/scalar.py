@@ -26,26 +26,20 @@ _COS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(1, 9))
 
 
 @per_ray
+def _polynomial(coefficients, x):
+    """sum_k coefficients[k] x^k, by Horner's rule (the loop over a constant tuple is unrolled)."""
+    acc = coefficients[len(coefficients) - 1]
+    for k in range(len(coefficients) - 2, -1, -1):
+        acc = coefficients[k] + x * acc
+    return acc
+
+
+@per_ray
 def _cos_sin_octant(x):
-    """(cos x, sin x) for |x| <= pi/4, by the polynomials of ``_SIN`` and ``_COS`` in Horner form: within
-    2 ulp of the correctly rounded values, several times cheaper than libm's two calls."""
+    """(cos x, sin x) for |x| <= pi/4, by the polynomials of ``_SIN`` and ``_COS`` in x^2: within 2 ulp of
+    the correctly rounded values, several times cheaper than libm's two calls."""
     x2 = x * x
-    s = _SIN[6]
-    s = _SIN[5] + x2 * s
-    s = _SIN[4] + x2 * s
-    s = _SIN[3] + x2 * s
-    s = _SIN[2] + x2 * s
-    s = _SIN[1] + x2 * s
-    s = _SIN[0] + x2 * s
-    c = _COS[7]
-    c = _COS[6] + x2 * c
-    c = _COS[5] + x2 * c
-    c = _COS[4] + x2 * c
-    c = _COS[3] + x2 * c
-    c = _COS[2] + x2 * c
-    c = _COS[1] + x2 * c
-    c = _COS[0] + x2 * c
-    return 1.0 + x2 * c, x + x * x2 * s
+    return 1.0 + x2 * _polynomial(_COS, x2), x + x * x2 * _polynomial(_SIN, x2)
 
 
 @per_ray
