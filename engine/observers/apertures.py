@@ -97,7 +97,7 @@ class ApertureObserver(Observer):
 
     def _own_weight(self, cos):
         """W = A cos / p_own in closed form: cosine pi A, uniform hemisphere 2 pi A cos, cone Omega A cos."""
-        if isinstance(self._own, samplers.CosineHemisphere):
+        if self._cosine:
             return np.full(len(cos), np.pi * self.area)
         return (self._own.solid_angle * self.area) * cos
 

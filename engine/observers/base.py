@@ -80,7 +80,8 @@ class Observer(ABC):
     def generate(self, rng, pixel, lights, uniforms=None):
         """The :class:`RayBatch` of one sample per entry of ``pixel`` (k,) (pixel indices, row-major).
 
-        ``rng`` a numpy Generator, ``lights`` the :class:`~etendue.engine.lights.sampler.LightSampler`
+        ``rng`` the task's random stream (:class:`~etendue.engine.sampling.random.Stream`; anything with
+        numpy's ``random(shape)`` serves), ``lights`` the :class:`~etendue.engine.lights.sampler.LightSampler`
         targeted sampling uses, ``uniforms`` ((dimensions, k), e.g. randomised quasi-random points)
         replace draws from ``rng``.
         """
