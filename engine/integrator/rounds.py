@@ -80,8 +80,8 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     while live:
         u = rng.random((6, live)) if effects.bounces else np.zeros((6, 0))  # read only at vertices
         live = _round(geometry, emission, lights.tables, lights.n_smooth, bool(effects.light_sampling),
-                      bool(effects.bounces), kinds, reflectance, np.ascontiguousarray(cs.eta), depth, max_depth, float(roulette_floor), ROULETTE_DEPTH,
-                      live, *state,
+                      bool(effects.bounces), kinds, reflectance, np.ascontiguousarray(cs.eta), depth, max_depth,
+                      float(roulette_floor), ROULETTE_DEPTH, live, *state,
                       u, L, truncated, scratch, np.empty((bins, 1)), np.empty(bins), counts, ray_storage())
         depth += 1
     for name, count in zip(COUNTERS, counts):

@@ -475,8 +475,3 @@ class Selection:
         return Selection(_floats(self.prob[:, index]), _floats(self.cone_axes[:, :, index]),
                          _floats(self.sin2[:, index]), _floats(self.points[:, index]),
                          _floats(self.plane_omega[:, index]))
-
-    def solid_angles(self):
-        """Per non-delta candidate, the solid angle (m,) it was weighted by: cones exactly, flat
-        emitters by their estimate."""
-        return [4.0 * np.pi * s2 for s2 in self.sin2] + list(self.plane_omega)
