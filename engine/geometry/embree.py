@@ -1,20 +1,20 @@
 """Embree 4 through its C API: scenes built with ctypes, rays traced one at a time from a compiled kernel.
 
 The library is the one inside the ``embreex`` wheel (found from the package's location). Building uses
-ctypes; tracing calls ``rtcIntersect1`` from a numba kernel (:func:`trace`), whose symbol LLVM resolves
+ctypes; tracing calls ``rtcIntersect1`` from a numba kernel (:func:`closest_in_frame`), whose symbol LLVM resolves
 in the library loaded with ``llvmlite.binding.load_library_permanently`` (so the kernel's machine code
 can be cached on disk). Embree 4 has no stream API: one ``rtcIntersect1`` per ray, in a loop that releases
 the GIL, so the session's worker threads trace side by side.
 
-Embree works in float32. :func:`trace` therefore takes float64 rays in an *input frame*, shifts them by
-``shift`` (the Embree frame's origin, chosen near the geometry's centre), moves each origin forward to
+Embree works in float32. :func:`closest_in_frame` therefore takes float64 rays in an *input frame*, maps
+them by an affine map into the Embree frame (its origin chosen near the geometry's centre), moves each origin forward to
 where the ray enters the geometry's bounding sphere (so a distant origin loses no precision in the
 float32 cast), and refines every hit in float64 on the hit triangle: t = (n . v0 - n . o) / (n . d) in the
 triangle's mesh frame, from the float64 input ray. A hit whose refined t is not positive (the ray's own
 surface, re-found through float32 rounding) is skipped and the ray traced on past it.
 
 Memory layout constants are those of ``embree4/rtcore_ray.h`` (RTCRayHit, 96 bytes, 16-byte aligned,
-one instance level) and ``rtcore_common.h``.
+one instance level, with instPrimID: Embree 4.3's instance arrays) and ``rtcore_common.h``.
 """
 
 import ctypes
@@ -30,9 +30,10 @@ from numba import types
 from ..jit import per_ray, ray_loop
 
 GEOMETRY_TRIANGLE = 0
-GEOMETRY_INSTANCE = 121
+GEOMETRY_INSTANCE_ARRAY = 122  # Embree 4.3 and later
 BUFFER_INDEX = 0
 BUFFER_VERTEX = 1
+BUFFER_TRANSFORM = 23
 FORMAT_UINT3 = 0x5003
 FORMAT_FLOAT3 = 0x9003
 FORMAT_FLOAT3X4_COLUMN_MAJOR = 0x9234
@@ -153,30 +154,37 @@ def mesh_scene(vertices, triangles):
     return Scene(scene)
 
 
-def frame_scene(ids, children, transforms, masks, merged=None):
-    """An Embree scene of placements: ``ids[k]`` (its instID) places scene ``children[k]`` as an instance
-    by the affine map ``transforms[k]`` ((3, 4) float64: linear part, then translation; child -> this
-    frame), met by the rays whose mask shares a bit with ``masks[k]``; ``merged``, if given, = (vertices
-    (n, 3), triangles (t, 3)) already in this frame, is one more triangle geometry beside them, met by
-    every ray (the meshes placed once and seen by every ray: a one-level traversal, and one buffer
-    however many there are). A hit is an instance's where its instID is valid, else the merged
-    geometry's."""
+def frame_scene(groups, merged=None):
+    """An Embree scene of placements: each of ``groups``, (child Scene, mask, count, write), is one
+    instance array (geomID its index in ``groups``, instPrimID the row of its transform) of ``count``
+    placements of one child scene, met by the rays whose mask shares a bit with ``mask``; ``write(buffer)``
+    fills Embree's transform buffer, a (count, 4, 3) float32 view (each placement's child -> this frame
+    affine map, column-major 3x4: its transpose). A placement costs one float32 3x4 transform and its
+    leaf in the BVH, not an instance geometry of its own. ``merged``, if given, = (vertices (n, 3),
+    triangles (t, 3)) already in this frame, is one more triangle geometry beside them (geomID
+    ``len(groups)``), met by every ray (the meshes placed once and seen by every ray: a one-level
+    traversal, and one buffer however many there are). A hit is an instance array's where its instID is
+    valid, else the merged geometry's."""
     lib, device = library(), _device()
     scene = lib.rtcNewScene(device)
-    for k, child, transform, mask in zip(ids, children, transforms, masks):
-        geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE)
+    for g, (child, mask, count, write) in enumerate(groups):
+        geometry = lib.rtcNewGeometry(device, GEOMETRY_INSTANCE_ARRAY)
+        if not geometry:
+            _check("create an instance array (Embree 4.3 or later is needed)")
         lib.rtcSetGeometryInstancedScene(geometry, child.handle)
         lib.rtcSetGeometryMask(geometry, int(mask))
-        column_major = np.ascontiguousarray(transform.T, dtype=np.float32)
-        lib.rtcSetGeometryTransform(geometry, 0, FORMAT_FLOAT3X4_COLUMN_MAJOR, column_major.ctypes.data)
+        pointer = lib.rtcSetNewGeometryBuffer(geometry, BUFFER_TRANSFORM, 0, FORMAT_FLOAT3X4_COLUMN_MAJOR, 48, count)
+        if not pointer:
+            _check("allocate an instance array's transforms")
+        write(np.ctypeslib.as_array(ctypes.cast(pointer, ctypes.POINTER(ctypes.c_float)), (count, 4, 3)))
         lib.rtcCommitGeometry(geometry)
-        lib.rtcAttachGeometryByID(scene, geometry, int(k))
+        lib.rtcAttachGeometryByID(scene, geometry, g)
         lib.rtcReleaseGeometry(geometry)
     if merged is not None:
-        _attach_triangles(scene, max(ids, default=-1) + 1, *merged)
+        _attach_triangles(scene, len(groups), *merged)
     lib.rtcCommitScene(scene)
     _check("build the scene of placements")
-    return Scene(scene, children)
+    return Scene(scene, {id(child): child for child, _, _, _ in groups}.values())
 
 
 _intersect1 = types.ExternalFunction("rtcIntersect1", types.void(types.uintp, types.uintp, types.uintp))
@@ -193,20 +201,22 @@ def ray_storage():
 
 @per_ray
 def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, mask, identity, inverse, offset,
-                     centre, first, normals, plane, merged, ray, ids, address):
+                     datablock, centre, first, normals, plane, owners, ray, ids, address):
     """Closest hit with t < ``t_max`` of one float64 ray (origin ``o``, direction ``d``, input frame) in an
     Embree scene, among the instances whose geometry mask shares a bit with the ray's ``mask``: returns
     (t (inf: none), entry (-1: none), triangle).
 
     ``scene``: Embree scene handle whose frame is the input frame mapped by the affine ``to_frame[f]``
     ((3, 4), float64: linear part, then translation); every geometry lies within ``radius`` of its
-    origin. The hit's entry e and triangle k: an instance's instID and primID; in the merged geometry
-    of :func:`frame_scene`, ``merged`` = (start (frames,), entry, triangle): its primID's row
-    start[f] + primID of the entry and triangle tables (start -1: the frame has none, and a hit
-    without instance is geomID's). Entry e maps input points to its mesh's recentred frame: x_mesh =
-    inverse[e] @ (x - offset[e]) - centre[e] (the matrix skipped where ``identity[e]``); its triangle k
-    has unit normal normals[:, first[e] + k] and plane offset plane[first[e] + k] there. ``ray``,
-    ``ids``, ``address``: from :func:`ray_storage`.
+    origin. The hit's entry e and triangle k come from ``owners`` = (merged start (frames,), merged
+    entry, merged triangle, groups start (frames,), group's first row (groups,), entry per row): in an
+    instance array of :func:`frame_scene` (instID valid) e = entry[first[start[f] + instID] +
+    instPrimID] and k its primID; in the merged geometry its primID's row merged start[f] + primID of
+    the merged entry and triangle tables (start -1: the frame has none, and a hit without instance is
+    geomID's). Entry e maps input points to its mesh's recentred frame: x_mesh = inverse[e] @ (x -
+    offset[e]) - centre[datablock[e]] (the matrix skipped where ``identity[e]``); its triangle k has
+    unit normal normals[:, first[datablock[e]] + k] and plane offset plane[first[datablock[e]] + k]
+    there. ``ray``, ``ids``, ``address``: from :func:`ray_storage`.
     """
     a = to_frame
     sx = a[f, 0, 0] * ox + a[f, 0, 1] * oy + a[f, 0, 2] * oz + a[f, 0, 3]
@@ -242,13 +252,14 @@ def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, 
             return np.inf, -1, 0
         local = np.int64(ids[17])
         if ids[19] != np.uint32(INVALID_ID):
-            e = np.int64(ids[19])
-        elif merged[0][f] >= 0:
-            row = merged[0][f] + local
-            e, local = merged[1][row], merged[2][row]
+            e = owners[5][owners[4][owners[3][f] + np.int64(ids[19])] + np.int64(ids[20])]
+        elif owners[0][f] >= 0:
+            row = owners[0][f] + local
+            e, local = owners[1][row], owners[2][row]
         else:
             e = np.int64(ids[18])
-        k = first[e] + local
+        c = datablock[e]
+        k = first[c] + local
         px, py, pz = ox, oy, oz
         qx, qy, qz = dx, dy, dz
         if not identity[e]:
@@ -258,7 +269,7 @@ def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, 
                           + m[1, 2] * pz, m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz)
             qx, qy, qz = (m[0, 0] * qx + m[0, 1] * qy + m[0, 2] * qz, m[1, 0] * qx + m[1, 1] * qy
                           + m[1, 2] * qz, m[2, 0] * qx + m[2, 1] * qy + m[2, 2] * qz)
-        px, py, pz = px - centre[e, 0], py - centre[e, 1], pz - centre[e, 2]
+        px, py, pz = px - centre[c, 0], py - centre[c, 1], pz - centre[c, 2]
         nx, ny, nz = normals[0, k], normals[1, k], normals[2, k]
         denom = qx * nx + qy * ny + qz * nz
         embree_t = t0 + np.float64(ray[8])
@@ -278,20 +289,24 @@ def closest_in_frame(scene, to_frame, f, radius, ox, oy, oz, dx, dy, dz, t_max, 
 
 
 @ray_loop
-def _trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first,
-           normals, plane, merged, t_out, entry_out, part_out, ray, ids, address):
+def _trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, datablock, centre, first,
+           normals, plane, owners, t_out, entry_out, part_out, ray, ids, address):
     for i in range(origins.shape[1]):
         t_out[i], entry_out[i], part_out[i] = closest_in_frame(
             scene, to_frame, 0, radius, origins[0, i], origins[1, i], origins[2, i], directions[0, i],
-            directions[1, i], directions[2, i], t_max[i], ALL_MASK, identity, inverse, offset, centre, first,
-            normals, plane, merged, ray, ids, address)
+            directions[1, i], directions[2, i], t_max[i], ALL_MASK, identity, inverse, offset, datablock, centre,
+            first, normals, plane, owners, ray, ids, address)
 
 
-def trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
-          plane, t_out, entry_out, part_out):
-    """:func:`closest_in_frame` (``to_frame`` (1, 3, 4)) for each ray of ``origins``, ``directions`` (3, m)
-    with its ``t_max`` (m,) in an Embree scene without a merged geometry; writes t (inf: no hit), the
-    entry and the triangle."""
-    none = (np.full(1, -1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
-    _trace(scene, to_frame, radius, origins, directions, t_max, identity, inverse, offset, centre, first, normals,
-           plane, none, t_out, entry_out, part_out, *ray_storage())
+def trace_mesh(scene, centre, radius, normals, plane, origins, directions, t_out, part_out):
+    """:func:`closest_in_frame` in the Embree scene of one mesh (recentred by ``centre`` (3,), within
+    ``radius`` of it; triangle ``normals`` (3, t) and ``plane`` offsets (t,) in that recentred frame) for
+    each ray of ``origins``, ``directions`` (3, m) in the mesh's own frame, without a far limit; writes t
+    (inf: no hit) and the triangle."""
+    m = origins.shape[1]
+    none, one = np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    owners = (np.full(1, -1, dtype=np.int64), none, none, one, none, none)
+    _trace(scene, np.hstack([np.eye(3), -np.asarray(centre, dtype=np.float64)[:, None]])[None], radius, origins,
+           directions, np.full(m, np.inf), np.ones(1, dtype=np.bool_), np.zeros((1, 3, 3)), np.zeros((1, 3)), one,
+           np.asarray(centre, dtype=np.float64)[None, :], one, normals, plane, owners, t_out, np.empty(m, np.int64),
+           part_out, *ray_storage())

@@ -153,10 +153,7 @@ class TriangleMesh:
         recomputed in float64 from the triangle's plane, t = ((v0 - o) . n) / (d . n).
         """
         m = o.shape[1]
-        t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
-        embree.trace(self.embree_scene().handle, np.hstack([np.eye(3), -self.centre[:, None]])[None],
-                     self.bounding_sphere[1] * (1 + 1e-6),
-                     np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(m, np.inf), np.ones(1, dtype=np.bool_),
-                     np.zeros((1, 3, 3)), np.zeros((1, 3)), self.centre[None, :], np.zeros(1, dtype=np.int64),
-                     self._normals, self._plane, t, entry, part)
+        t, part = np.empty(m), np.empty(m, dtype=np.int64)
+        embree.trace_mesh(self.embree_scene().handle, self.centre, self.bounding_sphere[1] * (1 + 1e-6), self._normals,
+                          self._plane, np.ascontiguousarray(o), np.ascontiguousarray(d), t, part)
         return t, part

@@ -104,8 +104,8 @@ class TextureTable:
         self.corners = np.ascontiguousarray(np.concatenate(corners) if corners else np.zeros((0, 3, 3)))
         self.coordinates = np.ascontiguousarray(np.concatenate(coordinates) if coordinates
                                                 else np.zeros((0, 3, 2), dtype=np.float32))
-        # The placements' frames (plain arrays: the accelerator's tables 3 to 6, no Embree handle).
-        self._placements = aggregate.accelerator.tables()[3:7]
+        # The placements' frames (plain arrays: the accelerator's tables 3 to 7, no Embree handle).
+        self._placements = aggregate.accelerator.tables()[3:8]
         self._slot = aggregate.slot
 
     @property
@@ -143,7 +143,8 @@ def texture_coordinates(tables, t, prim, part, px, py, pz):
     corners, coordinates, coordinate_set = tables[5], tables[6], tables[14]
     e = slot[prim]
     d = datablock[e]
-    qx, qy, qz = mesh_point(placements[0], placements[1], placements[2], placements[3], e, px, py, pz)
+    qx, qy, qz = mesh_point(placements[0], placements[1], placements[2], placements[3], placements[4], e, px,
+                            py, pz)
     j = position_start[d] + part
     ax, ay, az = corners[j, 0, 0], corners[j, 0, 1], corners[j, 0, 2]
     ex, ey, ez = corners[j, 1, 0] - ax, corners[j, 1, 1] - ay, corners[j, 1, 2] - az

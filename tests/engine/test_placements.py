@@ -47,9 +47,9 @@ def test_instances_cost_their_rows_not_copies():
     """2,000 placements of one box, compiled and traced: the Python-side memory per placement (tracemalloc:
     numpy tables and objects, not Embree's own) stays under 1,000 B. What a placement must hold, counted:
     in the scene its 4x4 float64 matrix (128 B of data, ~110 B of array object), its Transform and Primitive
-    objects and a list slot (~150 B); in the compiled tables the stacked rows the tracer reads (linear part
-    72, inverse 72, offset, mesh centre and placed centre 3 x 24, triangle start, scales, ids, per-primitive
-    indices ~80 B): ~730 B measured on CPython 3.11 and 3.13. Per-placement inverses, normal matrices and
+    objects and a list slot (~150 B); in the compiled tables the stacked rows the tracer reads (inverse
+    linear part 72, offset 24, stretch, datablock, mask, instance-array row and per-primitive indices ~80 B)
+    and the build's references to the matrices (8 B): ~745 B measured on CPython 3.13. Per-placement inverses, normal matrices and
     (mesh, transform) lists (the old layout: ~1.5 kB) do not fit. Each Transform's own inverse stays
     underived: the tables derive theirs stacked."""
     count = 2000
@@ -146,9 +146,10 @@ def test_bad_instances_are_refused_and_leave_the_scene_as_it_was():
 
 
 def test_a_stack_of_instances_costs_its_matrix_and_table_rows():
-    """2,000 placements as one stack, compiled and traced: under 500 B each on the Python side (the
-    4x4 float64 matrix, 128 B, and the ~300 B of table rows counted in
-    test_instances_cost_their_rows_not_copies; no Primitive or Transform objects)."""
+    """2,000 placements as one stack, compiled and traced: under 400 B each on the Python side (the
+    4x4 float64 matrix, 128 B, and the ~190 B of table rows counted in
+    test_instances_cost_their_rows_not_copies; no Primitive or Transform objects, no copy of the
+    stack): 316 B measured on CPython 3.13."""
     count = 2000
     box, grey = et.TriangleMesh.box((1.0, 1.0, 1.0)), et.lambertian(0.5)
     matrices = np.tile(np.eye(4), (count, 1, 1))
@@ -167,7 +168,7 @@ def test_a_stack_of_instances_costs_its_matrix_and_table_rows():
         tracemalloc.stop()
     np.testing.assert_allclose(hits.t, 4.5, rtol=0, atol=1e-14)
     assert np.all(hits.prim == 0) and sum(map(len, compiled.aggregate().accelerator.frames)) == count
-    assert per_placement < 500, f"{per_placement:.0f} B per placement"
+    assert per_placement < 400, f"{per_placement:.0f} B per placement"
 
 
 def test_meshes_placed_once_share_one_merged_geometry_and_trace_the_same():
@@ -186,10 +187,12 @@ def test_meshes_placed_once_share_one_merged_geometry_and_trace_the_same():
     words[2] = primitive_word(RayKind.ALL & ~RayKind.GLOSSY, False)
     accelerator = Aggregate(placements, len(shapes), (), words).accelerator
     accelerator.tables()
-    start, entry, part = accelerator._merged_tables
+    start, entry, part, groups, group_first, rows = accelerator._owners
     assert start.tolist() == [0]
     assert sorted(set(entry.tolist())) == [0, 1]  # box 2 (not every ray sees it) and the shared mesh: instanced
     assert len(entry) == 24 and sorted(part[entry == 0].tolist()) == list(range(12))
+    # Instanced: one instance array for box 2, one for the shared mesh's two placements.
+    assert groups.tolist() == [0] and group_first.tolist() == [0, 1] and rows.tolist() == [2, 3, 4]
     origins = np.array([[2.0 * i for i in range(len(shapes))], np.zeros(len(shapes)), np.full(len(shapes), 5.0)])
     directions = np.tile([[0.0], [0.0], [-1.0]], (1, len(shapes)))
     t, prim, _, point, normal, _ = Aggregate(placements, len(shapes), (), words).intersect(
@@ -197,3 +200,53 @@ def test_meshes_placed_once_share_one_merged_geometry_and_trace_the_same():
     assert prim.tolist() == list(range(len(shapes)))
     np.testing.assert_allclose(t, 4.0, rtol=1e-12)
     np.testing.assert_allclose(normal, directions * -1.0, atol=1e-12)
+
+
+def test_instance_arrays_group_placements_by_mesh_and_word_and_name_each_hit():
+    """Placements of two meshes, their stacks interleaved on the grid, with two visibility words (every
+    third placement of mesh A hidden from glossy rays): one Embree instance array per (mesh, word) in
+    the frame, and each hit names its own placement. Rays straight down from z = 5 onto placement k at
+    (2k, 0) hit its top face, z = 1 (A: unit box) or z = 0.5 + 0.25 (B: half-height box) (closed form),
+    as primitive k's number; glossy rays pass through the hidden A placements to the floor (a large
+    rectangle at z = 0, t = 5)."""
+    from etendue.engine.geometry.aggregate import Aggregate
+    from etendue.engine.geometry.visibility import (
+        EVERY,
+        GLOSSY,
+        RayKind,
+        primitive_word,
+    )
+
+    a, b = et.TriangleMesh.box((1.0, 1.0, 1.0)), et.TriangleMesh.box((1.0, 1.0, 0.5))
+    count = 30
+    on_a = np.arange(count) % 2 == 0
+    order = np.r_[np.flatnonzero(on_a), np.flatnonzero(~on_a)]  # primitive numbers: A's stack, then B's
+    x = 2.0 * order
+    stacks = []
+    for chosen in (on_a[order], ~on_a[order]):
+        stack = np.tile(np.eye(4), (int(chosen.sum()), 1, 1))
+        stack[:, 0, 3], stack[:, 2, 3] = x[chosen], 0.5
+        stacks.append(stack)
+    floor = (0, et.Rectangle(200.0, 200.0), et.translate(30.0, 0.0, 0.0))
+    words = np.full(count + 1, EVERY, dtype=np.int64)
+    hidden = 1 + np.flatnonzero(on_a[order] & (order % 3 == 0))  # A placements hidden from glossy rays
+    words[hidden] = primitive_word(RayKind.ALL & ~RayKind.GLOSSY, False)
+    aggregate = Aggregate([floor], count + 1, [(a, stacks[0]), (b, stacks[1])], words)
+    aggregate.tables()
+    _, _, _, groups, group_first, rows = aggregate.accelerator._owners
+    assert groups.tolist() == [0] and len(group_first) == 3  # (A, every ray), (A, no glossy), (B, every ray)
+    assert sorted(rows.tolist()) == list(range(count))
+    origins = np.array([2.0 * np.arange(count), np.zeros(count), np.full(count, 5.0)])
+    down = np.tile([[0.0], [0.0], [-1.0]], (1, count))
+    top = np.where(on_a, 1.0, 0.75)
+    prim_of = np.empty(count, dtype=np.int64)
+    prim_of[order] = 1 + np.arange(count)
+    t, prim, _, _, normal, _ = aggregate.intersect(origins, down, np.full(count, np.inf))
+    np.testing.assert_array_equal(prim, prim_of)
+    np.testing.assert_allclose(t, 5.0 - top, rtol=1e-12)
+    np.testing.assert_allclose(normal, -down, atol=1e-12)
+    t, prim, _, _, _, _ = aggregate.intersect(origins, down, np.full(count, np.inf), GLOSSY)
+    seen = ~np.isin(prim_of, hidden)
+    np.testing.assert_array_equal(prim[seen], prim_of[seen])
+    assert np.all(prim[~seen] == 0) and seen.sum() == count - len(hidden) and len(hidden) == 5
+    np.testing.assert_allclose(t[~seen], 5.0, rtol=1e-12)
