@@ -53,9 +53,13 @@ class EtendueObserverSettings(bpy.types.PropertyGroup):
     samples: IntProperty(name="Samples", description="Samples (per pixel for CCD arrays); with a target "
                          "error, the most the run may take (the cap)", default=100_000, min=1)
     quasi_random: BoolProperty(name="Quasi-random", description="Randomised quasi-Monte Carlo: scrambled "
-                               "Sobol points in 16 independent randomisations (the error bar is their spread); "
+                               "Sobol points in independent randomisations (the error bar is their spread); "
                                "faster convergence on smooth integrands. A target error is checked when "
                                "every randomisation has 2^m points", default=False)
+    randomisations: IntProperty(name="Randomisations", description="Quasi-random: independently scrambled "
+                                "Sobol sequences, each taking Samples / Randomisations points per pixel. Fewer "
+                                "stratify more (at 16 camera samples, 2 gave 0.79x the noise of 16) but make "
+                                "a rougher error bar", default=16, min=2, max=256)
     target_error: FloatProperty(name="Target error", description="Run until this relative standard error "
                                 "is reached with a trusted error bar, at most Samples samples and the time "
                                 "limit (0: run all samples)", default=0.0, min=0.0, max=1.0, precision=4)
@@ -136,9 +140,13 @@ class EtendueSceneSettings(bpy.types.PropertyGroup):
     samples: IntProperty(name="Samples", description="Camera samples per pixel (with a target error, the "
                          "cap)", default=16, min=1)
     quasi_random: BoolProperty(name="Quasi-random", description="Randomised quasi-Monte Carlo: scrambled "
-                               "Sobol points in 16 independent randomisations (the error bar is their spread); "
+                               "Sobol points in independent randomisations (the error bar is their spread); "
                                "faster convergence on smooth integrands. A target error is checked when "
                                "every randomisation has 2^m points", default=False)
+    randomisations: IntProperty(name="Randomisations", description="Quasi-random: independently scrambled "
+                                "Sobol sequences, each taking Samples / Randomisations points per pixel. Fewer "
+                                "stratify more (at 16 camera samples, 2 gave 0.79x the noise of 16) but make "
+                                "a rougher error bar", default=16, min=2, max=256)
     target_error: FloatProperty(name="Target error", description="Render until this RMS relative error over "
                                 "lit pixels is reached with trusted error bars, at most Samples per pixel and "
                                 "the time limit (0: run all samples)", default=0.0, min=0.0, max=1.0,

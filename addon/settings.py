@@ -75,4 +75,5 @@ def session(scene, observer, scene_settings, settings=None, **options):
     return engine.Session(scene, observer, band=band(settings), seed=scene_settings.seed,
                           max_depth=scene_settings.max_depth, threads=scene_settings.threads,
                           batch=scene_settings.batch or None,
-                          quasi_random=settings.quasi_random, **options)
+                          quasi_random=settings.quasi_random, randomisations=settings.randomisations,
+                          **options)

@@ -1,10 +1,11 @@
 """(g) A camera in the closed grey room against Mitsuba 3 and Cycles: ``python -m bench.room_camera``.
 
 The same 128 x 128 pinhole view (``scenes.RoomScene``), 16 samples per pixel, rendered twice with two
-seeds by each tool, all on 2 threads: Étendue (``PinholeCamera``, 1 bin over 400-700 nm), Mitsuba 3
-``scalar_spectral`` (``mitsuba_side``) and Cycles through ``bpy`` (``cycles_side``). Each tool's noise is
-measured the same way, from its two images (``scenes.two_seed_noise``), never from its own error
-estimate; efficiency = 1 / (noise^2 t) with t the mean render time. Mean spectral radiances
+seeds by each tool, all on 2 threads, each with its own sampler: Étendue (``PinholeCamera``, 1 bin over
+400-700 nm, randomised quasi-Monte Carlo), Mitsuba 3 ``scalar_spectral`` (``mitsuba_side``, the
+independent sampler) and Cycles through ``bpy`` (``cycles_side``, its default quasi-random pattern).
+Each tool's noise is measured the same way, from its two images (``scenes.two_seed_noise``), never from its
+own error estimate; efficiency = 1 / (noise^2 t) with t the mean render time. Mean spectral radiances
 (W/m^2/sr/nm) must agree: they are printed with the two-seed error of each mean.
 Targets (issue 10): Étendue's efficiency >= Mitsuba scalar_spectral's and >= 2x Cycles'.
 """
@@ -22,15 +23,23 @@ from . import mitsuba_side as M
 from . import scenes
 
 SEEDS = (1, 2)
+#: Étendue's randomisations: the fewest that still give each pixel an error bar (two 8-point nets at 16 spp;
+#: measured on this room at 16 spp, noise 0.087 with 2, 0.094 with 4, 0.100 with 8, 0.110 pseudo-random).
+RANDOMISATIONS = 2
 
 
 def _etendue(spec, spp):
+    """Étendue's renders: randomised quasi-Monte Carlo with RANDOMISATIONS scrambled Sobol sequences (each
+    pixel's spp points are RANDOMISATIONS nets of spp / RANDOMISATIONS points, its error bar their spread),
+    the points carrying on into the first bounce rounds' uniforms, as Cycles' own sampler stratifies its
+    pixels and first bounces."""
     scene, camera = E.room_camera(spec)
     band = E.room_band(spec)
     width = band.width_nm
 
     def render(seed):
-        reading = et.Session(scene, camera, band=band, seed=seed, threads=2).run(spp)
+        reading = et.Session(scene, camera, band=band, seed=seed, threads=2, quasi_random=True,
+                             randomisations=RANDOMISATIONS).run(spp)
         return np.asarray(reading.radiance_W_m2_sr) / width, reading.seconds
 
     return render

@@ -22,6 +22,7 @@ import sys
 import time
 
 import numba
+import numpy as np
 from numba.core import config, event
 
 COLD_START_NOTICE = "compiling kernels (first run on this machine) ..."
@@ -82,6 +83,15 @@ def ray_loop(function=None, **options):
     without reference counting, so it allocates nothing: its caller passes every array it reads or
     writes, scratch space included."""
     return kernel(function, _nrt=False, **options)
+
+
+def kernel_array(value, shape, dtype):
+    """``value`` broadcast to ``shape`` in a new writable C-contiguous array of ``dtype``, for a kernel's
+    argument: numba types a read-only array (a broadcast view, say) apart from a writable one, and
+    compiles every kernel it reaches once more for it."""
+    out = np.empty(shape, dtype=dtype)
+    out[...] = value
+    return out
 
 
 def use_cache_directory(directory):

@@ -35,7 +35,8 @@ class ETENDUE_PT_observer(bpy.types.Panel):
                 _props(layout.row(), settings, *item)
             else:
                 _props(layout, settings, item)
-        _props(layout, settings, "sampling", "samples", "quasi_random", "target_error", "time_limit")
+        _props(layout, settings, "sampling", "samples", "quasi_random", "randomisations", "target_error",
+               "time_limit")
         _props(layout.row(), settings, "band_min", "band_max")
         _props(layout, settings, "bins", "photons", "response")
         _props(layout, settings, *kind.extra)
@@ -75,7 +76,8 @@ class ETENDUE_PT_render(bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         settings = context.scene.etendue
-        _props(layout, settings, "samples", "quasi_random", "target_error", "time_limit", "seed", "max_depth")
+        _props(layout, settings, "samples", "quasi_random", "randomisations", "target_error", "time_limit", "seed",
+               "max_depth")
         _props(layout.row(), settings, "band_min", "band_max")
         _props(layout, settings, "bins", "threads", "batch")
 

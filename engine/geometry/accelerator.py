@@ -30,7 +30,7 @@ import threading
 
 import numpy as np
 
-from ..jit import per_ray, ray_loop
+from ..jit import kernel_array, per_ray, ray_loop
 from . import embree
 from .mesh import float32_offset
 from .visibility import EVERY
@@ -256,7 +256,7 @@ class Accelerator:
         m = origins.shape[1]
         t, entry, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
         _intersect(self.tables(), np.ascontiguousarray(origins), np.ascontiguousarray(directions),
-                   np.ascontiguousarray(t_max, dtype=np.float64), t, entry, part, *embree.ray_storage())
+                   kernel_array(t_max, (m,), np.float64), t, entry, part, *embree.ray_storage())
         return t, entry, part
 
 

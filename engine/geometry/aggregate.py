@@ -20,7 +20,7 @@ absolute epsilon.
 
 import numpy as np
 
-from ..jit import per_ray, ray_loop
+from ..jit import kernel_array, per_ray, ray_loop
 from . import embree
 from .accelerator import Accelerator, closest_mesh_hit, mesh_normal, mesh_offset
 from .mesh import TriangleMesh
@@ -96,12 +96,12 @@ class Aggregate:
         Rays that hit nothing get t = t_max, their origin as point, a zero normal and offset 0.
         """
         m = origins.shape[1]
-        mask = np.ascontiguousarray(np.broadcast_to(np.asarray(mask, dtype=np.int64), (m,)))
+        mask = kernel_array(mask, (m,), np.int64)
         t, prim, part = np.empty(m), np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
         point, normal, offset = np.empty((3, m)), np.empty((3, m)), np.empty(m)
         _intersect(self.tables(), np.ascontiguousarray(origins, dtype=np.float64),
-                   np.ascontiguousarray(directions, dtype=np.float64), np.ascontiguousarray(t_max, dtype=np.float64),
-                   mask, t, prim, part, point, normal, offset, *embree.ray_storage())
+                   np.ascontiguousarray(directions, dtype=np.float64), kernel_array(t_max, (m,), np.float64), mask,
+                   t, prim, part, point, normal, offset, *embree.ray_storage())
         return t, prim, part, point, normal, offset
 
 

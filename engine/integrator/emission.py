@@ -16,7 +16,7 @@ import numpy as np
 
 from ..geometry.aggregate import surface_at
 from ..geometry.visibility import EVERY
-from ..jit import per_ray, ray_loop
+from ..jit import kernel_array, per_ray, ray_loop
 from ..textures.table import emission_factor, emission_textured
 
 
@@ -53,7 +53,7 @@ def radiance_seen(emission, prim, part, mask, px, py, pz, dx, dy, dz, nx, ny, nz
     for b in range(bins):
         out[b] = radiance[m, b]
     if emission_textured(textures, m):
-        emission_factor(textures, m, prim, part, px, py, pz, out)
+        emission_factor(textures, m, np.int64(prim), np.int64(part), px, py, pz, out)  # int64s: one compiled call
     return True
 
 
@@ -83,7 +83,7 @@ def emitted(cs, directions, hits, mask=EVERY):
     one or (m,)) from its first hit (``hits``), or from infinity."""
     m = directions.shape[1]
     value = np.zeros((cs.bins, m))
-    mask = np.ascontiguousarray(np.broadcast_to(np.asarray(mask, dtype=np.int64), (m,)))
+    mask = kernel_array(mask, (m,), np.int64)
     _seen(cs.emission_tables, np.ascontiguousarray(hits.prim, dtype=np.int64),
           np.ascontiguousarray(hits.part, dtype=np.int64), mask, np.ascontiguousarray(hits.point, dtype=np.float64),
           np.ascontiguousarray(directions, dtype=np.float64), np.ascontiguousarray(hits.normal, dtype=np.float64),

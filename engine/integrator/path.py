@@ -409,17 +409,30 @@ def _scatter_groups(mat, kind):
         yield m, rows[mat[rows] == m]
 
 
-def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, counters=None, first=CAMERA):
+def quasi_random_rounds(cs, dimensions):
+    """How many of a path's first bounce rounds can read quasi-random points of at most ``dimensions``
+    dimensions (:data:`~etendue.engine.integrator.rounds.UNIFORMS_PER_ROUND` each): the bounce rounds'
+    (every vertex a fast path, no media) where something scatters, none in the wavefront driver (its
+    stages draw their own)."""
+    if not (cs.effects.bounces and rounds.eligible(cs)):
+        return 0
+    return max(0, dimensions) // rounds.UNIFORMS_PER_ROUND
+
+
+def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, counters=None, first=CAMERA,
+             uniforms=None):
     """Spectral radiance (bins, m) arriving at ``origins`` along ``-directions``, and truncation flags.
 
     ``origins`` (3, m) world points, ``directions`` (3, m) unit vectors. Returns ``(L, truncated)``,
     L in the scene's emission units (W/m^2/sr/nm for spectral scenes), ``truncated`` (m,) bool.
     ``counters`` (a Counter) receives ray counts per stage. ``first``: the visibility mask of the rays
-    given (an observer's: camera rays; the bounce rounds take only those).
+    given (an observer's: camera rays; the bounce rounds take only those). ``uniforms``: None, or the
+    rays' quasi-random points for their first :func:`quasi_random_rounds` bounce rounds
+    (:func:`~etendue.engine.integrator.rounds.radiance`'s); every other uniform comes from ``rng``.
     """
     counters = Counter() if counters is None else counters
     if rounds.eligible(cs) and first == CAMERA:  # every vertex a fast path, no media: bounces in one kernel
-        return rounds.radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters)
+        return rounds.radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters, uniforms)
     m = origins.shape[1]
     L = np.zeros((cs.bins, m))
     truncated = np.zeros(m, dtype=bool)

@@ -15,9 +15,10 @@ beta)) (survivors divided by q), and a path still going at ``max_depth`` is cut 
 Survivors are compacted in place for the next round. Ray visibility
 (:mod:`~etendue.engine.geometry.visibility`): a path's first ray is a camera ray, one leaving a
 Lambertian vertex a diffuse ray, one leaving a mirror or an interface's reflection a glossy ray, one
-refracted by an interface a transmission ray. Uniforms: six per path and round (three for the light
-sample, two for the direction, one for roulette; an interface's choice reads the first), drawn by the
-caller from the task's stream.
+refracted by an interface a transmission ray. Uniforms: :data:`UNIFORMS_PER_ROUND` per path and round
+(three for the light sample, two for the direction, one for roulette; an interface's choice reads the
+first), drawn from the task's stream, or for a path's first rounds given by the caller (randomised
+quasi-random points: dimensions 6 r .. 6 r + 5 of a ray's point are its round r's).
 """
 
 import math
@@ -39,6 +40,9 @@ from .lambertian import vertex
 #: depth 3, for about 15 % more rays (Mitsuba 3's path integrator also starts at 5).
 ROULETTE_DEPTH = 5
 
+#: Uniforms a path reads per round, in order: the light sample's three, the direction's two, roulette's.
+UNIFORMS_PER_ROUND = 6
+
 #: Counters a round adds to, by position.
 COUNTERS = ("rays", "lambert", "mirror", "light_rays", "shadow_rays", "truncated", "scatter")
 
@@ -51,9 +55,11 @@ def eligible(cs):
     return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC} and not cs.textures
 
 
-def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
+def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters, uniforms=None):
     """Spectral radiance (bins, m) arriving at ``origins`` along ``-directions`` (3, m), and truncation
-    flags (m,), for a scene where :func:`eligible` holds; ``counters`` gets the ray counts."""
+    flags (m,), for a scene where :func:`eligible` holds; ``counters`` gets the ray counts. ``uniforms``:
+    None, or (6 D, m) points in [0, 1) whose rows 6 r .. 6 r + 5 are ray i's uniforms of round r < D
+    (later rounds draw from ``rng``)."""
     m = origins.shape[1]
     bins = cs.bins
     L = np.zeros((bins, m))
@@ -78,7 +84,13 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters):
     kinds = np.ascontiguousarray(cs.kind, dtype=np.int64)
     live, depth = m, 0
     while live:
-        u = rng.random((6, live)) if effects.bounces else np.zeros((6, 0))  # read only at vertices
+        if not effects.bounces:
+            u = np.zeros((UNIFORMS_PER_ROUND, 0))  # read only at vertices
+        elif uniforms is not None and UNIFORMS_PER_ROUND * depth < len(uniforms):
+            # The given points of the live paths (the path column names each one's ray).
+            u = uniforms[UNIFORMS_PER_ROUND * depth:UNIFORMS_PER_ROUND * (depth + 1)].take(state[3][:live], axis=1)
+        else:
+            u = rng.random((UNIFORMS_PER_ROUND, live))
         live = _round(geometry, emission, lights.tables, lights.n_smooth, bool(effects.light_sampling),
                       bool(effects.bounces), kinds, reflectance, np.ascontiguousarray(cs.eta), depth, max_depth,
                       float(roulette_floor), ROULETTE_DEPTH, live, *state,
@@ -133,7 +145,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
             counts[1] += 1
             wx, wy, wz, pdf, light_pdf, light_rays, shadow_rays = vertex(
                 geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, reflectance,
-                mat, u, i, 0, scratch, contribution, seen, storage)
+                mat, u, i, np.int64(0), scratch, contribution, seen, storage)  # an int64 column, as _vertices passes
             counts[3] += light_rays
             counts[4] += shadow_rays
             for b in range(bins):

@@ -122,6 +122,9 @@ def default_memory_budget():
 
 # Key space of the quasi-random randomisations' scramble streams, apart from the tasks' own streams.
 _QMC_KEY = 2**62
+#: Bounce rounds whose uniforms continue a quasi-random point (as far as the sequence's 16 dimensions
+#: reach). Measured on bench (g) (a camera in a grey room, 16 spp).
+QUASI_RANDOM_ROUNDS = 2
 
 
 FIRST_TILE_FRACTION = 16  # a large progressive run's first task is 1/16 of a tile (its first pixels come sooner)
@@ -185,8 +188,10 @@ class Session:
     (randomised QMC); the error bar is the spread of the randomisations' estimates. The pixels of an
     imaging observer share each randomisation's sequence, decorrelated by a Cranley-Patterson rotation
     of their own (a hashed shift per pixel and randomisation; unbiased, though a rotated net is no
-    longer stratified in every elementary interval as a single pixel's scrambled points are). Path
-    uniforms stay pseudo-random.
+    longer stratified in every elementary interval as a single pixel's scrambled points are). Where the
+    paths run in bounce rounds, the same points carry on into the first :data:`QUASI_RANDOM_ROUNDS` rounds'
+    uniforms (light sample, direction, roulette: as many rounds as the sequence's dimensions hold);
+    later uniforms stay pseudo-random.
     ``batch``: rays per task (default 65536 for flat scenes, 32768, fewer beyond 64 bins: at most
     SPECTRAL_VALUES_PER_TASK rays x bins). ``memory_budget`` (bytes; default half the physical memory):
     the batch is halved while the estimate exceeds it, and a session that cannot fit even MIN_BATCH rays
@@ -218,6 +223,10 @@ class Session:
         self.photons = bool(photons)
         self.compiled = scene.compile(band, emission_weight=weight)
         self.observer_lights = self.compiled.observer_lights(observer.targets)
+        # The quasi-random points' dimensions: the observer's, then the first bounce rounds' uniforms.
+        rounds_read = min(QUASI_RANDOM_ROUNDS, path.quasi_random_rounds(self.compiled, qmc.MAX_DIMENSIONS
+                                                                        - observer.dimensions))
+        self._dimensions = observer.dimensions + rounds.UNIFORMS_PER_ROUND * rounds_read if quasi_random else 0
         # Measured on the benchmark scenes: 65536 rays per task for flat (one-bin) scenes, 32768 when
         # every ray carries many bins (larger batches then fall out of the caches); with more bins,
         # fewer rays, so that a task holds at most SPECTRAL_VALUES_PER_TASK values per spectral array.
@@ -258,7 +267,7 @@ class Session:
         waiting = 2 * self.threads * min(pixels, batch) * (16 * bins + 64)
         # Quasi-random tasks hold their points, shifted per pixel, and the dither: ~3 copies of
         # dimensions doubles per ray.
-        points = self.threads * batch * 24 * self.observer.dimensions if self.quasi_random else 0
+        points = self.threads * batch * 24 * self._dimensions
         return accumulator + reading + tasks + waiting + points
 
     def _fit_batch(self, batch):
@@ -302,7 +311,7 @@ class Session:
         with self._lock:
             if randomisation not in self._sequences:
                 rng = stream(self.seed, _QMC_KEY + randomisation)
-                self._sequences[randomisation] = qmc.Sobol(self.observer.dimensions, rng)
+                self._sequences[randomisation] = qmc.Sobol(self._dimensions, rng)
             return self._sequences[randomisation]
 
     def _run_task(self, task):
@@ -321,10 +330,13 @@ class Session:
             # A uniform dither inside each point's 2^-32 cell removes the 32-bit grid's bias (~1e-10).
             uniforms += rng.random(uniforms.shape) * 2.0**-32
             np.minimum(uniforms, np.nextafter(1.0, 0.0), out=uniforms)
-        rays = obs.generate(rng, pixels, self.observer_lights, uniforms)
+        own, later = uniforms, None  # the observer's dimensions, then the bounce rounds'
+        if uniforms is not None and len(uniforms) > obs.dimensions:
+            own, later = uniforms[:obs.dimensions], uniforms[obs.dimensions:]
+        rays = obs.generate(rng, pixels, self.observer_lights, own)
         counters = Counter()
         L, truncated = path.radiance(self.compiled, rays.origins, rays.directions, rng, self.max_depth,
-                                           self.roulette_floor, counters)
+                                     self.roulette_floor, counters, uniforms=later)
         value = L  # the radiance's array becomes the samples' values W L (W per nm, or radiance)
         with np.errstate(over="ignore", invalid="ignore"):
             value *= rays.weights

@@ -22,7 +22,7 @@ half-angle ``a`` subtends ``4 pi sin^2(a/2)`` sr.
 import numpy as np
 
 from .. import arguments
-from ..jit import ray_loop
+from ..jit import kernel_array, ray_loop
 from .scalar import concentric_disk, cosine_hemisphere, uniform_cone
 
 _Z = np.array([0.0, 0.0, 1.0])
@@ -159,7 +159,7 @@ def _cone_local(u, sin2_half):
     solid angle; ``sin2_half`` is a scalar or (m,) array, 1 meaning the sphere.
     """
     u = _uniforms(u)
-    sin2_half = np.ascontiguousarray(np.broadcast_to(np.asarray(sin2_half, dtype=np.float64), u.shape[1:]))
+    sin2_half = kernel_array(sin2_half, u.shape[1:], np.float64)
     out = np.empty((3,) + u.shape[1:])
     _cone_directions(u, sin2_half, out)
     return out

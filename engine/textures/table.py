@@ -52,8 +52,11 @@ class TextureTable:
                 self.index[name][k] = next(i for i, t in enumerate(textures) if t is texture)
         self.textures = textures
         self.base_color = self.index["base_color"]
-        self.table = reflectance_table(binning) if textures else np.zeros((3, 2, 2, 1 if binning.flat else
-                                                                            binning.band.bins))
+        if textures:
+            self.table = reflectance_table(binning)
+        else:  # read-only as the shared tables are: one array type for the kernels
+            self.table = np.zeros((3, 2, 2, 1 if binning.flat else binning.band.bins))
+            self.table.flags.writeable = False
         self._images(textures)
         self._meshes(materials, primitives, aggregate)
 

@@ -358,8 +358,8 @@ def test_panels_draw_existing_properties_and_operators(blank, emission_material)
 
 def test_rays_per_task_and_quasi_random_reach_the_sessions(blank, emission_material):
     """Scene.etendue.batch (the command line's --batch) sets the Sessions' rays per task (0: the
-    engine's automatic choice), and an observer's Quasi-random option its RQMC sampling, with a target
-    error too."""
+    engine's automatic choice), and an observer's Quasi-random option its RQMC sampling (16
+    randomisations unless its Randomisations says otherwise), with a target error too."""
     from etendue.addon.measure import prepare
 
     _emitting_sphere(emission_material(400.0))
@@ -369,10 +369,10 @@ def test_rays_per_task_and_quasi_random_reach_the_sessions(blank, emission_mater
     blank.etendue.batch = 4096
     fibre.etendue.observer.quasi_random = True
     [job], _ = prepare(bpy.context.evaluated_depsgraph_get())
-    assert job.session.batch == 4096 and job.session.quasi_random
-    fibre.etendue.observer.target_error = 0.01
+    assert job.session.batch == 4096 and job.session.quasi_random and job.session.randomisations == 16
+    fibre.etendue.observer.target_error, fibre.etendue.observer.randomisations = 0.01, 4
     [job], _ = prepare(bpy.context.evaluated_depsgraph_get())
-    assert job.session.quasi_random and job.target_error == pytest.approx(0.01)
+    assert job.session.quasi_random and job.target_error == pytest.approx(0.01) and job.session.randomisations == 4
 
 
 def test_cancelled_ccd_stores_per_pixel_samples_and_no_biased_total(blank, emission_material):

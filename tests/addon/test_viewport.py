@@ -85,11 +85,11 @@ def test_every_session_reads_the_same_scene_settings(blank):
     settings = blank.etendue
     settings.seed, settings.max_depth, settings.threads, settings.batch = 7, 12, 3, 4096
     settings.band_min, settings.band_max, settings.bins = 400.0, 700.0, 6
-    settings.quasi_random = True
+    settings.quasi_random, settings.randomisations = True, 2
     camera = engine.PinholeCamera((4, 4), 1.0)
     session = run_settings.session(_cavity(1.0), camera, settings)
     assert (session.seed, session.max_depth, session.threads, session.batch) == (7, 12, 3, 4096)
-    assert session.quasi_random is True
+    assert session.quasi_random is True and session.randomisations == 2
     assert (session.band.min_nm, session.band.max_nm, session.band.bins) == (400.0, 700.0, 6)
     settings.target_error, settings.batch = 0.01, 0
     session = run_settings.session(_cavity(1.0), camera, settings)

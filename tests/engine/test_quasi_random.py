@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy import integrate
 
 import analytic as an
 from etendue import engine as et
@@ -168,3 +169,88 @@ def test_partial_quasi_random_image_is_unbiased_and_large_seeds_work():
     np.testing.assert_allclose(reading.radiance_W_m2_sr, 100.0, rtol=1e-12)
     big = et.observe(scene, et.PinholeCamera((4, 4), 0.5), 8, band=BAND, seed=2**64 - 1, quasi_random=True)
     np.testing.assert_allclose(big.radiance_W_m2_sr, 100.0, rtol=1e-12)
+
+
+def _lamp_in_a_sphere():
+    """A 1 mm cosine pixel looking down (-Z) at the centre of a Lambertian sphere (radius R = 1 m,
+    rho = 0.5, seen from inside) lit by an isotropic point light (I = 1 per nm) off centre at s. Returns
+    the scene, the pixel and P = A dl (rho / pi) [int_hemisphere I cos_x / |x - s|^2 cos(theta) dw +
+    pi rho I / (R^2 (1 - rho))], x = R w the wall point seen along w and cos_x = (s - x) . (-x / R) /
+    |x - s| (scipy dblquad).
+
+    Derivation: inside a sphere, light leaving any Lambertian wall element lands uniformly on the whole
+    wall (the view factor from dA to dA' is dA' / (4 pi R^2)), so once reflected the lamp's flux 4 pi I
+    gives every wall point the irradiance rho I / R^2 (1 + rho + rho^2 + ...) = rho I / (R^2 (1 - rho));
+    the direct part I cos_x / |x - s|^2 is not uniform. The wall's radiance is rho / pi times the sum.
+    Every bounce's direction matters, and the lamp, a delta light, is reached by next-event estimation
+    only. The pixel is treated as a point: across 1 mm the integrand varies by O(1e-6)."""
+    rho, radius, intensity, s = 0.5, 1.0, 1.0, np.array([0.3, 0.1, 0.4])
+    scene = et.Scene(lights=[et.PointLight(intensity, et.translate(*s))])
+    scene.add(et.Sphere(radius), et.lambertian(rho))
+    pixel = et.Pixel(1e-3, 1e-3, sampling="cosine")  # at the origin, looking down (-Z)
+
+    def direct(phi, theta):
+        w = np.array([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), -np.cos(theta)])
+        x = radius * w
+        to_lamp = s - x
+        d2 = to_lamp @ to_lamp
+        cos_x = to_lamp @ (-w) / np.sqrt(d2)
+        return intensity * cos_x / d2 * np.cos(theta) * np.sin(theta)
+
+    value, _ = integrate.dblquad(direct, 0.0, np.pi / 2, 0.0, 2 * np.pi, epsabs=0.0, epsrel=1e-10)
+    radiance_integral = rho / np.pi * (value + np.pi * rho * intensity / (radius**2 * (1.0 - rho)))
+    return scene, pixel, pixel.area * radiance_integral * (BAND.max_nm - BAND.min_nm)
+
+
+def test_quasi_random_bounce_rounds_are_unbiased_with_honest_errors():
+    """With the first two bounce rounds' uniforms (light sample, direction, roulette) continuing each
+    ray's quasi-random point (the pixel's 4 dimensions, then 2 x 6: the sequence's 16), a pixel in a
+    sphere lit by an off-centre lamp (:func:`_lamp_in_a_sphere`, closed form up to a 2D quadrature)
+    reads it without bias: over 30 seeds, mean z^2 (sigma from 16 randomisations' spread) within the
+    chi-square 99 % band for 30 dof, [0.46, 1.79]."""
+    scene, pixel, exact = _lamp_in_a_sphere()
+    assert et.Session(scene, pixel, band=BAND, quasi_random=True)._dimensions == 16  # 4, then 2 x 6
+    z2 = []
+    for seed in range(30):
+        r = et.observe(scene, pixel, 4096, band=BAND, seed=seed, quasi_random=True, randomisations=16)
+        z2.append(((r.power_W - exact) / r.power_error_W) ** 2)
+    assert 0.46 <= np.mean(z2) <= 1.79, np.mean(z2)
+
+
+def _lit_room():
+    """A closed 1 m cube of six inward-facing Lambertian walls (Rectangles, rho = 0.5) with a 0.5 m
+    emitting patch (L = 1 per nm) facing down 0.1 mm under the ceiling, and an 8 x 8 pinhole camera
+    inside looking at the far wall and floor: most of each pixel's noise is the first vertex's light
+    sample and bounce direction (its footprint on the walls is small)."""
+    scene = et.Scene()
+    grey = et.lambertian(0.5)
+    for face in (et.Transform(), et.rotate_x(np.pi), et.rotate_x(np.pi / 2), et.rotate_x(-np.pi / 2),
+                 et.rotate_y(np.pi / 2), et.rotate_y(-np.pi / 2)):
+        scene.add(et.Rectangle(1.0, 1.0), grey, et.translate(0.0, 0.0, 0.5) @ face @ et.translate(0.0, 0.0, -0.5))
+    scene.add(et.Rectangle(0.5, 0.5), et.emitter(1.0), et.translate(0.0, 0.0, 1.0 - 1e-4) @ et.rotate_x(np.pi))
+    look = et.translate(0.0, -0.45, 0.5) @ et.rotate_x(np.radians(80.0))  # -Z (the view) towards +Y, a little down
+    return scene, et.PinholeCamera((8, 8), np.radians(60.0), transform=look)
+
+
+def test_quasi_random_bounce_rounds_stratify_a_camera_pixel_s_first_vertex():
+    """In a lit room (:func:`_lit_room`) at 16 samples per pixel (2 randomisations of 8 points), the
+    per-pixel noise (RMS over pixels of the standard deviation over 8 seeds, relative to the mean) with
+    the bounce rounds' uniforms quasi-random is below 0.88 of that with only the camera's own two
+    dimensions quasi-random (measured 0.78 on bench (g)'s room, whose geometry this follows; the
+    estimate's own precision is ~3 % from 8 x 64 values). Both image means agree within their errors."""
+    from etendue.engine.run import session as sessions
+
+    scene, camera = _lit_room()
+    noise, means = {}, {}
+    for rounds in (0, sessions.QUASI_RANDOM_ROUNDS):
+        saved, sessions.QUASI_RANDOM_ROUNDS = sessions.QUASI_RANDOM_ROUNDS, rounds
+        try:
+            images = np.array([et.observe(scene, camera, 16, band=BAND, seed=seed, quasi_random=True,
+                                          randomisations=2).radiance_W_m2_sr for seed in range(8)])
+        finally:
+            sessions.QUASI_RANDOM_ROUNDS = saved
+        means[rounds] = images.mean(axis=(1, 2))
+        noise[rounds] = np.sqrt(np.mean(images.var(axis=0, ddof=1))) / images.mean()
+    assert noise[sessions.QUASI_RANDOM_ROUNDS] < 0.88 * noise[0], noise
+    a, b = means.values()
+    assert abs(a.mean() - b.mean()) < 4.0 * np.sqrt((a.var(ddof=1) + b.var(ddof=1)) / len(a))
