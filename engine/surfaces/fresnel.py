@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..jit import per_ray, ray_loop
+from ..jit import kernel_array, per_ray, ray_loop
 
 
 @per_ray
@@ -42,9 +42,9 @@ def _dielectric_all(cos_i, eta, out):
 def dielectric(cos_i, eta):
     """:func:`dielectric_at` over arrays: ``cos_i`` signed cosines and ``eta`` (scalar or
     broadcastable); the reflectance has their broadcast shape."""
-    cos_i, eta = np.broadcast_arrays(np.asarray(cos_i, dtype=np.float64), np.asarray(eta, dtype=np.float64))
-    out = np.empty(cos_i.shape)
-    _dielectric_all(np.ascontiguousarray(cos_i).reshape(-1), np.ascontiguousarray(eta).reshape(-1),
+    shape = np.broadcast_shapes(np.shape(cos_i), np.shape(eta))
+    out = np.empty(shape)
+    _dielectric_all(kernel_array(cos_i, shape, np.float64).reshape(-1), kernel_array(eta, shape, np.float64).reshape(-1),
                     out.reshape(-1))
     return out
 
