@@ -12,6 +12,7 @@ Targets (issue 10): Étendue's efficiency >= Mitsuba scalar_spectral's and >= 2x
 
 import argparse
 import os
+import time
 
 import numpy as np
 
@@ -38,9 +39,12 @@ def _etendue(spec, spp):
     width = band.width_nm
 
     def render(seed):
+        # Timed from the session's making (the scene compiled, Embree's BVHs built), as Cycles' time
+        # includes its scene sync and BVH build.
+        start = time.perf_counter()
         reading = et.Session(scene, camera, band=band, seed=seed, threads=2, quasi_random=True,
                              randomisations=RANDOMISATIONS).run(spp)
-        return np.asarray(reading.radiance_W_m2_sr) / width, reading.seconds
+        return np.asarray(reading.radiance_W_m2_sr) / width, time.perf_counter() - start
 
     return render
 
