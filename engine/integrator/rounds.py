@@ -1,5 +1,6 @@
-"""Bounce rounds in one kernel: paths whose every vertex takes a fast path (Lambertian, mirror or smooth
-dielectric surfaces, absorbers) in a scene without media.
+"""Bounce rounds in one kernel: paths whose every vertex takes a fast path (Lambertian, its reflectance
+possibly a base colour texture's at the hit, mirror or smooth dielectric surfaces, absorbers) in a scene
+without media.
 
 The estimator is :mod:`~etendue.engine.integrator.path`'s, stage for stage: per round, each live path's
 ray finds its closest hit; the emission it meets (an emitter's face, the background, a sun) is added
@@ -32,6 +33,7 @@ from ..jit import ray_loop
 from ..sampling.scalar import power_heuristic
 from ..scene.materials import ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC
 from ..surfaces.fresnel import dielectric_at
+from ..textures.table import reflectance_at
 from .emission import emitted_into
 from .lambertian import vertex
 
@@ -49,10 +51,10 @@ COUNTERS = ("rays", "lambert", "mirror", "light_rays", "shadow_rays", "truncated
 
 def eligible(cs):
     """Whether every path of the compiled scene ``cs`` can run in bounce rounds: no media, and every
-    material an absorber, Lambertian, a mirror or a smooth dielectric; no textures (the wavefront driver
-    looks them up)."""
+    material an absorber, Lambertian (its reflectance possibly a base colour texture), a mirror or a
+    smooth dielectric."""
     kinds = set(cs.kind[np.unique(cs.material_index)].tolist()) if len(cs.material_index) else set()
-    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC} and not cs.textures
+    return not cs.has_media and kinds <= {ABSORBER, LAMBERT, MIRROR, SMOOTH_DIELECTRIC}
 
 
 def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters, uniforms=None):
@@ -79,7 +81,7 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters, 
                np.zeros((len(lights.planes), 1)), np.empty((n_deltas, 3, 1)), np.empty((n_deltas, 1)),
                np.empty((n_deltas, 1)))
     counts = np.zeros(len(COUNTERS), dtype=np.int64)
-    geometry, emission = cs.aggregate().tables(), cs.emission_tables
+    geometry, emission, textures = cs.aggregate().tables(), cs.emission_tables, cs.textures.reflectance_tables()
     reflectance = np.ascontiguousarray(cs.reflectance_T)
     kinds = np.ascontiguousarray(cs.kind, dtype=np.int64)
     live, depth = m, 0
@@ -92,9 +94,10 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters, 
         else:
             u = rng.random((UNIFORMS_PER_ROUND, live))
         live = _round(geometry, emission, lights.tables, lights.n_smooth, bool(effects.light_sampling),
-                      bool(effects.bounces), kinds, reflectance, np.ascontiguousarray(cs.eta), depth, max_depth,
-                      float(roulette_floor), ROULETTE_DEPTH, live, *state,
-                      u, L, truncated, scratch, np.empty((bins, 1)), np.empty(bins), counts, ray_storage())
+                      bool(effects.bounces), kinds, reflectance, textures, np.ascontiguousarray(cs.eta), depth,
+                      max_depth, float(roulette_floor), ROULETTE_DEPTH, live, *state,
+                      u, L, truncated, scratch, np.empty((bins, 1)), np.empty((bins, 1)), np.empty(bins), counts,
+                      ray_storage())
         depth += 1
     for name, count in zip(COUNTERS, counts):
         if count:
@@ -103,12 +106,15 @@ def radiance(cs, origins, directions, rng, max_depth, roulette_floor, counters, 
 
 
 @ray_loop
-def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, eta, depth, max_depth,
-           roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_light_pdf, ray_mask, u, L,
-           truncated,
-           scratch, contribution, seen, counts, storage):
+def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds, reflectance, textures, eta, depth,
+           max_depth, roulette_floor, roulette_depth, live, o, d, beta, path, specular, prev_pdf, prev_light_pdf,
+           ray_mask, u, L, truncated, scratch, contribution, textured, seen, counts, storage):
     """One bounce of the ``live`` paths (state in the first ``live`` columns; see the module docstring);
-    returns how many go on, their state compacted into the first columns."""
+    returns how many go on, their state compacted into the first columns. A Lambertian vertex of a
+    material with a base colour texture (``textures``:
+    :meth:`~etendue.engine.textures.table.TextureTable.reflectance_tables`) reflects the texture's
+    reflectance there (looked up into ``textured`` (bins, 1)) instead of its material's column of
+    ``reflectance``."""
     ray, ids, address = storage
     material = emission[0]
     bins = beta.shape[0]
@@ -141,11 +147,15 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         if not front:
             nx, ny, nz = -nx, -ny, -nz  # the normal on the side the ray arrived from
         side, scale = 1.0, 1.0  # the ray leaves on the arrival side (-1: the far side); its weight
+        rho, r = reflectance, mat  # the vertex's reflectance: column r of rho
         if kind == LAMBERT:
             counts[1] += 1
+            if textures[0][mat] >= 0:
+                reflectance_at(textures, textures[0][mat], prim, part, px, py, pz, textured)
+                rho, r = textured, np.int64(0)
             wx, wy, wz, pdf, light_pdf, light_rays, shadow_rays = vertex(
-                geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, reflectance,
-                mat, u, i, np.int64(0), scratch, contribution, seen, storage)  # an int64 column, as _vertices passes
+                geometry, emission, lights, n_smooth, light_sampling, px, py, pz, nx, ny, nz, offset, rho, r, u, i,
+                np.int64(0), scratch, contribution, seen, storage)  # an int64 column, as _vertices passes
             counts[3] += light_rays
             counts[4] += shadow_rays
             for b in range(bins):
@@ -173,7 +183,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
                 side, scale, next_mask = -1.0, 1.0 / (etap * etap), TRANSMISSION
         q, largest = 1.0, 0.0
         for b in range(bins):
-            largest = max(largest, beta[b, i] * reflectance[b, mat] * scale)
+            largest = max(largest, beta[b, i] * rho[b, r] * scale)
         if depth + 1 >= roulette_depth:
             q = min(max(largest, roulette_floor), 1.0)
             if not u[5, i] < q:
@@ -183,7 +193,7 @@ def _round(geometry, emission, lights, n_smooth, light_sampling, bounces, kinds,
         j = survivors
         survivors += 1
         for b in range(bins):
-            beta[b, j] = beta[b, i] * reflectance[b, mat] * scale / q
+            beta[b, j] = beta[b, i] * rho[b, r] * scale / q
         lift = side * offset
         o[0, j], o[1, j], o[2, j] = px + nx * lift, py + ny * lift, pz + nz * lift
         d[0, j], d[1, j], d[2, j] = wx, wy, wz

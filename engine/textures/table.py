@@ -128,6 +128,11 @@ class TextureTable:
         indices, the kernel tables and the RGB table."""
         return self.index["emission_color"], self.index["emission_strength"], self.kernel_tables(), self.table
 
+    def reflectance_tables(self):
+        """What :func:`reflectance_at` reads: per material its base colour texture's index (-1: none), the
+        kernel tables and the RGB table."""
+        return self.base_color, self.kernel_tables(), self.table
+
     def reflectance(self, prim, part, point, texture):
         """Reflectance bin averages (bins, k) at hits of primitives ``prim`` (k,), triangles ``part`` (k,),
         world points ``point`` (3, k), of textures ``texture`` (k,) (indices, all >= 0)."""
@@ -198,10 +203,24 @@ def emission_factor(textures, m, prim, part, px, py, pz, out):
             out[q] *= grey
 
 
+@per_ray
+def _reflectance(tables, table, t, prim, part, px, py, pz, out, i):
+    """Column ``i`` of ``out`` (bins, k): the reflectance bin averages of texture ``t`` at a hit (its colour
+    through the RGB ``table``, clipped to [0, 1])."""
+    r, g, b = texture_colour(tables, t, prim, part, px, py, pz)
+    peak, face, a, ta, c, tc = colour_cell(table, r, g, b, 1.0)
+    for q in range(out.shape[0]):
+        out[q, i] = cell_value(table, peak, face, a, ta, c, tc, q)
+
+
+@per_ray_call
+def reflectance_at(textures, t, prim, part, px, py, pz, out):
+    """``out[:, 0]`` = the reflectance of texture ``t`` at a hit (:meth:`TextureTable.reflectance_tables`).
+    Called, not inlined, as :func:`emission_factor` is, only at textured vertices."""
+    _reflectance(textures[1], textures[2], t, prim, part, px, py, pz, out, 0)
+
+
 @ray_loop
 def _reflectances(tables, table, texture, prim, part, point, out):
     for i in range(prim.shape[0]):
-        r, g, b = texture_colour(tables, texture[i], prim[i], part[i], point[0, i], point[1, i], point[2, i])
-        peak, face, a, ta, c, tc = colour_cell(table, r, g, b, 1.0)
-        for q in range(out.shape[0]):
-            out[q, i] = cell_value(table, peak, face, a, ta, c, tc, q)
+        _reflectance(tables, table, texture[i], prim[i], part[i], point[0, i], point[1, i], point[2, i], out, i)

@@ -12,6 +12,7 @@ so that mean is the area-weighted mean over the footprint.
 import numpy as np
 import pytest
 from etendue import engine as et
+from etendue.engine.integrator import rounds
 from etendue.engine.spectral.colour import rgb_to_spectrum, spectrum_to_linear_rec709
 from etendue.engine.spectral.spectrum import Binning
 from etendue.engine.textures.filtering import colours_at
@@ -131,8 +132,8 @@ def test_a_constant_texture_equals_the_untextured_material_exactly():
     """A texture of one colour c (on a table node) renders bit for bit as a Lambertian of
     rgb_to_spectrum(c): both scenes
     also hold one textured triangle below the quad, never hit (camera rays end on the quad, reflected
-    ones go up), so both take the wavefront driver with the same random streams. And the mean is rho L_b
-    within its error (rho the bin averages of c's spectrum)."""
+    ones go up), so both have the same tables and random streams (the bounce rounds trace both). And the
+    mean is rho L_b within its error (rho the bin averages of c's spectrum)."""
     colour = (0.25, 0.5, 1.0)  # a node, exact in float32 (texels are float32), largest channel 1 (other colours
     # of a node differ by rounding: the table scales bin averages, rgb_to_spectrum integrals)
     texels = np.tile(colour, (3, 2, 1))
@@ -166,6 +167,7 @@ def test_two_texels_on_a_quad_give_the_area_weighted_mean():
     scene = et.Scene(background=L_B)
     scene.add(et.TriangleMesh(vertices, triangles, coordinates={"UVMap": uv}),
               et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture}))
+    assert rounds.eligible(scene.compile(BAND))  # a textured Lambertian: the bounce rounds look it up
     mean, error = _radiance(scene, _camera(), 20000)
     expected = L_B * (f * _bins(c0) + (1 - f) * _bins(c1))
     z = (mean.ravel() - expected) / error.ravel()
