@@ -1,14 +1,14 @@
 """Embree 4 through its C API: scenes built with ctypes, rays traced one at a time from a compiled kernel.
 
 The library is the one inside the ``embreex`` wheel (found from the package's location). Building uses
-ctypes; tracing calls ``rtcIntersect1`` from a numba kernel (:func:`closest_in_frame`), whose symbol LLVM resolves
-in the library loaded with ``llvmlite.binding.load_library_permanently`` (so the kernel's machine code
+ctypes; tracing calls ``rtcIntersect1`` from a numba kernel (:func:`closest_in_frame`), whose symbol LLVM
+resolves in the library loaded with ``llvmlite.binding.load_library_permanently`` (so the kernel's machine code
 can be cached on disk). Embree 4 has no stream API: one ``rtcIntersect1`` per ray, in a loop that releases
 the GIL, so the session's worker threads trace side by side.
 
 Embree works in float32. :func:`closest_in_frame` therefore takes float64 rays in an *input frame*, maps
-them by an affine map into the Embree frame (its origin chosen near the geometry's centre), moves each origin forward to
-where the ray enters the geometry's bounding sphere (so a distant origin loses no precision in the
+them by an affine map into the Embree frame (its origin chosen near the geometry's centre), moves each
+origin forward to where the ray enters the geometry's bounding sphere (so a distant origin loses no precision in the
 float32 cast), and refines every hit in float64 on the hit triangle: t = (n . v0 - n . o) / (n . d) in the
 triangle's mesh frame, from the float64 input ray. A hit whose refined t is not positive (the ray's own
 surface, re-found through float32 rounding) is skipped and the ray traced on past it.
@@ -304,9 +304,9 @@ def trace_mesh(scene, centre, radius, normals, plane, origins, directions, t_out
     each ray of ``origins``, ``directions`` (3, m) in the mesh's own frame, without a far limit; writes t
     (inf: no hit) and the triangle."""
     m = origins.shape[1]
-    none, one = np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)
-    owners = (np.full(1, -1, dtype=np.int64), none, none, one, none, none)
+    none, zero = np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)  # one entry: datablock 0, first row 0
+    owners = (np.full(1, -1, dtype=np.int64), none, none, zero, none, none)
     _trace(scene, np.hstack([np.eye(3), -np.asarray(centre, dtype=np.float64)[:, None]])[None], radius, origins,
-           directions, np.full(m, np.inf), np.ones(1, dtype=np.bool_), np.zeros((1, 3, 3)), np.zeros((1, 3)), one,
-           np.asarray(centre, dtype=np.float64)[None, :], one, normals, plane, owners, t_out, np.empty(m, np.int64),
+           directions, np.full(m, np.inf), np.ones(1, dtype=np.bool_), np.zeros((1, 3, 3)), np.zeros((1, 3)), zero,
+           np.asarray(centre, dtype=np.float64)[None, :], zero, normals, plane, owners, t_out, np.empty(m, np.int64),
            part_out, *ray_storage())

@@ -66,7 +66,7 @@ class Transform:
     thousand instances hold ten thousand matrices, not ten thousand inverses.
     """
 
-    __slots__ = ("_inverse_linear", "_max_scale", "is_identity", "matrix")
+    __slots__ = ("matrix", "is_identity", "_inverse_linear", "_max_scale")
 
     def __init__(self, matrix=None):
         if matrix is None:  # the identity: one shared read-only matrix, known to be valid

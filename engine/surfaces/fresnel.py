@@ -44,8 +44,8 @@ def dielectric(cos_i, eta):
     broadcastable); the reflectance has their broadcast shape."""
     shape = np.broadcast_shapes(np.shape(cos_i), np.shape(eta))
     out = np.empty(shape)
-    _dielectric_all(kernel_array(cos_i, shape, np.float64).reshape(-1), kernel_array(eta, shape, np.float64).reshape(-1),
-                    out.reshape(-1))
+    _dielectric_all(kernel_array(cos_i, shape, np.float64).reshape(-1),
+                    kernel_array(eta, shape, np.float64).reshape(-1), out.reshape(-1))
     return out
 
 
