@@ -295,6 +295,12 @@ class Session:
                                units="photons/s" if self.photons else "W", quasi_random=self.quasi_random,
                                effects=tuple(effects.simulated), effects_skipped=tuple(effects.skipped))
 
+    @property
+    def quasi_random_dimensions(self):
+        """The dimensions of each ray's quasi-random point: the observer's, then the bounce rounds' it
+        reaches into (0 when pseudo-random)."""
+        return self._dimensions
+
     def description(self):
         """The picklable arguments that rebuild this session elsewhere: ``Session(**description)``.
 

@@ -209,7 +209,7 @@ def test_quasi_random_bounce_rounds_are_unbiased_with_honest_errors():
     reads it without bias: over 30 seeds, mean z^2 (sigma from 16 randomisations' spread) within the
     chi-square 99 % band for 30 dof, [0.46, 1.79]."""
     scene, pixel, exact = _lamp_in_a_sphere()
-    assert et.Session(scene, pixel, band=BAND, quasi_random=True)._dimensions == 16  # 4, then 2 x 6
+    assert et.Session(scene, pixel, band=BAND, quasi_random=True).quasi_random_dimensions == 16  # 4, then 2 x 6
     z2 = []
     for seed in range(30):
         r = et.observe(scene, pixel, 4096, band=BAND, seed=seed, quasi_random=True, randomisations=16)
