@@ -11,7 +11,8 @@ Lights (Cycles' radiometric definitions; P = energy 2^exposure times the colour,
     * area (SQUARE, RECTANGLE, DISK, ELLIPSE): a one-sided emitting Rectangle or Disk (an ellipse is a
       disk scaled by the transform) facing the light's local -Z, of radiance L = P / (pi A), A in m^2
       (sizes x object scale x scale_length; pi/4 for round shapes), or P / pi with normalize off.
-      spread < pi is not supported: treated as Lambertian (warning of its measured size).
+      A spread below 180 deg is Cycles' soft-box attenuation of that radiance (``Material.spread``,
+      power-preserving); below 0.1 deg (a collimated beam) it is traced at 0.1 deg, with a warning.
     * sun: ``DistantLight`` of irradiance E = strength 2^exposure along the light's -Z with angular
       radius angle / 2 (E pi sin^2(angle / 2) with normalize off and angle > 0).
     * Temperature (use_temperature): the colour is multiplied by Blender's ``Light.temperature_color``
@@ -25,9 +26,9 @@ Lights (Cycles' radiometric definitions; P = energy 2^exposure times the colour,
       not (their light stays occluded), with a warning.
     * Measured sizes (stated in the warnings, asserted in tests/addon/test_cycles_parity.py): the image
       regions of a Cycles parity scene, a grey floor and sphere under the light 2 m above: soft falloff
-      of radius 0.3 m -8 % to +5 %; a spot of radius 0.2 m -29 % to +4 %; spread 120 deg -49 % to -16 %.
-      Point (radius 0, or r > 0 with soft falloff off), spot with blend, sun with angle and the four area
-      shapes agree with Cycles per region within noise (4 sigma).
+      of radius 0.3 m -8 % to +5 %; a spot of radius 0.2 m -29 % to +4 %. Point (radius 0, or r > 0 with
+      soft falloff off), spot with blend, sun with angle, the four area shapes and an area spread agree
+      with Cycles per region within noise (4 sigma).
 
 A new light type is one converter taking the :class:`Emitter` and returning (lights, primitives), and
 one entry in :data:`LIGHTS`.
@@ -161,9 +162,11 @@ def _area(e):
     size_y = float(light.size_y) if shape in ("RECTANGLE", "ELLIPSE") else size_x
     if size_x <= 0 or size_y <= 0:
         return [], []
-    if float(getattr(light, "spread", np.pi)) < np.pi - 1e-6:
-        e.warn(f"{e.owner}: area spread below 180 deg is not supported (traced as Lambertian; spread 120 deg, "
-               "2 m above a floor: parity regions -49 % to -16 %)")
+    spread = min(float(getattr(light, "spread", np.pi)), np.pi)
+    if spread < _MIN_SPREAD:
+        e.warn(f"{e.owner}: area spread below {np.degrees(_MIN_SPREAD):g} deg (a collimated beam) traced at "
+               f"{np.degrees(_MIN_SPREAD):g} deg")
+        spread = _MIN_SPREAD
     columns = np.linalg.norm(e.transform.linear[:, :2], axis=0)
     area = size_x * size_y * columns[0] * columns[1]  # m^2: transform already holds scale_length
     if shape in ("DISK", "ELLIPSE"):
@@ -177,9 +180,11 @@ def _area(e):
         return [], []
     radiance = e.energy / (np.pi * area) if e.normalize else e.energy / np.pi
     placed = e.transform @ _FLIP_Z if local is None else e.transform @ _FLIP_Z @ local
-    return [], [Primitive(surface, Material(emission=spectral(radiance, e.colour)), placed, True, e.name,
-                          e.surface_visibility())]
+    return [], [Primitive(surface, Material(emission=spectral(radiance, e.colour), spread=spread), placed, True,
+                          e.name, e.surface_visibility())]
 
+
+_MIN_SPREAD = np.radians(0.1)  # rad: narrower area-light spreads are traced at this one (Cycles': a beam)
 
 LIGHTS = {"POINT": _point, "SPOT": _spot, "SUN": _sun, "AREA": _area}
 """Blender ``Light.type`` -> converter(:class:`Emitter`) returning (engine lights, emitting primitives)."""

@@ -4,13 +4,16 @@ One lookup, :func:`radiance_seen`, over the compiled scene's emission tables
 (:attr:`CompiledScene.emission_tables <etendue.engine.scene.compiled.CompiledScene.emission_tables>`):
 a ray that met primitive ``prim`` sees its material's radiance (W/m^2/sr/nm per bin) if the material
 emits and the ray arrives on its emitting face (the front, against the geometric normal, or either face
-if two-sided), times its emission textures there (:func:`~etendue.engine.textures.table.emission_factor`);
+if two-sided), times its spread's attenuation along the ray (:func:`spread_attenuation`) and its emission
+textures there (:func:`~etendue.engine.textures.table.emission_factor`);
 a ray that met nothing sees the background plus every sun whose cone holds its direction, each where
 its visibility word shares a bit with the ray's mask (:mod:`~etendue.engine.geometry.visibility`; the
 primitives a ray does not see it has not met).
 :func:`emitted_into` finds the normal itself (kernels that hold only the hit), :func:`emitted` runs the
 lookup over a batch of :class:`~etendue.engine.scene.compiled.Hits`.
 """
+
+import math
 
 import numpy as np
 
@@ -50,20 +53,37 @@ def radiance_seen(emission, prim, part, mask, px, py, pz, dx, dy, dz, nx, ny, nz
     m = material[prim]
     if not emits[m] or not (two_sided[m] or dx * nx + dy * ny + dz * nz < 0.0):
         return False
+    spread = emission[12]
+    factor = 1.0
+    if spread[m, 1] > 0.0:  # a spread: the soft-box attenuation f(theta) of the leaving direction -d
+        factor = spread_attenuation(spread[m, 0], spread[m, 1], abs(dx * nx + dy * ny + dz * nz))
+        if not factor > 0.0:
+            return False
     for b in range(bins):
-        out[b] = radiance[m, b]
+        out[b] = radiance[m, b] * factor
     if emission_textured(textures, m):
         emission_factor(textures, m, np.int64(prim), np.int64(part), px, py, pz, out)  # int64s: one compiled call
     return True
 
 
 @per_ray
+def spread_attenuation(tan_h, normalisation, cos):
+    """f(theta) = max(tan h - tan theta, 0) x normalisation of an emission spread
+    (:func:`~etendue.engine.scene.materials.spread_profile`) at |cos theta| = ``cos`` from the normal;
+    tan theta = sqrt((1 - cos)(1 + cos)) / cos (no cancellation near the normal)."""
+    if not cos > 0.0:
+        return 0.0
+    return max((tan_h - math.sqrt(max((1.0 - cos) * (1.0 + cos), 0.0)) / cos) * normalisation, 0.0)
+
+
+@per_ray
 def emitted_into(geometry, emission, prim, part, mask, t, ox, oy, oz, dx, dy, dz, out):
     """:func:`radiance_seen` of the ray o + t d of visibility ``mask`` that met ``prim`` (``part``) at
-    ``t``; the normal is looked up only where a one-sided emitter needs it."""
+    ``t``; the normal is looked up only where a one-sided emitter or a spread needs it."""
     nx, ny, nz = 0.0, 0.0, 0.0
     px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
-    if prim >= 0 and emission[1][emission[0][prim]] and not emission[2][emission[0][prim]]:
+    if prim >= 0 and emission[1][emission[0][prim]] and (not emission[2][emission[0][prim]]
+                                                         or emission[12][emission[0][prim], 1] > 0.0):
         nx, ny, nz, _ = surface_at(geometry, prim, part, px, py, pz)
     return radiance_seen(emission, prim, part, mask, px, py, pz, dx, dy, dz, nx, ny, nz, out)
 

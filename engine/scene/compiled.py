@@ -22,7 +22,7 @@ from ..media.phase import PhaseModel
 from ..spectral.spectrum import Binning, ProductSpectrum
 from ..textures.table import TextureTable
 from .effects import Contents, analyse
-from .materials import SCATTER, SMOOTH_DIELECTRIC
+from .materials import SCATTER, SMOOTH_DIELECTRIC, spread_profile
 
 
 @dataclass
@@ -68,6 +68,7 @@ class CompiledScene:
         nm = max(len(materials), 1)
         self.emission = np.zeros((nm, self.bins))
         self.two_sided = np.zeros(nm, dtype=bool)
+        self.spread = np.full(nm, np.pi)  # the emission's spread (rad, full angle; pi: Lambertian)
         self.kind = np.zeros(nm, dtype=np.int64)
         self.reflectance = np.ones((nm, self.bins))
         self.eta = np.ones(nm)  # smooth interfaces' relative index n_back / n_front (1 for other kinds)
@@ -76,6 +77,7 @@ class CompiledScene:
             if mat.emission is not None:
                 self.emission[k] = self._emission_bins(mat.emission)
             self.two_sided[k] = mat.two_sided
+            self.spread[k] = mat.spread
             if mat.bsdf is not None:
                 self.models[k] = mat.bsdf.bind(self._bins)
                 fast = self.models[k].fast_path()
@@ -162,6 +164,7 @@ class CompiledScene:
         self.emission = np.vstack([self.emission, np.zeros((count, self.bins))])
         self.reflectance = np.vstack([self.reflectance, np.ones((count, self.bins))])
         self.two_sided = np.concatenate([self.two_sided, np.zeros(count, dtype=bool)])
+        self.spread = np.concatenate([self.spread, np.full(count, np.pi)])
         self.kind = np.concatenate([self.kind, np.full(count, SCATTER)])
         self.eta = np.concatenate([self.eta, np.ones(count)])
         self.interior = np.concatenate([self.interior, np.zeros(count, dtype=np.int64)])
@@ -244,7 +247,8 @@ class CompiledScene:
         emits, is two-sided and its radiance (materials, bins); the background (bins) (zeros if none),
         the suns' cones (axes (n, 3), sin^2(a/2) (n,)) and radiances (n, bins); the visibility words
         of the sun cones (n,), of the delta lights (deltas,) and of the background (1,); the emission
-        textures (:meth:`~etendue.engine.textures.table.TextureTable.emission_tables`)."""
+        textures (:meth:`~etendue.engine.textures.table.TextureTable.emission_tables`); per material
+        its spread's (tan h, normalisation) (:func:`~etendue.engine.scene.materials.spread_profile`)."""
         suns, bins = self.lights.suns, self.bins
         background = np.zeros(bins) if self.background is None else self.background
 
@@ -256,7 +260,8 @@ class CompiledScene:
                 table(self.two_sided, dtype=np.bool_), table(self.emission), table(background),
                 table(suns.axes, (-1, 3)), table(suns.sin2_half, (-1,)), table(suns.radiance, (-1, bins)),
                 table(self.sun_visibility, dtype=np.int64), table(self.delta_visibility, dtype=np.int64),
-                table([self.background_visibility], dtype=np.int64), self.textures.emission_tables())
+                table([self.background_visibility], dtype=np.int64), self.textures.emission_tables(),
+                table([spread_profile(s) for s in self.spread], (-1, 2)))
 
 
 class _Primitives:

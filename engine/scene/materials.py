@@ -1,8 +1,8 @@
 """Surface materials: what a surface emits and how it scatters.
 
 A :class:`Material` is an optional surface emission (spectral radiance L(lambda) in W/m^2/sr/nm,
-uniform and Lambertian, one- or two-sided) plus an optional BSDF (:mod:`~etendue.engine.surfaces`). No
-BSDF means the surface absorbs everything that reaches it. Reflectances are spectral functions with
+uniform and Lambertian, or narrowed by a spread; one- or two-sided) plus an optional BSDF
+(:mod:`~etendue.engine.surfaces`). No BSDF means the surface absorbs everything that reaches it. Reflectances are spectral functions with
 values in [0, 1] (checked against the observation band when the scene is compiled).
 
 The compiled scene gives each material a kind: no BSDF (``ABSORBER``), a fast path of the integrator
@@ -12,8 +12,10 @@ driver traces the kinds in ``BOUND`` through their bound models (a smooth interf
 medium there).
 """
 
+import math
 from dataclasses import dataclass
 
+from .. import arguments
 from ..media.medium import Medium
 from ..spectral.spectrum import SpectralFunction, as_spectrum
 from ..surfaces.base import BSDF, FastPath
@@ -51,6 +53,12 @@ class Material:
     and ``"emission_strength"``: the emitted radiance is ``emission`` times the colour texture's
     spectrum (unbounded) and the strength texture's luminance at each hit (products of bin averages).
     Textured surfaces must be triangle meshes holding the texture's corner coordinates.
+
+    ``spread`` (rad, in (0, pi]): the full angle of the emission's cone, Blender's area-light Spread in
+    Cycles' soft-box model: the radiance leaving at angle theta from the normal is ``emission`` times
+    f(theta) = max(tan h - tan theta, 0) / (tan h - h), h = spread / 2 (:func:`spread_profile`), which
+    keeps the emitted power that of a Lambertian emitter of radiance ``emission`` (int f cos dw = pi over
+    the hemisphere); pi: Lambertian (f = 1).
     """
 
     emission: SpectralFunction = None
@@ -59,9 +67,14 @@ class Material:
     interior: Medium = None
     exterior: Medium = None
     textures: tuple = ()
+    spread: float = math.pi
 
     def __post_init__(self):
         object.__setattr__(self, "textures", _textures(self.textures, self.bsdf, self.emission))
+        spread = arguments.real("spread", self.spread, "rad")
+        if not 0.0 < spread <= math.pi:
+            raise ValueError(f"spread must be in (0, pi] rad (the emission cone's full angle), got {self.spread!r}")
+        object.__setattr__(self, "spread", spread)
         if self.emission is not None:
             object.__setattr__(self, "emission", as_spectrum(self.emission, "emission"))
         if self.bsdf is not None and not isinstance(self.bsdf, BSDF):
@@ -100,6 +113,22 @@ def _textures(textures, bsdf, emission):
     return tuple(pairs)
 
 
+def spread_profile(spread):
+    """(tan h, 1 / (tan h - h)) of a spread (rad, full angle; h = spread / 2): the constants of the
+    attenuation f(theta) = max(tan h - tan theta, 0) / (tan h - h) of :class:`Material`'s ``spread``;
+    (inf, 0) for pi (no attenuation). The normalisation makes int_0^h f(theta) cos(theta) sin(theta)
+    2 pi dtheta = pi: with tan(theta) cos(theta) sin(theta) = sin^2(theta), the integral is
+    2 pi [tan h sin^2 h / 2 - h / 2 + sin(2h) / 4] = pi (tan h - h). tan h - h is taken as its series
+    h^3/3 + 2 h^5/15 + 17 h^7/315 below h = 1e-3 (the difference cancels there); Cycles uses 3 / h^3 below
+    h = 0.05, within 0.1 % of this."""
+    if spread >= math.pi:
+        return math.inf, 0.0
+    h = 0.5 * spread
+    tan_h = math.tan(h)
+    excess = h**3 / 3.0 + 2.0 * h**5 / 15.0 + 17.0 * h**7 / 315.0 if h < 1e-3 else tan_h - h
+    return tan_h, 1.0 / excess
+
+
 def absorber():
     """A black surface: emits nothing, reflects nothing."""
     return Material()
@@ -113,6 +142,7 @@ def mirror(reflectance=1.0):
     return Material(bsdf=Mirror(reflectance))
 
 
-def emitter(radiance, two_sided=False, bsdf=None):
-    """A uniform Lambertian surface emitter of spectral radiance ``radiance`` (W/m^2/sr/nm)."""
-    return Material(emission=radiance, bsdf=bsdf, two_sided=two_sided)
+def emitter(radiance, two_sided=False, bsdf=None, spread=math.pi):
+    """A uniform surface emitter of spectral radiance ``radiance`` (W/m^2/sr/nm), Lambertian or narrowed
+    to a ``spread`` (rad, full angle; see :class:`Material`)."""
+    return Material(emission=radiance, bsdf=bsdf, two_sided=two_sided, spread=spread)

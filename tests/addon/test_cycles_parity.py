@@ -188,7 +188,6 @@ APPROXIMATE = {
                                                      floor=_diffuse()),
     "point soft falloff": _lit("point soft falloff"),
     "spot radius": _lit("spot radius"),
-    "area spread": _lit("area spread"),
     "smooth shading": _smooth,
 }
 """Scenes of what Étendue approximates; each warns, stating the size measured in its scene."""
@@ -197,7 +196,7 @@ _BLENDER_5 = bpy.app.version >= (5, 0, 0)
 IMAGE_RATIOS = {  # measured whole-image ratios E / C, the same for bpy 5.3 and 4.5 but Oren-Nayar's
     "diffuse roughness": 1.049 if _BLENDER_5 else 1.082, "refraction": 1.050, "principled sheen": 1.064,
     "principled diffuse roughness": 1.053 if _BLENDER_5 else 1.086, "principled transmission tinted": 1.067,
-    "principled transmission coat": 0.981, "point soft falloff": 1.023, "spot radius": 1.028, "area spread": 0.571,
+    "principled transmission coat": 0.981, "point soft falloff": 1.023, "spot radius": 1.028,
     "smooth shading": 1.003,
 }
 
@@ -222,3 +221,12 @@ def test_approximations_differ_by_their_documented_size(blank, name, tmp_path):
     image, image_error = comparison.image_ratio, comparison.image_ratio_error
     assert np.all(np.abs(image - IMAGE_RATIOS[name]) < np.maximum(5.0 * image_error, 0.01) + 5e-4), \
         (image, image_error)
+
+
+def test_area_spread_agrees_with_cycles(blank, tmp_path):
+    """An area light of spread 120 deg (Cycles' soft-box attenuation, power-preserving; it was traced
+    Lambertian before: whole image 0.571 of Cycles) agrees with Cycles per region within 4 sigma. Its
+    emission is peaked (2.5x the Lambertian radiance along the normal), so Étendue renders 256 samples per
+    pixel here: at the suite's 128, seeds 1 and 2 gave one region of the 12 at z = 4.3 (ratio 1.016),
+    while seeds 3-8 gave |z| <= 2.6 everywhere (that region: 0.0, -0.2, 0.1)."""
+    compare(_lit("area spread"), tmp_path, etendue_samples=256).assert_agree()

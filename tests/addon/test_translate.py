@@ -563,6 +563,21 @@ def test_round_disk_area_light(scene):
     within_sigma(reading, math.pi * L * R**2 / (H**2 + R**2) * PIX**2)
 
 
+def test_area_spread_reaches_the_material_and_a_beam_is_widened_with_a_warning(scene):
+    """An area light's Spread becomes its emitter's spread (rad); below 0.1 deg (Blender allows 0, a
+    collimated beam) it is traced at 0.1 deg and says so once; 180 deg is Lambertian (pi)."""
+    for spread, expected in ((math.radians(120.0), math.radians(120.0)), (0.0, math.radians(0.1)),
+                             (math.pi, math.pi)):
+        for obj in list(bpy.data.objects):
+            bpy.data.objects.remove(obj)
+        light_object("AREA", energy=10.0, size=0.5, spread=spread)
+        translation = tr.translate(depsgraph())
+        [prim] = translation.scene.primitives
+        assert prim.material.spread == pytest.approx(expected, rel=1e-6)
+        beams = [w for w in translation.warnings if "spread below" in w]
+        assert len(beams) == (1 if spread == 0.0 else 0), translation.warnings
+
+
 @pytest.mark.parametrize("angle", [0.0, math.radians(2.0)])
 def test_sun_cosine_law(scene, angle):
     """Sun of strength S tilted by theta = 30 deg from the zenith: E = S cos(theta) on the upward pixel.

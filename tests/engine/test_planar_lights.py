@@ -20,22 +20,26 @@ from etendue.engine.sampling.warps import UniformSphere
 from scipy import integrate
 
 
-def _irradiance_under(shape, height, radiance, offset=(0.0, 0.0)):
+def _irradiance_under(shape, height, radiance, offset=(0.0, 0.0), profile=None):
     """Irradiance (W/m^2/nm) on an upward-facing point at ``offset`` (x, y), ``height`` below a flat
     emitter of uniform radiance in the plane z = height, by quadrature: for a point at the origin and a
-    parallel emitter, cos(theta) = cos(theta_e) = h / r, so E = L int h^2 / (x^2 + y^2 + h^2)^2 dx dy."""
+    parallel emitter, cos(theta) = cos(theta_e) = h / r, so E = L int h^2 / (x^2 + y^2 + h^2)^2 dx dy.
+    ``profile``: the radiance's factor as a function of tan(theta_e) (None: 1, Lambertian)."""
     ox, oy = offset
 
     def f(y, x):
-        return height**2 / ((x - ox) ** 2 + (y - oy) ** 2 + height**2) ** 2
+        d2 = (x - ox) ** 2 + (y - oy) ** 2
+        factor = 1.0 if profile is None else profile(np.sqrt(d2) / height)
+        return factor * height**2 / (d2 + height**2) ** 2
 
+    tolerance = dict(epsabs=1e-13, epsrel=1e-11 if profile is None else 1e-8)  # a profile's cone edge is a kink
     if isinstance(shape, et.Rectangle):
         w, h = 0.5 * shape.width, 0.5 * shape.height
-        value, _ = integrate.dblquad(f, -w, w, -h, h, epsabs=1e-13, epsrel=1e-11)
+        value, _ = integrate.dblquad(f, -w, w, -h, h, **tolerance)
     else:
         r = shape.radius
         value, _ = integrate.dblquad(f, -r, r, lambda x: -np.sqrt(r * r - x * x), lambda x: np.sqrt(r * r - x * x),
-                                     epsabs=1e-13, epsrel=1e-11)
+                                     **tolerance)
     return radiance * value
 
 
@@ -154,3 +158,53 @@ def test_flat_emitters_are_chosen_in_proportion_to_solid_angle_times_radiance():
     cos2 = abs(np.dot(normal2, np.array([2.0, 0.0, 1.0]) / d))
     w2 = 0.08 * cos2 / d**2 * 1.0
     assert sample.selection[0] == pytest.approx(w1 / (w1 + w2), rel=1e-12)
+
+
+def _soft_box(spread):
+    """Cycles' area-light spread attenuation as a function of tan(theta): max(tan h - tan theta, 0) /
+    (tan h - h), h = spread / 2 (written here from Cycles' definition, independently of the engine)."""
+    h = 0.5 * spread
+    return lambda tan_theta: max(np.tan(h) - tan_theta, 0.0) / (np.tan(h) - h)
+
+
+@pytest.mark.parametrize("spread_deg", [120.0, 40.0])
+def test_a_spread_narrows_a_flat_emitter_and_keeps_its_power(spread_deg):
+    """An emitting rectangle with a spread (Blender's area-light Spread):
+    * its profile keeps the power: 2 pi int_0^(pi/2) f cos sin dtheta = pi (quadrature of the profile);
+    * a sight line meeting it at angle theta0 from its normal reads L f(theta0) (no variance);
+    * Lambert floor points (rho = 0.5) under it, at its centre and off it (part of the rectangle outside
+      the cone), read rho E / pi with E the quadrature of L f(theta) cos cos / r^2 over it, within 4 sigma
+      (light samples and BSDF samples both meet the profile)."""
+    spread = np.radians(spread_deg)
+    profile = _soft_box(spread)
+    power, _ = integrate.quad(lambda t: 2 * np.pi * profile(np.tan(t)) * np.cos(t) * np.sin(t), 0.0, 0.5 * np.pi,
+                              points=[0.5 * spread], epsabs=0.0, epsrel=1e-10)
+    assert power == pytest.approx(np.pi, rel=1e-8)
+    height, radiance, rho = 0.4, 2.0, 0.5
+    shape = et.Rectangle(0.6, 0.3)
+    band = et.Band(500, 510, 1)
+    lamp = et.emitter(radiance, spread=spread)
+    theta0 = 0.3 * spread
+    seen = et.Scene()
+    seen.add(shape, lamp, et.translate(0, 0, height) @ et.rotate_x(np.pi))
+    eye = np.array([0.0, 0.0, height]) - 0.5 * np.array([np.sin(theta0), 0.0, np.cos(theta0)])
+    direct = et.observe(seen, et.SightLine(et.look_at(eye, np.array([0.0, 0.0, height]))), 64, band=band)
+    assert direct.radiance_W_m2_sr == pytest.approx(radiance * profile(np.tan(theta0)) * band.width_nm, rel=1e-12)
+    for offset in ((0.0, 0.0), (0.35, 0.1)):
+        scene = et.Scene()
+        scene.add(et.Rectangle(20.0, 20.0), et.lambertian(rho))
+        scene.add(shape, lamp, et.translate(0, 0, height) @ et.rotate_x(np.pi))
+        target = np.array([*offset, 0.0])
+        line = et.SightLine(et.look_at(target + np.array([0.3, 0.0, 0.1]), target))
+        session = et.Session(scene, line, band=band, seed=5)
+        reading = session.run(40_000)
+        expected = rho * _irradiance_under(shape, height, radiance, offset, profile) / np.pi * band.width_nm
+        assert session.counters["light_rays"] >= 30_000
+        assert abs(reading.radiance_W_m2_sr - expected) < 4 * reading.radiance_error_W_m2_sr, (offset, reading)
+
+
+def test_bad_spreads_are_refused():
+    """A spread must be a number in (0, pi] rad."""
+    for bad in (0.0, -0.1, 3.2, float("nan"), "wide"):
+        with pytest.raises(ValueError, match="spread"):
+            et.emitter(1.0, spread=bad)
