@@ -2,8 +2,9 @@
 
 A :class:`Material` is an optional surface emission (spectral radiance L(lambda) in W/m^2/sr/nm,
 uniform and Lambertian, or narrowed by a spread; one- or two-sided) plus an optional BSDF
-(:mod:`~etendue.engine.surfaces`). No BSDF means the surface absorbs everything that reaches it. Reflectances are spectral functions with
-values in [0, 1] (checked against the observation band when the scene is compiled).
+(:mod:`~etendue.engine.surfaces`). No BSDF means the surface absorbs everything that reaches it.
+Reflectances are spectral functions with values in [0, 1] (checked against the observation band when
+the scene is compiled).
 
 The compiled scene gives each material a kind: no BSDF (``ABSORBER``), a fast path of the integrator
 where the bound model admits one (``LAMBERT``, ``MIRROR``, ``SMOOTH_DIELECTRIC``: see
@@ -117,8 +118,8 @@ def spread_profile(spread):
     """(tan h, 1 / (tan h - h)) of a spread (rad, full angle; h = spread / 2): the constants of the
     attenuation f(theta) = max(tan h - tan theta, 0) / (tan h - h) of :class:`Material`'s ``spread``;
     (inf, 0) for pi (no attenuation). The normalisation makes int_0^h f(theta) cos(theta) sin(theta)
-    2 pi dtheta = pi: with tan(theta) cos(theta) sin(theta) = sin^2(theta), the integral is
-    2 pi [tan h sin^2 h / 2 - h / 2 + sin(2h) / 4] = pi (tan h - h). tan h - h is taken as its series
+    2 pi dtheta = pi: with tan(theta) cos(theta) sin(theta) = sin^2(theta), the same integral of the
+    unnormalised tan h - tan theta is 2 pi [tan h sin^2 h / 2 - h / 2 + sin(2h) / 4] = pi (tan h - h). tan h - h is taken as its series
     h^3/3 + 2 h^5/15 + 17 h^7/315 below h = 1e-3 (the difference cancels there); Cycles uses 3 / h^3 below
     h = 0.05, within 0.1 % of this."""
     if spread >= math.pi:
