@@ -119,9 +119,9 @@ def spread_profile(spread):
     attenuation f(theta) = max(tan h - tan theta, 0) / (tan h - h) of :class:`Material`'s ``spread``;
     (inf, 0) for pi (no attenuation). The normalisation makes int_0^h f(theta) cos(theta) sin(theta)
     2 pi dtheta = pi: with tan(theta) cos(theta) sin(theta) = sin^2(theta), the same integral of the
-    unnormalised tan h - tan theta is 2 pi [tan h sin^2 h / 2 - h / 2 + sin(2h) / 4] = pi (tan h - h). tan h - h is taken as its series
-    h^3/3 + 2 h^5/15 + 17 h^7/315 below h = 1e-3 (the difference cancels there); Cycles uses 3 / h^3 below
-    h = 0.05, within 0.1 % of this."""
+    unnormalised tan h - tan theta is 2 pi [tan h sin^2 h / 2 - h / 2 + sin(2h) / 4] = pi (tan h - h).
+    tan h - h is taken as its series h^3/3 + 2 h^5/15 + 17 h^7/315 below h = 1e-3 (the difference cancels
+    there); Cycles uses 3 / h^3 below h = 0.05, within 0.1 % of this."""
     if spread >= math.pi:
         return math.inf, 0.0
     h = 0.5 * spread
