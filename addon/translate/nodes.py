@@ -195,7 +195,8 @@ class Inputs:
 
     def evaluated(self, name):
         """The node linked into input ``name`` is evaluated by the translator: its warning is dropped."""
-        self.notes.evaluated(linked_output(self.node.inputs[name]).node, f"input '{name}' of '{self.node.name}'")
+        socket = self.node.inputs[name]  # by name or identifier (5.x's Mix Shader: "Factor", identifier "Fac")
+        self.notes.evaluated(linked_output(socket).node, f"input '{socket.name}' of '{self.node.name}'")
 
     def ignored(self, *defaults):
         """One note listing the inputs of ``defaults`` ((name, default value) pairs) the tracer ignores

@@ -64,6 +64,15 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
     * An Image Texture node's Color linked into Diffuse BSDF's Color or Principled BSDF's Base Color
       (metallic 0) is traced (:mod:`.textures`) where that BSDF is the whole surface (weight 1: not in a
       Mix or Add shader, Alpha 1, no transmission; elsewhere noted and traced untextured).
+    * Mix factors from an image: an Image Texture's Color (its luminance) or Alpha linked into a Mix
+      Shader's Fac, a Principled BSDF's Metallic or else its Alpha makes the closures' weights affine in
+      the texture's value x at each hit (Principled is affine in each: Metallic x gives a x Principled
+      (metal 1) + a (1 - x)(1 - t) Principled (metal 0) + a (1 - x) t Glass + (1 - a) Transparent(1),
+      Alpha x gives x [its closures at alpha 1] + (1 - x) Transparent(1)): an engine ``Mix`` with
+      ``slopes`` and a ``mix_factor`` texture, which agrees with Cycles per region within noise
+      (tests/addon/test_texture_parity.py). One such texture per surface: a second (a textured Fac over
+      shaders that already have one, or over emission; a textured Alpha of an emitting Principled BSDF;
+      two in an Add Shader) is noted and its input keeps its unlinked value.
     * Other nodes linked into inputs (Fresnel, Layer Weight, normal maps, textures elsewhere ...) are not
       evaluated: the inputs keep their unlinked default values, with one warning per material and linked
       node, listing the inputs it feeds. Warnings are per material: objects sharing one add none.
@@ -90,8 +99,8 @@ from ...engine import (BlackbodySpectrum, Conductor, ConstantSpectrum, Dielectri
                        Principled, TabulatedSpectrum, ThinLambertian, Transparent)
 from ...engine.spectral import optical_data
 from ...engine.spectral.optical_data import BoundedTable, fitted_conductor
-from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, add, etendue_settings, follow, format_value, linked_to_output,
-                    mix, nodes_in_use)
+from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, etendue_settings, follow, format_value, linked_to_output,
+                    nodes_in_use)
 from .tables import parse_rows, parse_table
 from .textures import image_texture
 from .units import colour_spectrum, emitted, reflectance, rgb_key
@@ -111,36 +120,67 @@ def conductor_index(rgb):
 
 @dataclass
 class _Surface:
-    """A shader as Cycles sums its closures: emitted RGB radiance and (weight, BSDF) terms, weights > 0;
-    ``textures`` the engine textures of its closures' inputs ({input: ImageTexture}), ``emitters`` how
-    many closures emit."""
+    """A shader as Cycles sums its closures: emitted RGB radiance and (weight, slope, BSDF) terms, the
+    closure's weight a + b t affine in the factor t of the mix factor texture (``textures["mix_factor"]``,
+    whose input's unlinked value is ``fallback``; slopes 0 without one), weights > 0 somewhere in t in
+    [0, 1]; ``textures`` the engine textures of its closures' inputs ({input: ImageTexture}),
+    ``emitters`` how many closures emit."""
 
     emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
     terms: tuple = ()
     textures: dict = field(default_factory=dict)
     emitters: int = 0
+    fallback: float = 0.0
 
     @classmethod
     def of(cls, *weighted):
-        """The terms of (weight, make) pairs whose weight is > 0, ``make()`` building the BSDF."""
-        return cls(terms=tuple((w, make()) for w, make in weighted if w > 0))
+        """The terms of (weight, slope, make) triples that weigh something, ``make()`` building the BSDF."""
+        return cls(terms=tuple((w, b, make()) for w, b, make in weighted if w > 0 or w + b > 0))
+
+    @property
+    def factor(self):
+        """The mix factor texture, or None."""
+        return self.textures.get("mix_factor")
 
     def scaled(self, weight):
-        return _Surface(self.emission * weight, tuple((w * weight, b) for w, b in self.terms if w * weight > 0),
-                        self.textures, self.emitters)
+        return _Surface(self.emission * weight, tuple((w * weight, b * weight, f) for w, b, f in self.terms
+                                                       if weight > 0 and (w > 0 or w + b > 0)),
+                        self.textures, self.emitters, self.fallback)
 
-    def __add__(self, other):
+    def factored(self, texture, fallback, complement=False):
+        """This surface's closures times the factor t of ``texture`` (1 - t where ``complement``), t's
+        unlinked value ``fallback``; it must have no factor yet and emit nothing."""
+        assert self.factor is None and not self.emitters
+        sign = -1.0 if complement else 1.0
+        terms = tuple((w if complement else 0.0, sign * w, f) for w, _, f in self.terms)
+        return _Surface(self.emission, terms, {**self.textures, "mix_factor": texture}, 0, fallback)
+
+    def unfactored(self):
+        """This surface with its factor at the unlinked value (its texture dropped)."""
+        textures = {k: v for k, v in self.textures.items() if k != "mix_factor"}
+        t = self.fallback
+        return _Surface(self.emission, tuple((w + b * t, 0.0, f) for w, b, f in self.terms if w + b * t > 0),
+                        textures, self.emitters)
+
+    def plus(self, other, notes):
+        """The sum of two surfaces (Add Shader, the two halves of a Mix Shader); where both have
+        different mix factor textures, the second's is noted and read at its unlinked value."""
+        if self.factor is not None and other.factor is not None and other.factor is not self.factor:
+            notes("two different image textures as mix factors in one surface: only the first is traced, the "
+                  "other input keeps its unlinked value")
+            other = other.unfactored()
+        fallback = self.fallback if self.factor is not None else other.fallback
         return _Surface(self.emission + other.emission, self.terms + other.terms, {**self.textures, **other.textures},
-                        self.emitters + other.emitters)
+                        self.emitters + other.emitters, fallback)
 
     def traced_textures(self, notes, emits):
         """The textures: a base colour's where one BSDF of weight 1 is the whole surface, an emission's where
-        one closure emits (and the surface does: ``emits``); the others noted."""
+        one closure emits (and the surface does: ``emits``), a mix factor's; the others noted."""
         textures = dict(self.textures)
-        if "base_color" in textures and not (len(self.terms) == 1 and self.terms[0][0] == 1.0):
+        if "base_color" in textures and not (len(self.terms) == 1 and self.terms[0][:2] == (1.0, 0.0)):
             del textures["base_color"]
             notes("an image texture of a BSDF that is not the whole surface (in a Mix or Add shader, Alpha below "
-                  "1 or with transmission) is not traced: the BSDF's unlinked colour is")
+                  "1 or textured, with transmission) is not traced: the BSDF's unlinked colour is")
         emission = [name for name in textures if name.startswith("emission")]
         if emission and (self.emitters != 1 or not emits):
             for name in emission:
@@ -150,16 +190,44 @@ class _Surface:
         return textures
 
     def bsdf(self):
-        """None (black), the BSDF itself when there is one of weight 1, else their :class:`Mix`."""
+        """None (black), the BSDF itself when there is one of weight 1, else their :class:`Mix` (its
+        weights varying with the mix factor texture where there is one)."""
         if not self.terms:
             return None
-        if len(self.terms) == 1 and self.terms[0][0] == 1.0:
-            return self.terms[0][1]
-        return Mix([b for _, b in self.terms], [w for w, _ in self.terms])
+        if len(self.terms) == 1 and self.terms[0][:2] == (1.0, 0.0):
+            return self.terms[0][2]
+        slopes = [b for _, b, _ in self.terms]
+        return Mix([f for _, _, f in self.terms], [w for w, _, _ in self.terms], slopes if any(slopes) else None)
 
 
 def _one(bsdf, textures=None):
-    return _Surface(terms=((1.0, bsdf),), textures=textures or {})
+    return _Surface(terms=((1.0, 0.0, bsdf),), textures=textures or {})
+
+
+def _factor_texture(inputs, name):
+    """The ImageTexture of an Image Texture node's Color (its luminance) or Alpha linked into the number
+    input ``name``, or None."""
+    return image_texture(inputs, name, outputs=("Color", "Alpha"))
+
+
+def _mix_shader(inputs):
+    """(1 - Fac) first + Fac second; Fac an image texture's value per hit (Color's luminance or Alpha) where
+    one is linked and neither shader emits or has a factor texture of its own (else noted, its unlinked
+    value)."""
+    first, second = (_shader(socket, inputs) for socket in inputs.node.inputs[1:3])
+    fac = _fraction(inputs, "Fac", 0.5)
+    texture = _factor_texture(inputs, "Fac")
+    if texture is not None:
+        if not any(b.emitters or b.factor is not None for b in (first, second)):
+            return first.factored(texture, fac, complement=True).plus(second.factored(texture, fac), inputs.notes)
+        inputs.note(f"an image texture into Fac over emission or another textured factor is not traced: Fac "
+                    f"{format_value(fac)}")
+    return first.scaled(1.0 - fac).plus(second.scaled(fac), inputs.notes)
+
+
+def _add_shader(inputs):
+    first, second = (_shader(socket, inputs) for socket in inputs.node.inputs[0:2])
+    return first.plus(second, inputs.notes)
 
 
 def _base_texture(inputs, name):
@@ -292,26 +360,53 @@ def _tint(inputs, name):
 
 
 def _principled(inputs):
-    """a [(m + (1 - m)(1 - t)) Principled + (1 - m) t Glass] + (1 - a) Transparent(1), emission x a."""
+    """a [(m + (1 - m)(1 - t)) Principled + (1 - m) t Glass] + (1 - a) Transparent(1), emission x a;
+    Metallic m, or else Alpha a, an image texture's value per hit where one is linked (Principled is
+    affine in each: the closures' weights become affine in the texture's value, :func:`_closures`). A
+    textured Alpha: x [the closures at alpha 1] + (1 - x) Transparent(1), where the node emits nothing
+    (its emission scales with the alpha: noted, the unlinked alpha)."""
     inputs.ignored(*_PRINCIPLED_IGNORED)
     _diffuse_roughness(inputs, "Diffuse Roughness")
     a, m, t = (_fraction(inputs, name, default)
                for name, default in (("Alpha", 1.0), ("Metallic", 0.0), ("Transmission Weight", 0.0)))
     if inputs.value("Sheen Weight", 0.0) > 0:
         inputs.note(f"Sheen Weight {format_value(inputs.value('Sheen Weight', 0.0))} not traced ({_SHEEN_SIZE})")
-    opaque, glass = m + (1.0 - m) * (1.0 - t), (1.0 - m) * t
-    if glass > 0:
+    metallic = _factor_texture(inputs, "Metallic")
+    alpha = None if metallic is not None else _factor_texture(inputs, "Alpha")
+    if t > 0 and (m < 1 or metallic is not None):
         _untinted(inputs, "Base Color", _TINT_SIZE)
         if _fraction(inputs, "Coat Weight", 0.0) > 0:
             inputs.note(f"the coat is traced over the opaque layers only, not over the transmission "
                         f"({_COATED_GLASS_SIZE})")
-    surface = _Surface.of((a * opaque, lambda: _principled_layers(inputs, m / opaque)),
-                          (a * glass, lambda: _dielectric(inputs)),
-                          (1.0 - a, lambda: Transparent(1.0)))
-    if m == 0:  # a metal's F82 layer reads the base colour too: not textured
-        surface.textures = _base_texture(inputs, "Base Color")
+    base = _base_texture(inputs, "Base Color") if m == 0 and metallic is None else {}  # a metal reads it too
+    surface = _closures(inputs, a, m, t, metallic)
+    surface.textures = {**surface.textures, **base}
     surface = _emitting(surface, inputs, "Emission Color", "Emission Strength", 0.0)
     surface.emission = a * surface.emission
+    if alpha is None:
+        return surface
+    if surface.emitters:
+        inputs.note(f"an image texture into Alpha of an emitting Principled BSDF is not traced: Alpha "
+                    f"{format_value(a)}")
+        return surface
+    opaque = _closures(inputs, 1.0, m, t, None)
+    opaque.textures = base
+    return _one(Transparent(1.0)).factored(alpha, a, complement=True).plus(opaque.factored(alpha, a), inputs.notes)
+
+
+def _closures(inputs, a, m, t, metallic):
+    """The Principled node's closures at alpha ``a``, transmission ``t`` and metallic ``m``, or where
+    ``metallic`` is a texture, x its value at a hit: a x Principled(metal 1) + a (1 - x)(1 - t)
+    Principled(metal 0) + a (1 - x) t Glass + (1 - a) Transparent(1)."""
+    clear = (1.0 - a, 0.0, lambda: Transparent(1.0))
+    if metallic is None:
+        opaque, glass = m + (1.0 - m) * (1.0 - t), (1.0 - m) * t
+        return _Surface.of((a * opaque, 0.0, lambda: _principled_layers(inputs, m / opaque)),
+                           (a * glass, 0.0, lambda: _dielectric(inputs)), clear)
+    surface = _Surface.of((0.0, a, lambda: _principled_layers(inputs, 1.0)),
+                          (a * (1.0 - t), -a * (1.0 - t), lambda: _principled_layers(inputs, 0.0)),
+                          (a * t, -a * t, lambda: _dielectric(inputs)), clear)
+    surface.textures, surface.fallback = {"mix_factor": metallic}, m
     return surface
 
 
@@ -325,8 +420,8 @@ _SHADERS = {
     "ShaderNodeBsdfRefraction": _refraction,
     "ShaderNodeBsdfTransparent": _transparent,
     "ShaderNodeBsdfTranslucent": _translucent,
-    "ShaderNodeMixShader": partial(mix, branch=_shader),
-    "ShaderNodeAddShader": partial(add, branch=_shader),
+    "ShaderNodeMixShader": _mix_shader,
+    "ShaderNodeAddShader": _add_shader,
 }
 
 
@@ -413,8 +508,9 @@ def surface_around(material, interior, notes):
     nodes_emit = emission is None  # the nodes' emission, not Étendue's override
     emission = emitted(surface.emission) if emission is None else emission
     textures = surface.traced_textures(notes, nodes_emit and emission is not None)
-    if bsdf is not None:  # Étendue's override replaces the BSDF the base colour belongs to
+    if bsdf is not None:  # Étendue's override replaces the BSDF the base colour and mix factor belong to
         textures.pop("base_color", None)
+        textures.pop("mix_factor", None)
     bsdf = surface.bsdf() if bsdf is None else bsdf
     if interior is not None and bsdf is None and (surface_node is not None or emission is not None):
         notes("its surface has no BSDF (opaque, as in Cycles): the volume inside is not traced")

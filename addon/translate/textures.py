@@ -1,10 +1,14 @@
 """Image Texture nodes -> engine image textures, and the corner coordinates of meshes they are read at.
 
 An Image Texture node's Color linked (through reroutes) into a textured input (Diffuse BSDF's Color,
-Principled BSDF's Base Color) becomes an :class:`~etendue.engine.ImageTexture`:
+Principled BSDF's Base Color, emission colours and strengths), or its Color or Alpha into a mix factor
+(a Mix Shader's Fac, Principled BSDF's Alpha or Metallic: :mod:`.surfaces`), becomes an
+:class:`~etendue.engine.ImageTexture`:
 
 * the image: packed or from its file, through ``Image.pixels`` (float32, bottom row first, RGB of the
-  RGBA buffer; alpha is not traced), Blender loading it as Cycles does;
+  RGBA buffer), Blender loading it as Cycles does; the Alpha output: the buffer's alpha channel (linear,
+  in all three channels, so its luminance is the alpha; 1 for an image without alpha or whose alpha mode
+  is None);
 * colour space: float images' pixels are linear already; 8-bit images of ``sRGB`` are decoded after
   filtering (as Cycles decodes its compressed sRGB textures), of ``Non-Color``, ``Linear Rec.709`` (or
   4.x's ``Linear``) read as they are; any other colour space: not traced, noted;
@@ -38,16 +42,17 @@ _INTERPOLATION = {"Closest": "closest", "Linear": "linear", "Cubic": "linear", "
 _LINEAR_SPACES = {"Non-Color", "Linear Rec.709", "Linear", "Raw"}
 
 
-def image_texture(inputs, name):
-    """The :class:`~etendue.engine.ImageTexture` of an Image Texture node's Color linked into input
-    ``name`` of ``inputs``' node, or None (nothing linked, another node, or not traceable: noted). A
-    traced texture's link is no longer reported as unsupported."""
+def image_texture(inputs, name, outputs=("Color",)):
+    """The :class:`~etendue.engine.ImageTexture` of an Image Texture node's output (one of ``outputs``:
+    "Color", or "Alpha" for a number's input) linked into input ``name`` of ``inputs``' node, or None
+    (nothing linked, another node, or not traceable: noted). A traced texture's link is no longer
+    reported as unsupported."""
     socket = inputs.node.inputs.get(name)
     output = linked_output(socket) if socket is not None and socket.enabled else None
-    if output is None or output.node.bl_idname != "ShaderNodeTexImage" or output.identifier != "Color":
+    if output is None or output.node.bl_idname != "ShaderNodeTexImage" or output.identifier not in outputs:
         return None
     node = output.node
-    reason, texture = _texture(node)
+    reason, texture = _texture(node, output.identifier == "Alpha")
     if texture is None:
         inputs.note(f"Image Texture '{node.name}' into {name} not traced: {reason}")
         return None
@@ -57,8 +62,9 @@ def image_texture(inputs, name):
     return texture
 
 
-def _texture(node):
-    """(why not, None) or (None, the ImageTexture) of an Image Texture node."""
+def _texture(node, alpha=False):
+    """(why not, None) or (None, the ImageTexture) of an Image Texture node: its colour, or its ``alpha``
+    (linear, in all three channels: its luminance is the alpha)."""
     image = node.image
     if image is None:
         return "it has no image", None
@@ -77,6 +83,10 @@ def _texture(node):
     colour_space = "linear" if image.is_float or space in _LINEAR_SPACES else "srgb"
     image.pixels.foreach_get(pixels)
     texels = pixels.reshape(height, width, -1)
+    if alpha:  # an image without alpha (or whose alpha is ignored) is opaque, as in Cycles
+        values = texels[:, :, 3] if texels.shape[2] == 4 and image.alpha_mode != "NONE" else np.ones((height, width))
+        return None, ImageTexture(np.repeat(values[:, :, None], 3, axis=2), coordinates,
+                                  _INTERPOLATION.get(node.interpolation, "linear"), node.extension.lower(), "linear")
     if texels.shape[2] < 3:
         texels = np.repeat(texels[:, :, :1], 3, axis=2)
     return None, ImageTexture(texels[:, :, :3], coordinates, _INTERPOLATION.get(node.interpolation, "linear"),

@@ -200,8 +200,8 @@ def _scatter(cs, rng, v, mat, dr, counters, shading=None):
     """The scattering stage: next-event estimation and BSDF sampling at the vertices ``v``.
 
     ``mat`` (k,) their materials (a medium's pseudo-material at collisions), ``dr`` (3, k) the
-    arriving directions, ``shading`` None or the textured vertices' (rows, base colours (bins, rows)):
-    the reflectance of their Lambertian or the base colour of their bound model. Vertices whose model
+    arriving directions, ``shading`` None or the textured inputs at the vertices (:func:`_shading`): the
+    reflectance of their Lambertian or the base colour of their bound model, their Mix's factor. Vertices whose model
     admits a fast path (Lambert, mirror) take it; every other model's vertices (media's phase
     functions included) are grouped by material and go through the bound model in the frame of the
     geometric normal.
@@ -260,16 +260,25 @@ def _scatter(cs, rng, v, mat, dr, counters, shading=None):
     return bounce
 
 
-def _textured(bounce, kind, groups, k, rows, rho):
-    """Base colours ``rho`` (bins, |rows|) at the textured vertices ``rows``: the reflectance (the
-    throughput weight) of Lambertian ones, the base colour of the bound models in ``groups`` ((material,
-    vertices, model)) for the others; returns the groups with those models."""
+def _textured(bounce, kind, groups, k, rows, rho, mixed, factor):
+    """Textured inputs at the vertices (:func:`_shading`): base colours ``rho`` (bins, |rows|) at the
+    vertices ``rows``, the reflectance (the throughput weight) of Lambertian ones, the base colour of the
+    bound models in ``groups`` ((material, vertices, model)) for the others; mix factors ``factor`` at
+    the vertices ``mixed`` (their materials' :class:`~etendue.engine.surfaces.mix.Mix`). Returns the
+    groups with those models."""
     lam = kind[rows] == LAMBERT
     bounce.weight[:, rows[lam]] = rho[:, lam]
-    column = np.full(k, -1)
+    column, share = np.full(k, -1), np.full(k, -1)
     column[rows] = np.arange(rows.size)
-    return [(m, g, model.with_base_color(rho[:, column[g]]) if column[g[0]] >= 0 else model)
-            for m, g, model in groups]
+    share[mixed] = np.arange(mixed.size)
+    textured = []
+    for m, g, model in groups:
+        if column[g[0]] >= 0:
+            model = model.with_base_color(rho[:, column[g]])
+        if share[g[0]] >= 0:
+            model = model.with_factor(factor[share[g]])
+        textured.append((m, g, model))
+    return textured
 
 
 def _lambertian(cs, rng, v, mat, lam, bounce, counters):
@@ -389,17 +398,21 @@ def _collapse(cs, rng, beta, wavelength, rows, counters):
     wavelength[rows] = edges[chosen] + u[1] * (edges[chosen + 1] - edges[chosen])
 
 
-def _base_colours(cs, hits, rows, mat, point):
-    """None, or the textured vertices among ``rows`` (hits' rows, then media collisions: untextured) and
-    their base colours (bins, k) looked up at the hits (:class:`~etendue.engine.textures.table.TextureTable`)."""
+def _shading(cs, hits, rows, mat, point):
+    """None, or the textured inputs at the vertices ``rows`` (hits' rows, then media collisions:
+    untextured) looked up at the hits (:class:`~etendue.engine.textures.table.TextureTable`): the rows
+    with a base colour texture and their base colours (bins, .), the rows with a mix factor texture and
+    their factors (.)."""
     if not cs.textures:
         return None
-    texture = cs.textures.base_color[mat]
-    at = np.flatnonzero(texture >= 0)
-    if not at.size:
-        return None
-    hit = rows[at]
-    return at, cs.textures.reflectance(hits.prim[hit], hits.part[hit], point[:, at], texture[at])
+    looked_up = []
+    for name in ("base_color", "mix_factor"):
+        texture = cs.textures.index[name][mat]
+        at = np.flatnonzero(texture >= 0)
+        hit = rows[at]
+        lookup = cs.textures.reflectance if name == "base_color" else cs.textures.luminance
+        looked_up += [at, lookup(hits.prim[hit], hits.part[hit], point[:, at], texture[at])]
+    return tuple(looked_up) if looked_up[0].size or looked_up[2].size else None
 
 
 def _scatter_groups(mat, kind):
@@ -495,7 +508,7 @@ def radiance(cs, origins, directions, rng, max_depth=1000, roulette_floor=0.05, 
         if wavelength is not None:
             _collapse(cs, rng, beta, wavelength, rows[cs.dispersive[mat]], counters)
             v.wavelength = wavelength[rows]
-        bounce = _scatter(cs, rng, v, mat, dr, counters, _base_colours(cs, hits, rows, mat, point))
+        bounce = _scatter(cs, rng, v, mat, dr, counters, _shading(cs, hits, rows, mat, point))
         if bounce.nee is not None:
             L[:, path[rows[bounce.nee]]] += beta[:, rows[bounce.nee]] * bounce.contribution
         new_beta = beta[:, rows] * bounce.weight

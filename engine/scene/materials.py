@@ -22,6 +22,7 @@ from ..spectral.spectrum import SpectralFunction, as_spectrum
 from ..surfaces.base import BSDF, FastPath
 from ..surfaces.conductor import Mirror
 from ..surfaces.diffuse import Lambertian
+from ..surfaces.mix import Mix
 from ..surfaces.principled import Principled
 from ..textures.image import TEXTURED_INPUTS, ImageTexture
 
@@ -52,8 +53,11 @@ class Material:
     :class:`~etendue.engine.surfaces.principled.Principled` of metallic 0 (the texture's colour through
     :mod:`~etendue.engine.textures.spectra`; the BSDF's own value is not used); ``"emission_color"``
     and ``"emission_strength"``: the emitted radiance is ``emission`` times the colour texture's
-    spectrum (unbounded) and the strength texture's luminance at each hit (products of bin averages).
-    Textured surfaces must be triangle meshes holding the texture's corner coordinates.
+    spectrum (unbounded) and the strength texture's luminance at each hit (products of bin averages);
+    ``"mix_factor"``: the factor t of a :class:`~etendue.engine.surfaces.mix.Mix` BSDF whose weights vary
+    (``slopes``), the texture's luminance at each hit clipped to [0, 1] (an alpha or a mask: an image of
+    equal channels gives its value). Textured surfaces must be triangle meshes holding the texture's
+    corner coordinates.
 
     ``spread`` (rad, in (0, pi]): the full angle of the emission's cone, Blender's area-light Spread in
     Cycles' soft-box model: the radiance leaving at angle theta from the normal is ``emission`` times
@@ -109,6 +113,8 @@ def _textures(textures, bsdf, emission):
         if not plain:
             raise ValueError("a base_color texture needs a Lambertian or a Principled BSDF of metallic 0, "
                              f"got {bsdf!r}")
+    if "mix_factor" in dict(pairs) and not (isinstance(bsdf, Mix) and bsdf.textured):
+        raise ValueError(f"a mix_factor texture needs a Mix BSDF whose weights vary (slopes not all 0), got {bsdf!r}")
     if emission is None and any(name.startswith("emission") for name, _ in pairs):
         raise ValueError("an emission texture needs an emission spectrum (the radiance it scales)")
     return tuple(pairs)

@@ -1,5 +1,5 @@
 """A compiled scene's textures: the images, the textured meshes' corners and corner coordinates, and
-the per-hit lookups (a reflectance, an emitted radiance's colour and strength).
+the per-hit lookups (a reflectance, an emitted radiance's colour and strength, a mix factor).
 
 At a hit (primitive, triangle, world point) of a textured material: the point is mapped into the mesh
 placement's recentred frame (float64, :func:`~etendue.engine.geometry.accelerator.mesh_point`), its
@@ -9,8 +9,8 @@ affine maps keep barycentrics, so the local frame gives the world's), the textur
 interpolated from the triangle's corner coordinates, the image is filtered there
 (:mod:`~etendue.engine.textures.filtering`) and the colour becomes bin averages through the RGB table
 (:mod:`~etendue.engine.textures.spectra`): a reflectance (clipped to [0, 1]) or an emission colour
-(unbounded); an emission strength texture gives the colour's luminance (0.2126 r + 0.7152 g + 0.0722 b,
-Rec.709, as Blender converts a colour into a number).
+(unbounded); an emission strength or mix factor texture gives the colour's luminance (0.2126 r + 0.7152 g
++ 0.0722 b, Rec.709, as Blender converts a colour into a number).
 
 Memory: the images' texels (12 bytes each), per textured mesh datablock its corners (72 bytes per
 triangle) and each coordinate set its textures read (24 bytes per triangle), the RGB table (3 N^2 bins x
@@ -142,6 +142,16 @@ class TextureTable:
                       np.ascontiguousarray(point, dtype=np.float64), out)
         return out
 
+    def luminance(self, prim, part, point, texture):
+        """The luminance (k,) (0.2126 r + 0.7152 g + 0.0722 b of the linear RGB, unclipped) at hits of
+        primitives ``prim`` (k,), triangles ``part`` (k,), world points ``point`` (3, k), of textures
+        ``texture`` (k,) (indices, all >= 0)."""
+        out = np.empty(prim.shape[0])
+        _luminances(self.kernel_tables(), np.ascontiguousarray(texture, dtype=np.int64),
+                    np.ascontiguousarray(prim, dtype=np.int64), np.ascontiguousarray(part, dtype=np.int64),
+                    np.ascontiguousarray(point, dtype=np.float64), out)
+        return out
+
 
 @per_ray
 def texture_coordinates(tables, t, prim, part, px, py, pz):
@@ -197,10 +207,17 @@ def emission_factor(textures, m, prim, part, px, py, pz, out):
         for q in range(out.shape[0]):
             out[q] *= cell_value(table, peak, face, i, ti, j, tj, q)
     if strength[m] >= 0:
-        r, g, b = texture_colour(tables, strength[m], prim, part, px, py, pz)
-        grey = max(_LUMINANCE[0] * r + _LUMINANCE[1] * g + _LUMINANCE[2] * b, 0.0)
+        grey = max(_luminance(tables, strength[m], prim, part, px, py, pz), 0.0)
         for q in range(out.shape[0]):
             out[q] *= grey
+
+
+@per_ray
+def _luminance(tables, t, prim, part, px, py, pz):
+    """The luminance 0.2126 r + 0.7152 g + 0.0722 b of texture ``t``'s linear RGB at a hit, as Blender
+    converts a colour into a number."""
+    r, g, b = texture_colour(tables, t, prim, part, px, py, pz)
+    return _LUMINANCE[0] * r + _LUMINANCE[1] * g + _LUMINANCE[2] * b
 
 
 @per_ray
@@ -218,6 +235,12 @@ def reflectance_at(textures, t, prim, part, px, py, pz, out):
     """``out[:, 0]`` = the reflectance of texture ``t`` at a hit (:meth:`TextureTable.reflectance_tables`).
     Called, not inlined, as :func:`emission_factor` is, only at textured vertices."""
     _reflectance(textures[1], textures[2], t, prim, part, px, py, pz, out, 0)
+
+
+@ray_loop
+def _luminances(tables, texture, prim, part, point, out):
+    for i in range(prim.shape[0]):
+        out[i] = _luminance(tables, texture[i], prim[i], part[i], point[0, i], point[1, i], point[2, i])
 
 
 @ray_loop

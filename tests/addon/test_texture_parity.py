@@ -27,6 +27,7 @@ from cycles_parity import (
     new_material,
     shader_node,
 )
+from etendue import engine as et
 from etendue.addon.translate import translate
 
 GREYS = np.array([[0.8, 0.8, 0.8], [0.25, 0.25, 0.25]])  # the checker's two values (greys: flat spectra)
@@ -42,13 +43,16 @@ themselves differ from Cycles' by +0.1 % (face-on) to +0.7 % (grazing regions), 
 0.8 grey base colour too, at 100-200 sigma (the scene is all but noiseless)."""
 
 
-def _checker(colours, size=4):
+def _checker(colours, size=4, alpha=False):
     """RGBA texels (size, size, 4): colours[0] where (x + y) is even, colours[1] elsewhere, bottom row first;
-    the lower left texel a third colour (their mean) so that flips and swaps show."""
+    the lower left texel a third colour (their mean) so that flips and swaps show. Alpha 1, or where
+    ``alpha`` the texels' red channel (a mask: 0.8, 0.25 and their mix), the colours then white."""
     x, y = np.meshgrid(np.arange(size), np.arange(size))
     texels = np.where(((x + y) % 2 == 0)[:, :, None], colours[0], colours[1])
     texels[0, 0] = colours.mean(axis=0)
     texels[0, 1] = colours[0] * 0.5
+    if alpha:
+        return np.concatenate([np.ones((size, size, 3)), texels[:, :, :1]], axis=2)
     return np.concatenate([texels, np.ones((size, size, 1))], axis=2)
 
 
@@ -70,17 +74,20 @@ def _image(texels, float_buffer=False, colour_space="sRGB", source="packed", tmp
 
 
 def _material(image, shader="ShaderNodeBsdfDiffuse", socket="Color", interpolation="Closest", extension="REPEAT",
-              coordinates=None, inputs=None):
+              coordinates=None, inputs=None, output="Color", shaders=()):
     """A material of ``shader`` (its ``inputs`` set) whose input(s) ``socket`` (a name or a tuple) is an
-    Image Texture of ``image``; ``coordinates``: None (unlinked Vector), "UV MAP" (a UV Map node naming
-    the mesh's map) or a Texture Coordinate output."""
+    Image Texture of ``image`` (its ``output``: Color or Alpha); ``coordinates``: None (unlinked Vector),
+    "UV MAP" (a UV Map node naming the mesh's map) or a Texture Coordinate output; ``shaders``: (kind,
+    inputs) of the shaders linked into a Mix Shader's two shader inputs."""
     material, nodes = new_material("textured")
     links = material.node_tree.links
     bsdf = shader_node(nodes, shader, **(inputs or {}))
+    for socket_index, (kind, settings) in enumerate(shaders, start=1):
+        links.new(shader_node(nodes, kind, **settings).outputs[0], bsdf.inputs[socket_index])
     texture = nodes.new("ShaderNodeTexImage")
     texture.image, texture.interpolation, texture.extension = image, interpolation, extension
     for name in (socket,) if isinstance(socket, str) else socket:
-        links.new(texture.outputs["Color"], bsdf.inputs[name])
+        links.new(texture.outputs[output], bsdf.inputs[name])
     if coordinates == "UV MAP":
         uv = nodes.new("ShaderNodeUVMap")
         uv.uv_map = "UVMap"
@@ -128,6 +135,17 @@ CASES = {
                                         texels=_checker(COLOURS), tolerance=COLOUR_ROUND_TRIP),
     "principled emission": dict(shader="ShaderNodeBsdfPrincipled", socket=("Base Color", "Emission Color"),
                                 inputs={"Emission_Strength": 0.5}, tolerance=PRINCIPLED_LAYERS),
+    "mix shader fac": dict(shader="ShaderNodeMixShader", socket="Fac", interpolation="Linear",
+                           shaders=(("ShaderNodeBsdfDiffuse", {"Color": (0.9, 0.9, 0.9, 1.0)}),
+                                    ("ShaderNodeBsdfDiffuse", {"Color": (0.05, 0.05, 0.05, 1.0)}))),
+    "mix shader fac alpha": dict(shader="ShaderNodeMixShader", socket="Fac", output="Alpha",
+                                 texels=_checker(GREYS, alpha=True),
+                                 shaders=(("ShaderNodeBsdfTransparent", {}),
+                                          ("ShaderNodeBsdfDiffuse", {"Color": (0.7, 0.7, 0.7, 1.0)}))),
+    "principled alpha": dict(shader="ShaderNodeBsdfPrincipled", socket="Alpha", output="Alpha",
+                             texels=_checker(GREYS, alpha=True), tolerance=PRINCIPLED_LAYERS),
+    "principled metallic": dict(shader="ShaderNodeBsdfPrincipled", socket="Metallic", colour_space="Non-Color",
+                                inputs={"Base_Color": (0.9, 0.6, 0.3, 1.0)}, tolerance=PRINCIPLED_LAYERS),
 }
 
 
@@ -184,3 +202,44 @@ def test_a_texture_in_a_mix_is_noted_and_traced_untextured(blank, tmp_path):
     assert any("not the whole surface" in w for w in warnings), warnings
     alone = convert_material(_material(_image(_checker(GREYS), tmp_path=tmp_path)), warnings.append)
     assert [name for name, _ in alone.textures] == ["base_color"]
+
+
+def test_factor_textures_become_a_textured_mix_and_a_second_one_is_noted(blank, tmp_path):
+    """A Mix Shader's Fac from an image: the engine Mix has weights (1, 0) and slopes (-1, 1) and the
+    image as its mix factor texture. Alpha from an image on an emitting Principled BSDF, and a second
+    factor texture in an Add Shader, are noted and read at their unlinked values."""
+    from etendue.addon.translate.surfaces import convert_material
+
+    shaders = (("ShaderNodeBsdfDiffuse", {}), ("ShaderNodeBsdfTransparent", {}))
+    warnings = []
+    mixed = convert_material(_material(_image(_checker(GREYS), tmp_path=tmp_path), shader="ShaderNodeMixShader",
+                                       socket="Fac", shaders=shaders), warnings.append)
+    assert mixed.bsdf.weights == (1.0, 0.0) and mixed.bsdf.slopes == (-1.0, 1.0) and not warnings
+    assert [name for name, _ in mixed.textures] == ["mix_factor"]
+    overridden = _material(_image(_checker(GREYS), tmp_path=tmp_path), shader="ShaderNodeMixShader", socket="Fac",
+                           shaders=shaders)
+    overridden.etendue.surface = "LIBRARY_METAL"  # replaces the BSDF the factor belongs to
+    metal = convert_material(overridden, warnings.append)
+    assert metal.textures == () and isinstance(metal.bsdf, et.Conductor)
+    glowing = convert_material(_material(_image(_checker(GREYS, alpha=True), tmp_path=tmp_path),
+                                         shader="ShaderNodeBsdfPrincipled", socket="Alpha", output="Alpha",
+                                         inputs={"Alpha": 0.5, "Emission_Strength": 1.0}), warnings.append)
+    assert glowing.textures == () and glowing.bsdf.weights == (0.5, 0.5)
+    assert any("into Alpha of an emitting Principled BSDF is not traced: Alpha 0.5" in w for w in warnings), warnings
+    # Two textured Mix Shaders added: the first's texture is traced, the second's Fac is its unlinked 0.25.
+    material, nodes = new_material("two")
+    links = material.node_tree.links
+    add = nodes.new("ShaderNodeAddShader")
+    for i, value in enumerate((0.5, 0.25)):
+        mix = shader_node(nodes, "ShaderNodeMixShader", Fac=value)
+        for j, (kind, settings) in enumerate(shaders, start=1):
+            links.new(shader_node(nodes, kind, **settings).outputs[0], mix.inputs[j])
+        texture = nodes.new("ShaderNodeTexImage")
+        texture.image = _image(_checker(GREYS), tmp_path=tmp_path)
+        links.new(texture.outputs["Color"], mix.inputs["Fac"])
+        links.new(mix.outputs[0], add.inputs[i])
+    links.new(add.outputs[0], next(n for n in nodes if n.type == "OUTPUT_MATERIAL").inputs["Surface"])
+    warnings.clear()
+    both = convert_material(material, warnings.append)
+    assert both.bsdf.weights == (1.0, 0.0, 0.75, 0.25) and both.bsdf.slopes == (-1.0, 1.0, 0.0, 0.0)
+    assert any("two different image textures as mix factors" in w for w in warnings), warnings

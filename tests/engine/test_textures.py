@@ -287,3 +287,68 @@ def test_light_sampling_sees_a_textured_emitter():
         z = (x - y) / np.hypot(ex, ey)
         assert np.all(np.abs(z) < 4), z
     assert ea.max() < 0.01 * a.max()
+
+
+def _transparent_mix(rho):
+    """Cycles' Alpha as a Mix: Transparent(1) of weight 1 - t over a Lambertian(rho) of weight t."""
+    return et.Mix([et.Transparent(1.0), et.Lambertian(rho)], [1.0, 0.0], slopes=[-1.0, 1.0])
+
+
+def test_a_constant_mix_factor_texture_equals_the_mix_of_its_weights_exactly():
+    """A mix factor texture of one value t renders bit for bit as the Mix of constant weights a + b t
+    (the model with per-vertex weights is the model), both scenes holding one textured triangle below
+    the quad, never hit (the same tables and random streams); a texel of 1.5 as one of 1 (t is clipped
+    to [0, 1])."""
+    lamp = et.DistantLight(1.0, direction=(0.3, 0.2, -1.0))
+    components = [et.Lambertian(0.2), et.Principled(0.7, roughness=0.3)]
+    readings = []
+    for t, textured in ((0.25, True), (0.25, False), (1.5, True), (1.0, True)):  # exact in float32
+        texture = et.ImageTexture(_image([[t]]), interpolation="closest")
+        scene = et.Scene(background=0.5, lights=[lamp])
+        hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
+        if textured:
+            bsdf, textures = et.Mix(components, [1.0, 0.0], slopes=[-1.0, 1.0]), {"mix_factor": texture}
+        else:
+            bsdf, textures = et.Mix(components, [1.0 - t, t]), {}
+        scene.add(_quad(), et.Material(bsdf=bsdf, textures=textures))
+        scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture}))
+        readings.append(_radiance(scene, _camera((2, 2)), 64)[0])
+    np.testing.assert_array_equal(readings[0], readings[1])
+    np.testing.assert_array_equal(readings[2], readings[3])
+    assert not np.array_equal(readings[0], readings[3])
+
+
+def test_each_quadrant_mixes_by_its_factor_texel():
+    """Alpha from an image: the quad's material is Transparent(1) with weight 1 - t over a Lambertian
+    (rho) with weight t, t the mix factor texture's luminance clipped to [0, 1]. Under a uniform
+    background L_b, a transparent crossing sees the background behind (L_b) and a Lambertian reflection
+    rho L_b (module docstring), so camera pixel (row r from the top, column c) reads L_b (1 - t + t rho)
+    for its quadrant's texel: 0 (all transparent), 2 (clipped to 1: all Lambertian), 0.3, and a colour of
+    luminance 0.2126 r + 0.7152 g + 0.0722 b."""
+    rho = 0.4
+    texels = np.array([[[0.0, 0.0, 0.0], [2.0, 2.0, 2.0]], [[0.3, 0.3, 0.3], [0.5, 0.25, 1.0]]])
+    t = np.clip(texels @ np.array([0.2126, 0.7152, 0.0722]), 0.0, 1.0)
+    material = et.Material(bsdf=_transparent_mix(rho),
+                           textures={"mix_factor": et.ImageTexture(texels, interpolation="closest")})
+    scene = et.Scene(background=L_B)
+    scene.add(_quad(), material)
+    mean, error = _radiance(scene, _camera((2, 2)), 4000)
+    expected = L_B * (1.0 - t + t * rho)[::-1]  # camera rows from the top, image rows from the bottom
+    z = (mean[..., 0] - expected) / np.maximum(error[..., 0], 1e-300)
+    assert np.all(np.abs(z) < 4), z
+    assert np.all(error[..., 0] < 0.01 * expected)
+    # Wholly transparent or wholly Lambertian quadrants: one component of weight 1, no noise.
+    np.testing.assert_allclose(mean[1, :, 0], [L_B, L_B * rho], rtol=1e-12)
+
+
+def test_mix_factor_settings_are_checked():
+    texture = et.ImageTexture(_image([[0.5]]))
+    with pytest.raises(ValueError, match="mix_factor texture needs a Mix"):
+        et.Material(bsdf=et.Lambertian(0.5), textures={"mix_factor": texture})
+    with pytest.raises(ValueError, match="mix_factor texture needs a Mix"):
+        et.Material(bsdf=et.Mix([et.Lambertian(0.5), et.Transparent(1.0)], [0.5, 0.5]),
+                    textures={"mix_factor": texture})
+    with pytest.raises(ValueError, match="at t = 0 and at t = 1"):
+        et.Mix([et.Lambertian(0.5), et.Transparent(1.0)], [0.5, 0.5], slopes=[-1.0, 0.0])
+    with pytest.raises(ValueError, match="one weight"):
+        et.Mix([et.Lambertian(0.5)], [1.0], slopes=[0.0, 1.0])

@@ -193,7 +193,8 @@ def test_diffuse_pdfs_integrate_to_one_at_every_incidence(name, degrees, side):
 def test_mix_and_dispersive_dielectric_validation():
     """A Mix with mismatched weights is refused with a message naming what is wrong, and a dispersive
     index below 1 (valid: e.g. an air bubble in glass as outside_ior > ior) is accepted and used."""
-    with pytest.raises(ValueError, match="^Mix needs one weight per component, and at least one component$"):
+    message = r"^Mix needs one weight per component \(and one slope each\), and at least one component$"
+    with pytest.raises(ValueError, match=message):
         et.Mix([et.Lambertian(0.5)], [0.5, 0.5])
     index = et.TabulatedSpectrum([400.0, 700.0], [0.8, 0.9])
     band = et.Band(400.0, 700.0, 3)
