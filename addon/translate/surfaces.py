@@ -62,8 +62,10 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       black. No material: Lambertian 0.8 (Blender's default surface); a 4.x material not using nodes:
       Lambertian of its diffuse colour.
     * An Image Texture node's Color linked into Diffuse BSDF's Color or Principled BSDF's Base Color
-      (metallic 0) is traced (:mod:`.textures`) where that BSDF is the whole surface (weight 1: not in a
-      Mix or Add shader, Alpha 1, no transmission; elsewhere noted and traced untextured).
+      (metallic 0, not textured) is traced (:mod:`.textures`) where that BSDF is the surface's one Diffuse
+      or Principled BSDF (alone, or in Mix and Add shaders with others: Glossy, Glass, Transparent ...,
+      the Principled BSDF's own transmission and alpha; beside another Diffuse or Principled BSDF noted
+      and traced untextured).
     * Mix factors from an image: an Image Texture's Color (its luminance) or Alpha linked into a Mix
       Shader's Fac, a Principled BSDF's Metallic or else its Alpha makes the closures' weights affine in
       the texture's value x at each hit (Principled is affine in each: Metallic x gives a x Principled
@@ -124,13 +126,14 @@ class _Surface:
     closure's weight a + b t affine in the factor t of the mix factor texture (``textures["mix_factor"]``,
     whose input's unlinked value is ``fallback``; slopes 0 without one), weights > 0 somewhere in t in
     [0, 1]; ``textures`` the engine textures of its closures' inputs ({input: ImageTexture}),
-    ``emitters`` how many closures emit."""
+    ``emitters`` how many closures emit, ``base_owner`` the BSDF a base colour texture belongs to."""
 
     emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
     terms: tuple = ()
     textures: dict = field(default_factory=dict)
     emitters: int = 0
     fallback: float = 0.0
+    base_owner: object = None
 
     @classmethod
     def of(cls, *weighted):
@@ -145,7 +148,7 @@ class _Surface:
     def scaled(self, weight):
         return _Surface(self.emission * weight, tuple((w * weight, b * weight, f) for w, b, f in self.terms
                                                        if weight > 0 and (w > 0 or w + b > 0)),
-                        self.textures, self.emitters, self.fallback)
+                        self.textures, self.emitters, self.fallback, self.base_owner)
 
     def factored(self, texture, fallback, complement=False):
         """This surface's closures times the factor t of ``texture`` (1 - t where ``complement``), t's
@@ -153,14 +156,14 @@ class _Surface:
         assert self.factor is None and not self.emitters
         sign = -1.0 if complement else 1.0
         terms = tuple((w if complement else 0.0, sign * w, f) for w, _, f in self.terms)
-        return _Surface(self.emission, terms, {**self.textures, "mix_factor": texture}, 0, fallback)
+        return _Surface(self.emission, terms, {**self.textures, "mix_factor": texture}, 0, fallback, self.base_owner)
 
     def unfactored(self):
         """This surface with its factor at the unlinked value (its texture dropped)."""
         textures = {k: v for k, v in self.textures.items() if k != "mix_factor"}
         t = self.fallback
         return _Surface(self.emission, tuple((w + b * t, 0.0, f) for w, b, f in self.terms if w + b * t > 0),
-                        textures, self.emitters)
+                        textures, self.emitters, 0.0, self.base_owner)
 
     def plus(self, other, notes):
         """The sum of two surfaces (Add Shader, the two halves of a Mix Shader); where both have
@@ -170,17 +173,21 @@ class _Surface:
                   "other input keeps its unlinked value")
             other = other.unfactored()
         fallback = self.fallback if self.factor is not None else other.fallback
+        owner = other.base_owner if "base_color" in other.textures else self.base_owner  # the merged texture's
         return _Surface(self.emission + other.emission, self.terms + other.terms, {**self.textures, **other.textures},
-                        self.emitters + other.emitters, fallback)
+                        self.emitters + other.emitters, fallback, owner)
 
     def traced_textures(self, notes, emits):
-        """The textures: a base colour's where one BSDF of weight 1 is the whole surface, an emission's where
-        one closure emits (and the surface does: ``emits``), a mix factor's; the others noted."""
+        """The textures: a base colour's where its BSDF is the surface's one Diffuse or Principled BSDF (the
+        engine's Mix gives a base colour texture to its one Lambertian or Principled component), an
+        emission's where one closure emits (and the surface does: ``emits``), a mix factor's; the others
+        noted."""
         textures = dict(self.textures)
-        if "base_color" in textures and not (len(self.terms) == 1 and self.terms[0][:2] == (1.0, 0.0)):
+        readers = [f for _, _, f in self.terms if isinstance(f, (Lambertian, Principled))]
+        if "base_color" in textures and not (len(readers) == 1 and readers[0] is self.base_owner):
             del textures["base_color"]
-            notes("an image texture of a BSDF that is not the whole surface (in a Mix or Add shader, Alpha below "
-                  "1 or textured, with transmission) is not traced: the BSDF's unlinked colour is")
+            notes("an image texture of a BSDF mixed with another Diffuse or Principled BSDF (in a Mix or Add "
+                  "shader) is not traced: the BSDF's unlinked colour is")
         emission = [name for name in textures if name.startswith("emission")]
         if emission and (self.emitters != 1 or not emits):
             for name in emission:
@@ -201,7 +208,8 @@ class _Surface:
 
 
 def _one(bsdf, textures=None):
-    return _Surface(terms=((1.0, 0.0, bsdf),), textures=textures or {})
+    textures = textures or {}
+    return _Surface(terms=((1.0, 0.0, bsdf),), textures=textures, base_owner=bsdf if "base_color" in textures else None)
 
 
 def _factor_texture(inputs, name):
@@ -381,6 +389,7 @@ def _principled(inputs):
     base = _base_texture(inputs, "Base Color") if m == 0 and metallic is None else {}  # a metal reads it too
     surface = _closures(inputs, a, m, t, metallic)
     surface.textures = {**surface.textures, **base}
+    surface.base_owner = _owner(surface, base)
     surface = _emitting(surface, inputs, "Emission Color", "Emission Strength", 0.0)
     surface.emission = a * surface.emission
     if alpha is None:
@@ -390,8 +399,13 @@ def _principled(inputs):
                     f"{format_value(a)}")
         return surface
     opaque = _closures(inputs, 1.0, m, t, None)
-    opaque.textures = base
+    opaque.textures, opaque.base_owner = base, _owner(opaque, base)
     return _one(Transparent(1.0)).factored(alpha, a, complement=True).plus(opaque.factored(alpha, a), inputs.notes)
+
+
+def _owner(surface, base):
+    """The Principled closure of ``surface`` that a base colour texture ``base`` ({} or its dict) belongs to."""
+    return next((f for _, _, f in surface.terms if isinstance(f, Principled)), None) if base else None
 
 
 def _closures(inputs, a, m, t, metallic):

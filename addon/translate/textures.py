@@ -8,7 +8,9 @@ Principled BSDF's Base Color, emission colours and strengths), or its Color or A
 * the image: packed or from its file, through ``Image.pixels`` (float32, bottom row first, RGB of the
   RGBA buffer), Blender loading it as Cycles does; the Alpha output: the buffer's alpha channel (linear,
   in all three channels, so its luminance is the alpha; 1 for an image without alpha or whose alpha mode
-  is None);
+  is None); the Color output of a colour image with straight alpha as Cycles gives it: premultiplied by
+  the alpha where the node's Alpha output is unused, else divided by the filtered alpha again
+  (:func:`_premultiplied`);
 * colour space: float images' pixels are linear already; 8-bit images of ``sRGB`` are decoded after
   filtering (as Cycles decodes its compressed sRGB textures), of ``Non-Color``, ``Linear Rec.709`` (or
   4.x's ``Linear``) read as they are; any other colour space: not traced, noted;
@@ -29,6 +31,7 @@ modifiers Cycles uses the undeformed positions) and the Object coordinates (loca
 units). 24 bytes per triangle per set.
 """
 
+import bpy
 import numpy as np
 
 from ...engine import ImageTexture
@@ -40,6 +43,7 @@ GENERATED, OBJECT = "Generated", "Object"
 
 _INTERPOLATION = {"Closest": "closest", "Linear": "linear", "Cubic": "linear", "Smart": "linear"}
 _LINEAR_SPACES = {"Non-Color", "Linear Rec.709", "Linear", "Raw"}
+_DATA_SPACES = {"Non-Color", "Raw"}  # read as numbers: Cycles never premultiplies them
 
 
 def image_texture(inputs, name, outputs=("Color",)):
@@ -89,8 +93,29 @@ def _texture(node, alpha=False):
                                   _INTERPOLATION.get(node.interpolation, "linear"), node.extension.lower(), "linear")
     if texels.shape[2] < 3:
         texels = np.repeat(texels[:, :, :1], 3, axis=2)
-    return None, ImageTexture(texels[:, :, :3], coordinates, _INTERPOLATION.get(node.interpolation, "linear"),
-                              node.extension.lower(), colour_space)
+    rgb, unassociate = texels[:, :, :3], False
+    if _premultiplied(image, texels):
+        if not image.is_float:  # Cycles stores the products as bytes again, truncated (measured)
+            rgb = np.floor(rgb * texels[:, :, 3:] * 255.0 + 1e-6) / 255.0
+        elif bpy.app.version >= (5, 0, 0):  # 4.x's Cycles takes a float buffer as premultiplied already
+            rgb = rgb * texels[:, :, 3:]
+        unassociate = node.outputs["Alpha"].is_linked
+        if unassociate:
+            rgb = np.concatenate([rgb, texels[:, :, 3:]], axis=2)
+    return None, ImageTexture(rgb, coordinates, _INTERPOLATION.get(node.interpolation, "linear"),
+                              node.extension.lower(), colour_space, unassociate)
+
+
+def _premultiplied(image, texels):
+    """Whether Cycles reads the image's colour premultiplied by its alpha (measured, bpy 5.3 and 4.5): a
+    colour (not data) image of straight alpha. It multiplies the texel values as stored (an 8-bit
+    image's encoded values, truncated to bytes again; a float image's linear ones, which 4.5 takes as
+    premultiplied already), filters them and decodes the result; where the node's Alpha output is linked
+    it divides the filtered colour by the filtered alpha first (an unassociated
+    :class:`~etendue.engine.ImageTexture`; in 4.5 a float image's colour over its alpha can exceed 1,
+    which a reflectance is clipped to)."""
+    return (texels.shape[2] == 4 and image.alpha_mode == "STRAIGHT"
+            and image.colorspace_settings.name not in _DATA_SPACES)
 
 
 def _coordinates(vector):

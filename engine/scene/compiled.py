@@ -20,6 +20,7 @@ from ..lights.surface import SurfaceEmitter
 from ..media.medium import MediaTables
 from ..media.phase import PhaseModel
 from ..spectral.spectrum import Binning, ProductSpectrum
+from ..surfaces.mix import Mix
 from ..textures.table import TextureTable
 from .effects import Contents, analyse
 from .materials import SCATTER, SMOOTH_DIELECTRIC, spread_profile
@@ -80,7 +81,10 @@ class CompiledScene:
             self.spread[k] = mat.spread
             if mat.bsdf is not None:
                 self.models[k] = mat.bsdf.bind(self._bins)
-                fast = self.models[k].fast_path()
+                # A texture gives a Mix's one base-coloured component its colour: the fast path's
+                # reflectance (the components' weighted sum) would not follow it.
+                mixed = isinstance(mat.bsdf, Mix) and mat.texture("base_color") is not None
+                fast = None if mixed else self.models[k].fast_path()
                 self.kind[k] = SCATTER if fast is None else fast[0]
                 if fast is not None:  # the fast paths read the reflectance from the table
                     self.reflectance[k] = fast[1]

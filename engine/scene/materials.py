@@ -50,8 +50,10 @@ class Material:
     ``textures``: {input: :class:`~etendue.engine.textures.image.ImageTexture`} replacing a BSDF input
     by the texture's value at each hit (kept as sorted (input, texture) pairs). ``"base_color"``: the
     reflectance of a :class:`~etendue.engine.surfaces.diffuse.Lambertian` or the base colour of a
-    :class:`~etendue.engine.surfaces.principled.Principled` of metallic 0 (the texture's colour through
-    :mod:`~etendue.engine.textures.spectra`; the BSDF's own value is not used); ``"emission_color"``
+    :class:`~etendue.engine.surfaces.principled.Principled` of metallic 0, or of the one such component
+    of a :class:`~etendue.engine.surfaces.mix.Mix` that has no other Lambertian or Principled (the
+    texture's colour through :mod:`~etendue.engine.textures.spectra`; the BSDF's own value is not used);
+    ``"emission_color"``
     and ``"emission_strength"``: the emitted radiance is ``emission`` times the colour texture's
     spectrum (unbounded) and the strength texture's luminance at each hit (products of bin averages);
     ``"mix_factor"``: the factor t of a :class:`~etendue.engine.surfaces.mix.Mix` BSDF whose weights vary
@@ -109,10 +111,11 @@ def _textures(textures, bsdf, emission):
         if not isinstance(texture, ImageTexture):
             raise ValueError(f"textures[{name!r}] must be an ImageTexture, got {texture!r}")
     if "base_color" in dict(pairs):
-        plain = isinstance(bsdf, Lambertian) or (isinstance(bsdf, Principled) and bsdf.metallic == 0)
-        if not plain:
-            raise ValueError("a base_color texture needs a Lambertian or a Principled BSDF of metallic 0, "
-                             f"got {bsdf!r}")
+        readers = [c for c in (bsdf.components if isinstance(bsdf, Mix) else (bsdf,))
+                   if isinstance(c, (Lambertian, Principled))]
+        if len(readers) != 1 or (isinstance(readers[0], Principled) and readers[0].metallic != 0):
+            raise ValueError("a base_color texture needs a Lambertian or a Principled BSDF of metallic 0, or a Mix "
+                             f"with exactly one of them and no other Lambertian or Principled, got {bsdf!r}")
     if "mix_factor" in dict(pairs) and not (isinstance(bsdf, Mix) and bsdf.textured):
         raise ValueError(f"a mix_factor texture needs a Mix BSDF whose weights vary (slopes not all 0), got {bsdf!r}")
     if emission is None and any(name.startswith("emission") for name, _ in pairs):

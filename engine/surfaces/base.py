@@ -171,6 +171,19 @@ class BoundModel(ABC):
         """The model for paths at single wavelengths (k,) (only dispersive models depend on them)."""
         return self
 
+    #: It reads a base colour, which a texture can give per vertex (:meth:`with_base_color`).
+    base_colored = False
+
+    def with_base_color(self, rho):
+        """This model with base colours ``rho`` (bins, k) per vertex, for batches of those k vertices
+        (models that are :attr:`base_colored`)."""
+        raise ValueError(f"{type(self).__name__} has no base colour")
+
+    def rows(self, rows):
+        """This model at the vertices ``rows`` of the batch its per-vertex inputs (a texture's) are for;
+        itself where it has none."""
+        return self
+
     def fast_path(self):
         """None, or (:class:`FastPath`, reflectance (bins,)) where an integrator kernel computes exactly
         this model: the same estimator with fewer operations."""

@@ -46,10 +46,17 @@ class ThinLambertian(BSDF):
 
 class _LambertianModel(BoundModel):
     lobes = (Lobe.REFLECTION | Lobe.DIFFUSE,)
+    base_colored = True
 
     def __init__(self, rho):
         super().__init__(rho.shape[0])
         self.rho = rho
+
+    def with_base_color(self, rho):
+        return _LambertianModel(rho)
+
+    def rows(self, rows):
+        return self if self.rho.shape[1] == 1 else _LambertianModel(self.rho[:, rows])
 
     def fast_path(self):
         return FastPath.LAMBERT, self.rho[:, 0]

@@ -95,6 +95,19 @@ class _MixModel(BoundModel):
         view._weigh(self.weights[:, None] + self.slopes[:, None] * np.clip(t, 0.0, 1.0)[None, :])
         return view
 
+    @property
+    def base_colored(self):
+        """Exactly one component reads a base colour (a texture's is its)."""
+        return sum(m.base_colored for m in self.models) == 1
+
+    def with_base_color(self, rho):
+        """This model with its one base-coloured component's base colours ``rho`` (bins, k) per vertex."""
+        if not self.base_colored:
+            raise ValueError("a per-vertex base colour in a Mix needs exactly one component that reads one")
+        view = copy.copy(self)
+        view.models = [m.with_base_color(rho) if m.base_colored else m for m in self.models]
+        return view
+
     def at(self, wavelength_nm):
         if not self.dispersive:
             return self
@@ -102,17 +115,19 @@ class _MixModel(BoundModel):
         view.wavelength = wavelength_nm
         return view
 
-    def _rows(self, rows):
-        """This model at the vertices ``rows`` of those it holds weights (and wavelengths) for."""
+    def rows(self, rows):
+        """This model at the vertices ``rows`` of those it holds weights, wavelengths and its
+        components' per-vertex inputs for."""
         view = copy.copy(self)
         if self.w.shape[1] > 1:
             view._weigh(self.w[:, rows])
         if self.wavelength is not None:
             view.wavelength = self.wavelength[rows]
+        view.models = [m.rows(rows) for m in self.models]
         return view
 
     def _component(self, j, rows=slice(None)):
-        model = self.models[j]
+        model = self.models[j] if isinstance(rows, slice) else self.models[j].rows(rows)
         return model if self.wavelength is None else model.at(self.wavelength[rows])
 
     def sample(self, wo, u):
@@ -139,7 +154,7 @@ class _MixModel(BoundModel):
             pdf[rows] = s.pdf * choice
         smooth = np.flatnonzero(~delta)
         if smooth.size:
-            view = self._rows(smooth) if per_vertex or self.wavelength is not None else self
+            view = self.rows(smooth)
             p = view.pdf(wo[:, smooth], wi[:, smooth])
             with np.errstate(divide="ignore", invalid="ignore"):
                 value = view.eval(wo[:, smooth], wi[:, smooth]) / p

@@ -215,15 +215,20 @@ class _PrincipledModel(BoundModel):
             [Lobe.REFLECTION | (Lobe.SPECULAR if layer.delta else Lobe.GLOSSY) for layer in layers]
             + ([Lobe.REFLECTION | Lobe.DIFFUSE] if base is not None else [])))
 
+    @property
+    def base_colored(self):
+        """Only where the metal layer is absent (metallic 0: the base colour feeds the Lambertian base alone)."""
+        return "metal" not in self.layers
+
     def with_base_color(self, rho):
-        """This model with base colours ``rho`` (bins, k) per vertex (a texture's), for batches of those k
-        vertices; only where the metal layer is absent (metallic 0: the base colour feeds the Lambertian
-        base alone)."""
-        if "metal" in self.layers:
+        if not self.base_colored:
             raise ValueError("a per-vertex base colour needs metallic 0")
         model = copy.copy(self)
         model.rho = rho
         return model
+
+    def rows(self, rows):
+        return self if self.rho.shape[1] == 1 else self.with_base_color(self.rho[:, rows])
 
     def weights(self, mu):
         """The coefficients (bins, k) of the lobes in ``models`` at view cosines ``mu`` (k,) and their

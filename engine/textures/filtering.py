@@ -3,7 +3,9 @@
 See :mod:`~etendue.engine.textures.image` for the conventions (Cycles' CPU lookup: texel centres at
 half-integers of x = u w, y = v h; closest or bilinear; repeat / extend / clip / mirror; sRGB decoded
 after filtering). Texels of every image of a scene are stacked in one (texels, 3) float32 array, image
-``t`` starting at row ``start[t]``, row-major from the bottom row.
+``t`` starting at row ``start[t]``, row-major from the bottom row; the alphas of the images whose colour
+is divided by their filtered alpha (:class:`~etendue.engine.textures.image.ImageTexture`'s
+``unassociate``) in one (alphas,) float32 array the same way, from ``alpha_start[t]`` (-1: none).
 """
 
 import math
@@ -40,17 +42,22 @@ def _srgb_decode(c):
 
 
 @per_ray
-def filtered(texels, start, width, height, interpolation, extension, colour_space, u, v):
-    """Linear RGB (r, g, b) of one image (its rows from ``start`` in ``texels``) at (u, v)."""
+def filtered(texels, alphas, start, alpha_start, width, height, interpolation, extension, colour_space, u, v):
+    """Linear RGB (r, g, b) of one image (its rows from ``start`` in ``texels``) at (u, v); where
+    ``alpha_start`` >= 0 (its alphas from there in ``alphas``), the filtered colour divided by the
+    filtered alpha (0 where that is 0) before it is decoded."""
     if extension == _CLIP and (u < 0.0 or v < 0.0 or u > 1.0 or v > 1.0):
         return 0.0, 0.0, 0.0
     x, y = u * width, v * height
-    r, g, b = 0.0, 0.0, 0.0
+    r, g, b, a = 0.0, 0.0, 0.0, 0.0
     if interpolation == _CLOSEST:
         ix, iy = _wrap(math.floor(x), width, extension), _wrap(math.floor(y), height, extension)
         if ix >= 0 and iy >= 0:
-            row = start + iy * width + ix
+            offset = iy * width + ix
+            row = start + offset
             r, g, b = float(texels[row, 0]), float(texels[row, 1]), float(texels[row, 2])
+            if alpha_start >= 0:
+                a = float(alphas[alpha_start + offset])
     else:
         fx, fy = math.floor(x - 0.5), math.floor(y - 0.5)
         tx, ty = x - 0.5 - fx, y - 0.5 - fy
@@ -62,20 +69,26 @@ def filtered(texels, start, width, height, interpolation, extension, colour_spac
                 if ix < 0 or iy < 0:
                     continue
                 w = (tx if dx else 1.0 - tx) * wy
-                row = start + iy * width + ix
+                offset = iy * width + ix
+                row = start + offset
                 r += w * texels[row, 0]
                 g += w * texels[row, 1]
                 b += w * texels[row, 2]
+                if alpha_start >= 0:
+                    a += w * alphas[alpha_start + offset]
+    if alpha_start >= 0:
+        scale = 1.0 / a if a > 0.0 else 0.0
+        r, g, b = r * scale, g * scale, b * scale
     if colour_space == _SRGB:
         return _srgb_decode(r), _srgb_decode(g), _srgb_decode(b)
     return r, g, b
 
 
 @ray_loop
-def _colours(texels, width, height, interpolation, extension, colour_space, u, v, out):
+def _colours(texels, alphas, alpha_start, width, height, interpolation, extension, colour_space, u, v, out):
     for i in range(u.shape[0]):
-        out[0, i], out[1, i], out[2, i] = filtered(texels, 0, width, height, interpolation, extension,
-                                                   colour_space, u[i], v[i])
+        out[0, i], out[1, i], out[2, i] = filtered(texels, alphas, 0, alpha_start, width, height, interpolation,
+                                                   extension, colour_space, u[i], v[i])
 
 
 def colours_at(texture, u, v):
@@ -84,6 +97,8 @@ def colours_at(texture, u, v):
     u = np.ascontiguousarray(u, dtype=np.float64).ravel()
     v = np.ascontiguousarray(v, dtype=np.float64).ravel()
     out = np.empty((3, u.size))
-    _colours(texture.texels.reshape(-1, 3), texture.width, texture.height, INTERPOLATIONS[texture.interpolation],
-             EXTENSIONS[texture.extension], COLOUR_SPACES[texture.colour_space], u, v, out)
+    alphas = np.zeros(0, dtype=np.float32) if texture.alpha is None else texture.alpha.ravel()
+    _colours(texture.texels.reshape(-1, 3), alphas, 0 if texture.alpha is not None else -1, texture.width,
+             texture.height, INTERPOLATIONS[texture.interpolation], EXTENSIONS[texture.extension],
+             COLOUR_SPACES[texture.colour_space], u, v, out)
     return out

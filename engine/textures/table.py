@@ -12,9 +12,9 @@ interpolated from the triangle's corner coordinates, the image is filtered there
 (unbounded); an emission strength or mix factor texture gives the colour's luminance (0.2126 r + 0.7152 g
 + 0.0722 b, Rec.709, as Blender converts a colour into a number).
 
-Memory: the images' texels (12 bytes each), per textured mesh datablock its corners (72 bytes per
-triangle) and each coordinate set its textures read (24 bytes per triangle), the RGB table (3 N^2 bins x
-8 bytes); per placement one index (8 bytes).
+Memory: the images' texels (12 bytes each, 16 where the colour is unassociated), per textured mesh
+datablock its corners (72 bytes per triangle) and each coordinate set its textures read (24 bytes per
+triangle), the RGB table (3 N^2 bins x 8 bytes); per placement one index (8 bytes).
 """
 
 import numpy as np
@@ -68,6 +68,11 @@ class TextureTable:
         self.start = np.cumsum([0] + sizes)[:-1].astype(np.int64)
         self.texels = (np.concatenate([t.texels.reshape(-1, 3) for t in textures]) if textures
                        else np.zeros((0, 3), dtype=np.float32))
+        alphas = [t.alpha.ravel() for t in textures if t.alpha is not None]
+        self.alphas = np.concatenate(alphas) if alphas else np.zeros(0, dtype=np.float32)
+        sizes = [t.alpha.size if t.alpha is not None else 0 for t in textures]
+        self.alpha_start = np.where([t.alpha is not None for t in textures], np.cumsum([0] + sizes)[:-1],
+                                    -1).astype(np.int64)
         self.width = np.array([t.width for t in textures], dtype=np.int64)
         self.height = np.array([t.height for t in textures], dtype=np.int64)
         self.interpolation = np.array([INTERPOLATIONS[t.interpolation] for t in textures], dtype=np.int64)
@@ -114,14 +119,15 @@ class TextureTable:
     @property
     def nbytes(self):
         """The table's memory (bytes)."""
-        return sum(a.nbytes for a in (self.texels, self.corners, self.coordinates, self.table, self.datablock,
-                                      self.coordinate_start))
+        return sum(a.nbytes for a in (self.texels, self.alphas, self.corners, self.coordinates, self.table,
+                                      self.datablock, self.coordinate_start))
 
     def kernel_tables(self):
         """The tuple :func:`texture_colour` reads."""
         return (self._placements, self._slot, self.datablock, self.position_start, self.coordinate_start,
                 self.corners, self.coordinates, self.texels, self.start, self.width, self.height,
-                self.interpolation, self.extension, self.colour_space, self.coordinate_set)
+                self.interpolation, self.extension, self.colour_space, self.coordinate_set, self.alphas,
+                self.alpha_start)
 
     def emission_tables(self):
         """What :func:`emission_factor` reads: per material its emission colour and strength textures'
@@ -184,8 +190,8 @@ def texture_coordinates(tables, t, prim, part, px, py, pz):
 def texture_colour(tables, t, prim, part, px, py, pz):
     """Linear RGB of texture ``t`` at a hit (see :func:`texture_coordinates`)."""
     u, v = texture_coordinates(tables, t, prim, part, px, py, pz)
-    return filtered(tables[7], tables[8][t], tables[9][t], tables[10][t], tables[11][t], tables[12][t], tables[13][t],
-                    u, v)
+    return filtered(tables[7], tables[15], tables[8][t], tables[16][t], tables[9][t], tables[10][t], tables[11][t],
+                    tables[12][t], tables[13][t], u, v)
 
 
 @per_ray

@@ -4,8 +4,9 @@ under a sun (the camera of :mod:`cycles_parity` looking down at it), each textur
 Texture modes: UV (unlinked Vector: the active UV map; a UV Map node), Generated and Object
 coordinates (Texture Coordinate node); Closest and Linear interpolation; Repeat, Extend, Clip and
 Mirror; 8-bit sRGB images (packed, and from a PNG file), float images (Linear Rec.709) and 8-bit
-Non-Color ones; into Diffuse BSDF's Color, Principled BSDF's Base Color and Emission Color, and
-Emission's Color and Strength. Grey texels (flat spectra) make every mode an exact mapping: every
+Non-Color ones, opaque and with alpha; into Diffuse BSDF's Color, Principled BSDF's Base Color and
+Emission Color, and Emission's Color and Strength; Color or Alpha into a Mix Shader's Fac and a
+Principled BSDF's Alpha and Metallic. Grey texels (flat spectra) make every mode an exact mapping: every
 region and channel within 4 sigma (:meth:`cycles_parity.Comparison.assert_agree`). The plane alone
 under a sun reflects once, so coloured texels compare as Cycles' RGB too, within 4 sigma plus the
 colour round trip (:data:`COLOUR_ROUND_TRIP`); the Generated scene adds a sphere. These scenes are all
@@ -56,6 +57,15 @@ def _checker(colours, size=4, alpha=False):
     return np.concatenate([texels, np.ones((size, size, 1))], axis=2)
 
 
+RGBA = np.concatenate([_checker(GREYS)[:, :, :3], _checker(GREYS)[::-1, :, :1]], axis=2)
+"""Grey checker colours, alphas the checker upside down (bright colours where the alpha is low): Cycles
+premultiplies them (8-bit: truncated to bytes) and, where the Alpha output is used, divides the filtered
+colour by the filtered alpha (translate.textures)."""
+RGBA_DIM = np.concatenate([RGBA[:, :, :3] * RGBA[:, :, 3:], RGBA[:, :, 3:]], axis=2)
+"""RGBA with colours no brighter than their alphas: 4.5's Cycles takes a float image's colours as
+premultiplied and divides them by the alpha, beyond 1 for RGBA's (where the engine clips reflectances)."""
+
+
 def _image(texels, float_buffer=False, colour_space="sRGB", source="packed", tmp_path=None):
     """A Blender image of ``texels`` (h, w, 4): packed into the .blend, or saved to a PNG and loaded."""
     height, width = texels.shape[:2]
@@ -74,20 +84,24 @@ def _image(texels, float_buffer=False, colour_space="sRGB", source="packed", tmp
 
 
 def _material(image, shader="ShaderNodeBsdfDiffuse", socket="Color", interpolation="Closest", extension="REPEAT",
-              coordinates=None, inputs=None, output="Color", shaders=()):
+              coordinates=None, inputs=None, output="Color", shaders=(), colour=None):
     """A material of ``shader`` (its ``inputs`` set) whose input(s) ``socket`` (a name or a tuple) is an
     Image Texture of ``image`` (its ``output``: Color or Alpha); ``coordinates``: None (unlinked Vector),
     "UV MAP" (a UV Map node naming the mesh's map) or a Texture Coordinate output; ``shaders``: (kind,
-    inputs) of the shaders linked into a Mix Shader's two shader inputs."""
+    inputs) of the shaders linked into a Mix Shader's two shader inputs; ``colour``: an input, of the
+    shader or else of the first of ``shaders``, that the texture's Color feeds too."""
     material, nodes = new_material("textured")
     links = material.node_tree.links
     bsdf = shader_node(nodes, shader, **(inputs or {}))
-    for socket_index, (kind, settings) in enumerate(shaders, start=1):
-        links.new(shader_node(nodes, kind, **settings).outputs[0], bsdf.inputs[socket_index])
+    branches = [shader_node(nodes, kind, **settings) for kind, settings in shaders]
+    for socket_index, branch in enumerate(branches, start=1):
+        links.new(branch.outputs[0], bsdf.inputs[socket_index])
     texture = nodes.new("ShaderNodeTexImage")
     texture.image, texture.interpolation, texture.extension = image, interpolation, extension
     for name in (socket,) if isinstance(socket, str) else socket:
         links.new(texture.outputs[output], bsdf.inputs[name])
+    if colour is not None:
+        links.new(texture.outputs["Color"], (bsdf if colour in bsdf.inputs else branches[0]).inputs[colour])
     if coordinates == "UV MAP":
         uv = nodes.new("ShaderNodeUVMap")
         uv.uv_map = "UVMap"
@@ -144,6 +158,24 @@ CASES = {
                                           ("ShaderNodeBsdfDiffuse", {"Color": (0.7, 0.7, 0.7, 1.0)}))),
     "principled alpha": dict(shader="ShaderNodeBsdfPrincipled", socket="Alpha", output="Alpha",
                              texels=_checker(GREYS, alpha=True), tolerance=PRINCIPLED_LAYERS),
+    "principled alpha and base color": dict(shader="ShaderNodeBsdfPrincipled", socket="Alpha", output="Alpha",
+                                            texels=RGBA, colour="Base Color", interpolation="Linear",
+                                            tolerance=PRINCIPLED_LAYERS),
+    "mix shader alpha and color": dict(shader="ShaderNodeMixShader", socket="Fac", output="Alpha", colour="Color",
+                                       texels=RGBA, interpolation="Linear",
+                                       shaders=(("ShaderNodeBsdfDiffuse", {}), ("ShaderNodeBsdfTransparent", {}))),
+    "rgba color srgb": dict(texels=RGBA),
+    "rgba color float linear": dict(texels=RGBA, interpolation="Linear", float_buffer=True,
+                                    colour_space="Linear Rec.709"),
+    "mix shader alpha and color float": dict(shader="ShaderNodeMixShader", socket="Fac", output="Alpha",
+                                             colour="Color", texels=RGBA_DIM, interpolation="Linear", float_buffer=True,
+                                             colour_space="Linear Rec.709",
+                                             shaders=(("ShaderNodeBsdfDiffuse", {}),
+                                                      ("ShaderNodeBsdfTransparent", {}))),
+    "mix shader diffuse and transparent": dict(shader="ShaderNodeMixShader", socket=(), colour="Color",
+                                               interpolation="Linear", inputs={"Fac": 0.3},
+                                               shaders=(("ShaderNodeBsdfDiffuse", {}),
+                                                        ("ShaderNodeBsdfTransparent", {}))),
     "principled metallic": dict(shader="ShaderNodeBsdfPrincipled", socket="Metallic", colour_space="Non-Color",
                                 inputs={"Base_Color": (0.9, 0.6, 0.3, 1.0)}, tolerance=PRINCIPLED_LAYERS),
 }
@@ -183,25 +215,28 @@ def test_untraced_links_keep_their_warning(blank, tmp_path):
         warnings
 
 
-def test_a_texture_in_a_mix_is_noted_and_traced_untextured(blank, tmp_path):
-    """A textured Diffuse BSDF inside a Mix Shader: its colour is the unlinked one (the engine's textures
-    belong to a whole surface), with a warning saying so; the material has no texture."""
+def test_a_texture_in_a_mix_beside_another_diffuse_is_noted_and_traced_untextured(blank, tmp_path):
+    """A textured Diffuse BSDF in a Mix Shader with a Glossy BSDF keeps its texture (the engine Mix's one
+    Lambertian component reads it); beside a second Diffuse BSDF its colour is the unlinked one, with a
+    warning saying so, and the material has no texture."""
     from etendue.addon.translate.surfaces import convert_material
 
-    material = _material(_image(_checker(GREYS), tmp_path=tmp_path))
-    nodes, links = material.node_tree.nodes, material.node_tree.links
-    diffuse = next(n for n in nodes if n.bl_idname == "ShaderNodeBsdfDiffuse")
-    mix = nodes.new("ShaderNodeMixShader")
-    links.new(diffuse.outputs[0], mix.inputs[1])
-    links.new(nodes.new("ShaderNodeBsdfGlossy").outputs[0], mix.inputs[2])
-    output = next(n for n in nodes if n.type == "OUTPUT_MATERIAL")
-    links.new(mix.outputs[0], output.inputs["Surface"])
+    def mixed(other):
+        material = _material(_image(_checker(GREYS), tmp_path=tmp_path))
+        nodes, links = material.node_tree.nodes, material.node_tree.links
+        diffuse = next(n for n in nodes if n.bl_idname == "ShaderNodeBsdfDiffuse")
+        mix = nodes.new("ShaderNodeMixShader")
+        links.new(diffuse.outputs[0], mix.inputs[1])
+        links.new(nodes.new(other).outputs[0], mix.inputs[2])
+        links.new(mix.outputs[0], next(n for n in nodes if n.type == "OUTPUT_MATERIAL").inputs["Surface"])
+        return material
+
     warnings = []
-    converted = convert_material(material, warnings.append)
+    glossy = convert_material(mixed("ShaderNodeBsdfGlossy"), warnings.append)
+    assert [name for name, _ in glossy.textures] == ["base_color"] and not warnings
+    converted = convert_material(mixed("ShaderNodeBsdfDiffuse"), warnings.append)
     assert converted.textures == ()
-    assert any("not the whole surface" in w for w in warnings), warnings
-    alone = convert_material(_material(_image(_checker(GREYS), tmp_path=tmp_path)), warnings.append)
-    assert [name for name, _ in alone.textures] == ["base_color"]
+    assert any("mixed with another Diffuse or Principled BSDF" in w for w in warnings), warnings
 
 
 def test_factor_textures_become_a_textured_mix_and_a_second_one_is_noted(blank, tmp_path):

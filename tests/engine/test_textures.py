@@ -83,6 +83,31 @@ def test_extension_outside_the_unit_square(extension, expected):
     np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-12)
 
 
+def test_an_unassociated_texture_divides_the_filtered_colour_by_the_filtered_alpha():
+    """Two texels of premultiplied colours a0 c0, a1 c1 and alphas a0, a1 along u (width 2, centres at
+    u = 1/4, 3/4): linear filtering at weight w = 2u - 1/2 between the centres reads ((1 - w) a0 c0 + w a1
+    c1) / ((1 - w) a0 + w a1), the straight colour at each centre; closest reads c0 or c1; sRGB decodes
+    the quotient; alphas of 0 read black. Without ``unassociate`` the premultiplied colour is read."""
+    c, a = np.array([0.8, 0.25]), np.array([0.25, 0.8])
+    rgba = np.array([[[*(a[0] * c[0],) * 3, a[0]], [*(a[1] * c[1],) * 3, a[1]]]])
+    u = np.array([0.25, 0.4, 0.5, 0.6, 0.75])
+    w = 2.0 * u - 0.5
+    quotient = ((1 - w) * a[0] * c[0] + w * a[1] * c[1]) / ((1 - w) * a[0] + w * a[1])
+    linear = et.ImageTexture(rgba, interpolation="linear", extension="extend", unassociate=True)
+    np.testing.assert_allclose(_grey(linear, u), quotient, rtol=1e-6)
+    srgb = et.ImageTexture(rgba, interpolation="linear", extension="extend", colour_space="srgb", unassociate=True)
+    np.testing.assert_allclose(_grey(srgb, u), np.where(quotient < 0.04045, quotient / 12.92,
+                                                        ((quotient + 0.055) / 1.055) ** 2.4), rtol=1e-6)
+    closest = et.ImageTexture(rgba, interpolation="closest", unassociate=True)
+    np.testing.assert_allclose(_grey(closest, [0.2, 0.7]), c, rtol=1e-6)
+    premultiplied = et.ImageTexture(rgba, interpolation="closest")
+    np.testing.assert_allclose(_grey(premultiplied, [0.2, 0.7]), a * c, rtol=1e-6)
+    clear = et.ImageTexture(np.zeros((1, 2, 4)), unassociate=True)
+    assert np.all(_grey(clear, u) == 0.0)
+    with pytest.raises(ValueError, match="unassociate needs"):
+        et.ImageTexture(_image([[0.5]]), unassociate=True)
+
+
 def test_table_spectra_keep_the_colour():
     """The table's spectrum of any colour has that colour: RGB is linear in the spectrum, so the
     blend of node spectra has the blend of their colours, each a fit within 0.4 % of max(rgb)
@@ -352,3 +377,49 @@ def test_mix_factor_settings_are_checked():
         et.Mix([et.Lambertian(0.5), et.Transparent(1.0)], [0.5, 0.5], slopes=[-1.0, 0.0])
     with pytest.raises(ValueError, match="one weight"):
         et.Mix([et.Lambertian(0.5)], [1.0], slopes=[0.0, 1.0])
+
+
+def test_a_base_colour_texture_in_a_mix_colours_its_one_base_coloured_component():
+    """Alpha and colour from images: Transparent(1) of weight 1 - t over a Lambertian of weight t, the
+    Lambertian's reflectance a base colour texture's grey g: pixel (row r, column c) reads
+    L_b (1 - t + t g) for its quadrant's texels. A single-component Mix of weight 0.75 whose Lambertian
+    is textured: 0.75 g L_b (the weight kept: such a Mix takes no fast path). Both without noise where
+    one component has all the weight, within 4 sigma elsewhere."""
+    greys = np.array([[0.1, 0.3], [0.5, 0.9]])  # rows from the bottom
+    factors = np.array([[0.0, 1.0], [0.5, 0.25]])
+    colour = et.ImageTexture(_image(greys), interpolation="closest")
+    factor = et.ImageTexture(_image(factors), interpolation="closest")
+    g = greys.astype(np.float32).astype(np.float64)  # texels are float32
+    expected = {"alpha": L_B * (1.0 - factors + factors * g)[::-1], "weight": L_B * 0.75 * g[::-1]}
+    for name, material in (("alpha", et.Material(bsdf=_transparent_mix(0.5), textures={"base_color": colour,
+                                                                                     "mix_factor": factor})),
+                           ("weight", et.Material(bsdf=et.Mix([et.Lambertian(0.5)], [0.75]),
+                                                  textures={"base_color": colour}))):
+        scene = et.Scene(background=L_B)
+        scene.add(_quad(), material)
+        mean, error = _radiance(scene, _camera((2, 2)), 4000)
+        deviation = np.abs(mean[..., 0] - expected[name])
+        assert np.all(deviation < 4 * error[..., 0] + 1e-12 * expected[name]), (name, deviation, error[..., 0])
+        noiseless = np.isin(factors[::-1], (0.0, 1.0)) if name == "alpha" else np.ones((2, 2), dtype=bool)
+        np.testing.assert_allclose(mean[..., 0][noiseless], expected[name][noiseless], rtol=1e-12)
+
+
+def test_a_textured_principled_in_a_mix_equals_its_untextured_colour_exactly():
+    """A Principled (metallic 0) of a constant base colour texture inside a textured Mix (a constant alpha
+    texture of 0.5 over Transparent(1)) renders bit for bit as the same Mix of that Principled
+    untextured: the per-vertex base colour follows the vertices the Mix gives its component."""
+    colour = (1.0, 0.25, 0.125)  # a node, largest channel 1 (see the Lambertian test)
+    lamp = et.DistantLight(1.0, direction=(0.3, 0.2, -1.0))
+    half = et.ImageTexture(_image([[0.5]]), interpolation="closest")
+    base = et.ImageTexture(np.tile(colour, (1, 1, 1)), interpolation="closest")
+    bsdf = et.Mix([et.Transparent(1.0), et.Principled(rgb_to_spectrum(colour))], [1.0, 0.0], slopes=[-1.0, 1.0])
+    readings = []
+    for textures in ({"base_color": base, "mix_factor": half}, {"mix_factor": half}):
+        scene = et.Scene(background=0.5, lights=[lamp])
+        hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
+        scene.add(_quad(), et.Material(bsdf=bsdf, textures=textures))
+        scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": base}))
+        readings.append(_radiance(scene, _camera((2, 2)), 64)[0])
+    np.testing.assert_array_equal(readings[0], readings[1])
+    with pytest.raises(ValueError, match="exactly one of them"):
+        et.Material(bsdf=et.Mix([et.Lambertian(0.2), et.Principled()], [0.5, 0.5]), textures={"base_color": base})
