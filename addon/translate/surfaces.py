@@ -75,6 +75,11 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       (tests/addon/test_texture_parity.py). One such texture per surface: a second (a textured Fac over
       shaders that already have one, or over emission; a textured Alpha of an emitting Principled BSDF;
       two in an Add Shader) is noted and its input keeps its unlinked value.
+    * An image into a Principled BSDF's Roughness (Color's luminance or Alpha): the engine's roughness
+      texture, given to every Principled closure of that node (textured Metallic makes two), traced at
+      the nearest roughness j / 32 (0.25 and 0.75 checkers agree with Cycles per region,
+      tests/addon/test_texture_parity.py); not to the node's transmission (noted: its unlinked roughness),
+      and beside another Principled BSDF noted and traced at the unlinked roughness.
     * Other nodes linked into inputs (Fresnel, Layer Weight, normal maps, textures elsewhere ...) are not
       evaluated: the inputs keep their unlinked default values, with one warning per material and linked
       node, listing the inputs it feeds. Warnings are per material: objects sharing one add none.
@@ -91,7 +96,7 @@ World
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 
 import bpy
@@ -126,7 +131,8 @@ class _Surface:
     closure's weight a + b t affine in the factor t of the mix factor texture (``textures["mix_factor"]``,
     whose input's unlinked value is ``fallback``; slopes 0 without one), weights > 0 somewhere in t in
     [0, 1]; ``textures`` the engine textures of its closures' inputs ({input: ImageTexture}),
-    ``emitters`` how many closures emit, ``base_owner`` the BSDF a base colour texture belongs to."""
+    ``emitters`` how many closures emit, ``base_owner`` the BSDF a base colour texture belongs to,
+    ``rough_owners`` the Principled BSDFs a roughness texture belongs to (one node's closures)."""
 
     emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
     terms: tuple = ()
@@ -134,6 +140,7 @@ class _Surface:
     emitters: int = 0
     fallback: float = 0.0
     base_owner: object = None
+    rough_owners: tuple = ()
 
     @classmethod
     def of(cls, *weighted):
@@ -146,9 +153,9 @@ class _Surface:
         return self.textures.get("mix_factor")
 
     def scaled(self, weight):
-        return _Surface(self.emission * weight, tuple((w * weight, b * weight, f) for w, b, f in self.terms
-                                                       if weight > 0 and (w > 0 or w + b > 0)),
-                        self.textures, self.emitters, self.fallback, self.base_owner)
+        return replace(self, emission=self.emission * weight,
+                       terms=tuple((w * weight, b * weight, f) for w, b, f in self.terms
+                                   if weight > 0 and (w > 0 or w + b > 0)))
 
     def factored(self, texture, fallback, complement=False):
         """This surface's closures times the factor t of ``texture`` (1 - t where ``complement``), t's
@@ -156,14 +163,14 @@ class _Surface:
         assert self.factor is None and not self.emitters
         sign = -1.0 if complement else 1.0
         terms = tuple((w if complement else 0.0, sign * w, f) for w, _, f in self.terms)
-        return _Surface(self.emission, terms, {**self.textures, "mix_factor": texture}, 0, fallback, self.base_owner)
+        return replace(self, terms=terms, textures={**self.textures, "mix_factor": texture}, fallback=fallback)
 
     def unfactored(self):
         """This surface with its factor at the unlinked value (its texture dropped)."""
         textures = {k: v for k, v in self.textures.items() if k != "mix_factor"}
         t = self.fallback
-        return _Surface(self.emission, tuple((w + b * t, 0.0, f) for w, b, f in self.terms if w + b * t > 0),
-                        textures, self.emitters, 0.0, self.base_owner)
+        return replace(self, terms=tuple((w + b * t, 0.0, f) for w, b, f in self.terms if w + b * t > 0),
+                       textures=textures, fallback=0.0)
 
     def plus(self, other, notes):
         """The sum of two surfaces (Add Shader, the two halves of a Mix Shader); where both have
@@ -173,21 +180,29 @@ class _Surface:
                   "other input keeps its unlinked value")
             other = other.unfactored()
         fallback = self.fallback if self.factor is not None else other.fallback
-        owner = other.base_owner if "base_color" in other.textures else self.base_owner  # the merged texture's
+        # The owners of the merged textures (the second's where both have one).
+        owner = other.base_owner if "base_color" in other.textures else self.base_owner
+        rough = other.rough_owners if "roughness" in other.textures else self.rough_owners
         return _Surface(self.emission + other.emission, self.terms + other.terms, {**self.textures, **other.textures},
-                        self.emitters + other.emitters, fallback, owner)
+                        self.emitters + other.emitters, fallback, owner, rough)
 
     def traced_textures(self, notes, emits):
         """The textures: a base colour's where its BSDF is the surface's one Diffuse or Principled BSDF (the
-        engine's Mix gives a base colour texture to its one Lambertian or Principled component), an
-        emission's where one closure emits (and the surface does: ``emits``), a mix factor's; the others
-        noted."""
+        engine's Mix gives a base colour texture to its one Lambertian or Principled component), a
+        roughness's where its node's closures are the surface's Principled BSDFs (the engine gives it to
+        every one), an emission's where one closure emits (and the surface does: ``emits``), a mix
+        factor's; the others noted."""
         textures = dict(self.textures)
         readers = [f for _, _, f in self.terms if isinstance(f, (Lambertian, Principled))]
         if "base_color" in textures and not (len(readers) == 1 and readers[0] is self.base_owner):
             del textures["base_color"]
             notes("an image texture of a BSDF mixed with another Diffuse or Principled BSDF (in a Mix or Add "
                   "shader) is not traced: the BSDF's unlinked colour is")
+        principled = {id(f) for _, _, f in self.terms if isinstance(f, Principled)}
+        if "roughness" in textures and principled != {id(f) for f in self.rough_owners}:
+            del textures["roughness"]
+            notes("an image texture into a Principled BSDF's Roughness mixed with another Principled BSDF is not "
+                  "traced: its unlinked roughness is")
         emission = [name for name in textures if name.startswith("emission")]
         if emission and (self.emitters != 1 or not emits):
             for name in emission:
@@ -387,9 +402,13 @@ def _principled(inputs):
             inputs.note(f"the coat is traced over the opaque layers only, not over the transmission "
                         f"({_COATED_GLASS_SIZE})")
     base = _base_texture(inputs, "Base Color") if m == 0 and metallic is None else {}  # a metal reads it too
+    rough = _factor_texture(inputs, "Roughness")
+    if rough is not None and t > 0 and (m < 1 or metallic is not None):
+        inputs.note("an image texture into Roughness is not traced for the transmission: its unlinked roughness is")
     surface = _closures(inputs, a, m, t, metallic)
     surface.textures = {**surface.textures, **base}
     surface.base_owner = _owner(surface, base)
+    _roughened(surface, rough)
     surface = _emitting(surface, inputs, "Emission Color", "Emission Strength", 0.0)
     surface.emission = a * surface.emission
     if alpha is None:
@@ -400,12 +419,20 @@ def _principled(inputs):
         return surface
     opaque = _closures(inputs, 1.0, m, t, None)
     opaque.textures, opaque.base_owner = base, _owner(opaque, base)
+    _roughened(opaque, rough)
     return _one(Transparent(1.0)).factored(alpha, a, complement=True).plus(opaque.factored(alpha, a), inputs.notes)
 
 
 def _owner(surface, base):
     """The Principled closure of ``surface`` that a base colour texture ``base`` ({} or its dict) belongs to."""
     return next((f for _, _, f in surface.terms if isinstance(f, Principled)), None) if base else None
+
+
+def _roughened(surface, texture):
+    """Give ``surface``'s Principled closures (one node's) the roughness ``texture`` (None: none)."""
+    if texture is not None:
+        surface.textures = {**surface.textures, "roughness": texture}
+        surface.rough_owners = tuple(f for _, _, f in surface.terms if isinstance(f, Principled))
 
 
 def _closures(inputs, a, m, t, metallic):
@@ -522,9 +549,9 @@ def surface_around(material, interior, notes):
     nodes_emit = emission is None  # the nodes' emission, not Étendue's override
     emission = emitted(surface.emission) if emission is None else emission
     textures = surface.traced_textures(notes, nodes_emit and emission is not None)
-    if bsdf is not None:  # Étendue's override replaces the BSDF the base colour and mix factor belong to
-        textures.pop("base_color", None)
-        textures.pop("mix_factor", None)
+    if bsdf is not None:  # Étendue's override replaces the BSDF the textured inputs belong to
+        for name in ("base_color", "mix_factor", "roughness"):
+            textures.pop(name, None)
     bsdf = surface.bsdf() if bsdf is None else bsdf
     if interior is not None and bsdf is None and (surface_node is not None or emission is not None):
         notes("its surface has no BSDF (opaque, as in Cycles): the volume inside is not traced")

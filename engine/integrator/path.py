@@ -260,19 +260,22 @@ def _scatter(cs, rng, v, mat, dr, counters, shading=None):
     return bounce
 
 
-def _textured(bounce, kind, groups, k, rows, rho, mixed, factor):
+def _textured(bounce, kind, groups, k, rows, rho, mixed, factor, rough, roughness):
     """Textured inputs at the vertices (:func:`_shading`): base colours ``rho`` (bins, |rows|) at the
     vertices ``rows``, the reflectance (the throughput weight) of Lambertian ones, the base colour of the
     bound models in ``groups`` ((material, vertices, model)) for the others; mix factors ``factor`` at
-    the vertices ``mixed`` (their materials' :class:`~etendue.engine.surfaces.mix.Mix`). Returns the
-    groups with those models."""
+    the vertices ``mixed`` (their materials' :class:`~etendue.engine.surfaces.mix.Mix`); roughnesses
+    ``roughness`` at the vertices ``rough``. Returns the groups with those models."""
     lam = kind[rows] == LAMBERT
     bounce.weight[:, rows[lam]] = rho[:, lam]
-    column, share = np.full(k, -1), np.full(k, -1)
+    column, share, level = np.full(k, -1), np.full(k, -1), np.full(k, -1)
     column[rows] = np.arange(rows.size)
     share[mixed] = np.arange(mixed.size)
+    level[rough] = np.arange(rough.size)
     textured = []
     for m, g, model in groups:
+        if level[g[0]] >= 0:
+            model = model.with_roughness(roughness[level[g]])
         if column[g[0]] >= 0:
             model = model.with_base_color(rho[:, column[g]])
         if share[g[0]] >= 0:
@@ -402,17 +405,17 @@ def _shading(cs, hits, rows, mat, point):
     """None, or the textured inputs at the vertices ``rows`` (hits' rows, then media collisions:
     untextured) looked up at the hits (:class:`~etendue.engine.textures.table.TextureTable`): the rows
     with a base colour texture and their base colours (bins, .), the rows with a mix factor texture and
-    their factors (.)."""
+    their factors (.), the rows with a roughness texture and their roughnesses (.)."""
     if not cs.textures:
         return None
     looked_up = []
-    for name in ("base_color", "mix_factor"):
+    for name in ("base_color", "mix_factor", "roughness"):
         texture = cs.textures.index[name][mat]
         at = np.flatnonzero(texture >= 0)
         hit = rows[at]
         lookup = cs.textures.reflectance if name == "base_color" else cs.textures.luminance
         looked_up += [at, lookup(hits.prim[hit], hits.part[hit], point[:, at], texture[at])]
-    return tuple(looked_up) if looked_up[0].size or looked_up[2].size else None
+    return tuple(looked_up) if any(rows.size for rows in looked_up[::2]) else None
 
 
 def _scatter_groups(mat, kind):

@@ -58,8 +58,10 @@ class Material:
     spectrum (unbounded) and the strength texture's luminance at each hit (products of bin averages);
     ``"mix_factor"``: the factor t of a :class:`~etendue.engine.surfaces.mix.Mix` BSDF whose weights vary
     (``slopes``), the texture's luminance at each hit clipped to [0, 1] (an alpha or a mask: an image of
-    equal channels gives its value). Textured surfaces must be triangle meshes holding the texture's
-    corner coordinates.
+    equal channels gives its value); ``"roughness"``: the roughness of every Principled BSDF of the
+    material (alone or a Mix's component), the texture's luminance at each hit, clipped to [0, 1] and
+    traced at the nearest of 33 levels j / 32 (each level's model bound on first use). Textured
+    surfaces must be triangle meshes holding the texture's corner coordinates.
 
     ``spread`` (rad, in (0, pi]): the full angle of the emission's cone, Blender's area-light Spread in
     Cycles' soft-box model: the radiance leaving at angle theta from the normal is ``emission`` times
@@ -116,6 +118,9 @@ def _textures(textures, bsdf, emission):
         if len(readers) != 1 or (isinstance(readers[0], Principled) and readers[0].metallic != 0):
             raise ValueError("a base_color texture needs a Lambertian or a Principled BSDF of metallic 0, or a Mix "
                              f"with exactly one of them and no other Lambertian or Principled, got {bsdf!r}")
+    if "roughness" in dict(pairs) and not any(isinstance(c, Principled) for c in (
+            bsdf.components if isinstance(bsdf, Mix) else (bsdf,))):
+        raise ValueError(f"a roughness texture needs a Principled BSDF, alone or in a Mix, got {bsdf!r}")
     if "mix_factor" in dict(pairs) and not (isinstance(bsdf, Mix) and bsdf.textured):
         raise ValueError(f"a mix_factor texture needs a Mix BSDF whose weights vary (slopes not all 0), got {bsdf!r}")
     if emission is None and any(name.startswith("emission") for name, _ in pairs):

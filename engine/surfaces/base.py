@@ -184,6 +184,13 @@ class BoundModel(ABC):
         itself where it has none."""
         return self
 
+    #: It has a roughness, which a texture can give per vertex (:meth:`with_roughness`).
+    roughened = False
+
+    def with_roughness(self, roughness):
+        """This model at k vertices of roughness ``roughness`` (k,) (models that are :attr:`roughened`)."""
+        raise ValueError(f"{type(self).__name__} has no roughness")
+
     def fast_path(self):
         """None, or (:class:`FastPath`, reflectance (bins,)) where an integrator kernel computes exactly
         this model: the same estimator with fewer operations."""

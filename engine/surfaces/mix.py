@@ -108,6 +108,17 @@ class _MixModel(BoundModel):
         view.models = [m.with_base_color(rho) if m.base_colored else m for m in self.models]
         return view
 
+    @property
+    def roughened(self):
+        """A component has a roughness (a texture's is every such component's)."""
+        return any(m.roughened for m in self.models)
+
+    def with_roughness(self, roughness):
+        """This model with its roughened components at roughnesses ``roughness`` (k,) per vertex."""
+        view = copy.copy(self)
+        view.models = [m.with_roughness(roughness) if m.roughened else m for m in self.models]
+        return view
+
     def at(self, wavelength_nm):
         if not self.dispersive:
             return self

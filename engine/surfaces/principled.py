@@ -35,7 +35,8 @@ Tint white).
 
 Memory: each GGX lobe holds its Fresnel as a table over cos (4097 steps, linear interpolation, error
 ~1e-7, as :class:`~etendue.engine.surfaces.conductor.Conductor`): 32 kB per bin for the metal and the
-specular layer (one bin for the untinted coat), plus the albedo tables (2 kB per roughness and index).
+specular layer (one bin for the untinted coat), plus the albedo tables (2 kB per roughness and index);
+a roughness texture's levels share the Fresnel tables (:meth:`_PrincipledModel.at_level`).
 
 Estimator: one lobe picked with probability proportional to its bin-averaged albedo at wo, then the
 whole f |cos| / pdf over the mixture's pdf (Veach's balance over the lobes) for smooth samples, the
@@ -171,17 +172,22 @@ class _Layer:
 
     def __init__(self, name, alpha, table, eta, f0, fresnel_average, preserve):
         self.name, self.alpha, self.f0 = name, alpha, f0
+        self.eta, self.fresnel_average = eta, fresnel_average
         self.model = ConductorModel(alpha, table=table)
         self.delta = alpha == 0
+        self.preserve = preserve
         if self.delta:
             return
         E, E_s = remapped_dielectric_tables(alpha, 1.5 if eta is None else eta)
         self.E = E
         self.E_F = None if eta is None else f0 * (E - E_s) + E_s  # (bins, steps + 1)
-        self.preserve = preserve
         E_avg = hemispherical_average(E)
         F_ss = np.reshape(np.asarray(fresnel_average, dtype=np.float64), (-1, 1))
         self.F_ms = F_ss * E_avg / (1.0 - F_ss * (1.0 - E_avg))
+
+    def at(self, alpha):
+        """This layer at GGX width ``alpha``, its Fresnel table shared."""
+        return _Layer(self.name, alpha, self.model.table, self.eta, self.f0, self.fresnel_average, self.preserve)
 
     def reflectance(self, mu):
         """F (bins, k) at cosines ``mu`` (k,) (the delta lobe's weight, and its albedo)."""
@@ -203,6 +209,10 @@ class _Layer:
         return self.energy(mu) * E_F if self.preserve else E_F / lookup(self.E, mu)
 
 
+#: Roughness textures are traced at the nearest of the roughnesses j / ROUGHNESS_LEVELS (j = 0 .. 32).
+ROUGHNESS_LEVELS = 32
+
+
 class _PrincipledModel(BoundModel):
     def __init__(self, rho, metallic, coat_weight, coat_ior, coat_tint, layers, base):
         super().__init__(max([rho.shape[0], coat_tint.shape[0]] + [lay.model.bins for lay in layers]))
@@ -210,6 +220,7 @@ class _PrincipledModel(BoundModel):
         self.coat_weight, self.coat_ior, self.coat_tint = coat_weight, coat_ior, coat_tint
         self.layers = {layer.name: layer for layer in layers}
         self.base = base
+        self.levels = {}  # this model at roughness levels (at_level), shared by its copies
         self.models = [layer.model for layer in layers] + ([base] if base is not None else [])
         self.lobes = tuple(dict.fromkeys(
             [Lobe.REFLECTION | (Lobe.SPECULAR if layer.delta else Lobe.GLOSSY) for layer in layers]
@@ -229,6 +240,26 @@ class _PrincipledModel(BoundModel):
 
     def rows(self, rows):
         return self if self.rho.shape[1] == 1 else self.with_base_color(self.rho[:, rows])
+
+    roughened = True
+
+    def with_roughness(self, roughness):
+        """This model at k vertices of roughness ``roughness`` (k,) (a texture's): each vertex's rounded to
+        the nearest level j / :data:`ROUGHNESS_LEVELS` (clipped to [0, 1]), where the model is bound
+        anew (:class:`_RoughnessLevels`)."""
+        level = np.rint(np.clip(roughness, 0.0, 1.0) * ROUGHNESS_LEVELS).astype(np.int64)
+        return _RoughnessLevels(self, level, None if self.rho.shape[1] == 1 else self.rho)
+
+    def at_level(self, j):
+        """This model at roughness j / :data:`ROUGHNESS_LEVELS` (the metal and specular layers at GGX width
+        (j / 32)^2, their Fresnel tables shared; made once per level and model, the new widths' albedo
+        tables taking 0.05-0.3 s each), with this model's base colour where it is one per bin."""
+        if j not in self.levels:
+            alpha = (j / ROUGHNESS_LEVELS) ** 2
+            layers = [layer if layer.name == "coat" else layer.at(alpha) for layer in self.layers.values()]
+            self.levels[j] = _PrincipledModel(self.rho, self.metallic, self.coat_weight, self.coat_ior,
+                                              self.coat_tint, layers, self.base)
+        return self.levels[j]
 
     def weights(self, mu):
         """The coefficients (bins, k) of the lobes in ``models`` at view cosines ``mu`` (k,) and their
@@ -316,3 +347,62 @@ class _PrincipledModel(BoundModel):
     def pdf(self, wo, wi):
         up, ui, _, choice, same = self._front(wo, wi)
         return np.where(same, self._pdf(up, ui, choice), 0.0)
+
+
+class _RoughnessLevels(BoundModel):
+    """A Principled model at k vertices whose roughness a texture gives: vertex i is traced by the model
+    bound at roughness ``level[i]`` / :data:`ROUGHNESS_LEVELS` (``parent.at_level``), with its base colour
+    ``rho[:, i]`` where per-vertex base colours ``rho`` (bins, k) are given. Its lobes are every level's
+    (a level of roughness 0 is a delta lobe)."""
+
+    roughened = True
+
+    def __init__(self, parent, level, rho=None):
+        super().__init__(parent.bins)
+        self.parent, self.level, self.rho = parent, level, rho
+        self.lobes = tuple(dict.fromkeys(parent.lobes + (Lobe.REFLECTION | Lobe.GLOSSY,
+                                                         Lobe.REFLECTION | Lobe.SPECULAR)))
+
+    @property
+    def base_colored(self):
+        return self.parent.base_colored
+
+    def with_base_color(self, rho):
+        if not self.base_colored:
+            raise ValueError("a per-vertex base colour needs metallic 0")
+        return _RoughnessLevels(self.parent, self.level, rho)
+
+    def with_roughness(self, roughness):
+        return self.parent.with_roughness(roughness) if self.rho is None else \
+            self.parent.with_roughness(roughness).with_base_color(self.rho)
+
+    def rows(self, rows):
+        return _RoughnessLevels(self.parent, self.level[rows], None if self.rho is None else self.rho[:, rows])
+
+    def _levels(self):
+        """(vertices, model) of each level present."""
+        for j in np.unique(self.level):
+            g = np.flatnonzero(self.level == j)
+            model = self.parent.at_level(int(j))
+            yield g, model if self.rho is None else model.with_base_color(self.rho[:, g])
+
+    def sample(self, wo, u):
+        k = wo.shape[1]
+        wi, weight = np.zeros((3, k)), np.zeros((self.bins, k))
+        pdf, delta = np.zeros(k), np.zeros(k, dtype=bool)
+        for g, model in self._levels():
+            s = model.sample(wo[:, g], u[:, g])
+            wi[:, g], weight[:, g], pdf[g], delta[g] = s.wi, s.weight, s.pdf, s.delta
+        return ScatterSample(wi, weight, pdf, delta)
+
+    def eval(self, wo, wi):
+        out = np.zeros((self.bins, wo.shape[1]))
+        for g, model in self._levels():
+            out[:, g] = model.eval(wo[:, g], wi[:, g])
+        return out
+
+    def pdf(self, wo, wi):
+        out = np.zeros(wo.shape[1])
+        for g, model in self._levels():
+            out[g] = model.pdf(wo[:, g], wi[:, g])
+        return out

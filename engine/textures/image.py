@@ -29,7 +29,7 @@ values outside [0, 1] are clipped where a reflectance is read.
 
 import numpy as np
 
-TEXTURED_INPUTS = ("base_color", "emission_color", "emission_strength", "mix_factor")
+TEXTURED_INPUTS = ("base_color", "emission_color", "emission_strength", "mix_factor", "roughness")
 """The material inputs a texture can drive (see :class:`~etendue.engine.scene.materials.Material`)."""
 INTERPOLATIONS = {"closest": 0, "linear": 1}
 EXTENSIONS = {"repeat": 0, "extend": 1, "clip": 2, "mirror": 3}

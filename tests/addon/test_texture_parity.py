@@ -176,6 +176,12 @@ CASES = {
                                                interpolation="Linear", inputs={"Fac": 0.3},
                                                shaders=(("ShaderNodeBsdfDiffuse", {}),
                                                         ("ShaderNodeBsdfTransparent", {}))),
+    "principled roughness": dict(shader="ShaderNodeBsdfPrincipled", socket="Roughness", colour_space="Non-Color",
+                                 texels=_checker(np.array([[0.25] * 3, [0.75] * 3])), tolerance=PRINCIPLED_LAYERS),
+    "principled metallic and roughness": dict(shader="ShaderNodeBsdfPrincipled", socket="Metallic", colour="Roughness",
+                                              colour_space="Non-Color", texels=_checker(np.array([[0.25] * 3,
+                                                                                                   [0.75] * 3])),
+                                              inputs={"Base_Color": (0.9, 0.6, 0.3, 1.0)}, tolerance=PRINCIPLED_LAYERS),
     "principled metallic": dict(shader="ShaderNodeBsdfPrincipled", socket="Metallic", colour_space="Non-Color",
                                 inputs={"Base_Color": (0.9, 0.6, 0.3, 1.0)}, tolerance=PRINCIPLED_LAYERS),
 }
@@ -278,3 +284,26 @@ def test_factor_textures_become_a_textured_mix_and_a_second_one_is_noted(blank, 
     both = convert_material(material, warnings.append)
     assert both.bsdf.weights == (1.0, 0.0, 0.75, 0.25) and both.bsdf.slopes == (-1.0, 1.0, 0.0, 0.0)
     assert any("two different image textures as mix factors" in w for w in warnings), warnings
+
+
+def test_a_roughness_texture_beside_another_principled_is_noted(blank, tmp_path):
+    """An image into a Principled BSDF's Roughness gives the engine material a roughness texture; mixed with
+    a second Principled BSDF (whose roughness the engine's texture would set too) it is noted and the
+    unlinked roughness traced."""
+    from etendue.addon.translate.surfaces import convert_material
+
+    warnings = []
+    alone = convert_material(_material(_image(_checker(GREYS), colour_space="Non-Color", tmp_path=tmp_path),
+                                       shader="ShaderNodeBsdfPrincipled", socket="Roughness"), warnings.append)
+    assert [name for name, _ in alone.textures] == ["roughness"] and not warnings
+    material = _material(_image(_checker(GREYS), colour_space="Non-Color", tmp_path=tmp_path),
+                         shader="ShaderNodeBsdfPrincipled", socket="Roughness")
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    principled = next(n for n in nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
+    mix = nodes.new("ShaderNodeMixShader")
+    links.new(principled.outputs[0], mix.inputs[1])
+    links.new(nodes.new("ShaderNodeBsdfPrincipled").outputs[0], mix.inputs[2])
+    links.new(mix.outputs[0], next(n for n in nodes if n.type == "OUTPUT_MATERIAL").inputs["Surface"])
+    mixed = convert_material(material, warnings.append)
+    assert mixed.textures == ()
+    assert any("Roughness mixed with another Principled BSDF" in w for w in warnings), warnings

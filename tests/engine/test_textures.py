@@ -153,6 +153,21 @@ def _bins(rgb):
     return Binning(BAND)(rgb_to_spectrum(rgb))
 
 
+LAMP = et.DistantLight(1.0, direction=(0.3, 0.2, -1.0))
+
+
+def _lit_quad(material, hidden_texture):
+    """Spectral radiance seen by a 2 x 2 camera (64 spp) of the quad of ``material`` lit by :data:`LAMP`
+    under a background of 0.5, the scene also holding one triangle below the quad, never hit, of base
+    colour texture ``hidden_texture``: scenes with and without textures on the quad then have the same
+    tables and random streams (bit-for-bit comparisons)."""
+    scene = et.Scene(background=0.5, lights=[LAMP])
+    hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
+    scene.add(_quad(), material)
+    scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": hidden_texture}))
+    return _radiance(scene, _camera((2, 2)), 64)[0]
+
+
 def test_a_constant_texture_equals_the_untextured_material_exactly():
     """A texture of one colour c (on a table node) renders bit for bit as a Lambertian of
     rgb_to_spectrum(c): both scenes
@@ -229,15 +244,9 @@ def test_textured_principled_base_colour():
     Principled of that base colour (the model with a per-vertex base colour is the model)."""
     colour = (1.0, 0.25, 0.125)  # a node, largest channel 1 (see the Lambertian test)
     texture = et.ImageTexture(np.tile(colour, (1, 1, 1)), interpolation="closest")
-    lamp = et.DistantLight(1.0, direction=(0.3, 0.2, -1.0))
-    readings = []
-    for textures in ({"base_color": texture}, {}):
-        scene = et.Scene(background=0.5, lights=[lamp])
-        hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
-        scene.add(_quad(), et.Material(bsdf=et.Principled(rgb_to_spectrum(colour)), textures=textures))
-        scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture}))
-        readings.append(_radiance(scene, _camera((2, 2)), 64))
-    np.testing.assert_array_equal(readings[0][0], readings[1][0])
+    readings = [_lit_quad(et.Material(bsdf=et.Principled(rgb_to_spectrum(colour)), textures=textures), texture)
+                for textures in ({"base_color": texture}, {})]
+    np.testing.assert_array_equal(readings[0], readings[1])
 
 
 def test_bad_texture_settings_are_refused_with_their_names():
@@ -251,7 +260,7 @@ def test_bad_texture_settings_are_refused_with_their_names():
     with pytest.raises(ValueError, match="metallic 0"):
         et.Material(bsdf=et.Principled(metallic=0.5), textures={"base_color": texture})
     with pytest.raises(ValueError, match="not a textured input"):
-        et.Material(bsdf=et.Lambertian(0.5), textures={"roughness": texture})
+        et.Material(bsdf=et.Lambertian(0.5), textures={"normal": texture})
     material = et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture})
     scene = et.Scene(background=1.0)
     scene.add(et.Sphere(1.0), material, name="ball")
@@ -324,20 +333,15 @@ def test_a_constant_mix_factor_texture_equals_the_mix_of_its_weights_exactly():
     (the model with per-vertex weights is the model), both scenes holding one textured triangle below
     the quad, never hit (the same tables and random streams); a texel of 1.5 as one of 1 (t is clipped
     to [0, 1])."""
-    lamp = et.DistantLight(1.0, direction=(0.3, 0.2, -1.0))
     components = [et.Lambertian(0.2), et.Principled(0.7, roughness=0.3)]
     readings = []
     for t, textured in ((0.25, True), (0.25, False), (1.5, True), (1.0, True)):  # exact in float32
         texture = et.ImageTexture(_image([[t]]), interpolation="closest")
-        scene = et.Scene(background=0.5, lights=[lamp])
-        hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
         if textured:
             bsdf, textures = et.Mix(components, [1.0, 0.0], slopes=[-1.0, 1.0]), {"mix_factor": texture}
         else:
             bsdf, textures = et.Mix(components, [1.0 - t, t]), {}
-        scene.add(_quad(), et.Material(bsdf=bsdf, textures=textures))
-        scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": texture}))
-        readings.append(_radiance(scene, _camera((2, 2)), 64)[0])
+        readings.append(_lit_quad(et.Material(bsdf=bsdf, textures=textures), texture))
     np.testing.assert_array_equal(readings[0], readings[1])
     np.testing.assert_array_equal(readings[2], readings[3])
     assert not np.array_equal(readings[0], readings[3])
@@ -409,17 +413,50 @@ def test_a_textured_principled_in_a_mix_equals_its_untextured_colour_exactly():
     texture of 0.5 over Transparent(1)) renders bit for bit as the same Mix of that Principled
     untextured: the per-vertex base colour follows the vertices the Mix gives its component."""
     colour = (1.0, 0.25, 0.125)  # a node, largest channel 1 (see the Lambertian test)
-    lamp = et.DistantLight(1.0, direction=(0.3, 0.2, -1.0))
     half = et.ImageTexture(_image([[0.5]]), interpolation="closest")
     base = et.ImageTexture(np.tile(colour, (1, 1, 1)), interpolation="closest")
     bsdf = et.Mix([et.Transparent(1.0), et.Principled(rgb_to_spectrum(colour))], [1.0, 0.0], slopes=[-1.0, 1.0])
     readings = []
     for textures in ({"base_color": base, "mix_factor": half}, {"mix_factor": half}):
-        scene = et.Scene(background=0.5, lights=[lamp])
-        hidden = et.TriangleMesh(QUAD[:3] - [0.0, 0.0, 5.0], [[0, 1, 2]], coordinates={"UVMap": np.zeros((1, 3, 2))})
-        scene.add(_quad(), et.Material(bsdf=bsdf, textures=textures))
-        scene.add(hidden, et.Material(bsdf=et.Lambertian(0.5), textures={"base_color": base}))
-        readings.append(_radiance(scene, _camera((2, 2)), 64)[0])
+        readings.append(_lit_quad(et.Material(bsdf=bsdf, textures=textures), base))
     np.testing.assert_array_equal(readings[0], readings[1])
     with pytest.raises(ValueError, match="exactly one of them"):
         et.Material(bsdf=et.Mix([et.Lambertian(0.2), et.Principled()], [0.5, 0.5]), textures={"base_color": base})
+
+
+def test_each_quadrant_takes_its_roughness_texel_exactly():
+    """A 2 x 2 roughness texture (values on the levels j / 32, and 0.26, traced at the nearest level 0.25)
+    on a Principled quad under a distant light: camera pixel (row r, column c) renders bit for bit as
+    the same pixel of the quad untextured at its quadrant's roughness (each pixel's samples are the
+    same streams; every scene holds one textured triangle, never hit, so all have the same tables)."""
+    roughness = np.array([[0.0, 0.25], [0.75, 0.26]])  # rows from the bottom
+    texture = et.ImageTexture(_image(roughness), interpolation="closest")
+
+    def render(r, textures):
+        return _lit_quad(et.Material(bsdf=et.Principled(0.6, roughness=r), textures=textures), texture)
+
+    textured = render(0.5, {"roughness": texture})
+    for row in range(2):
+        for column in range(2):
+            level = round(roughness[1 - row, column] * 32) / 32
+            np.testing.assert_array_equal(textured[row, column], render(level, {})[row, column])
+    assert not np.array_equal(textured[0, 0], textured[0, 1])
+    with pytest.raises(ValueError, match="roughness texture needs a Principled"):
+        et.Material(bsdf=et.Lambertian(0.5), textures={"roughness": texture})
+
+
+def test_a_roughness_texture_in_a_textured_mix_with_a_base_colour():
+    """Roughness, base colour and alpha textures together (a Principled BSDF in a Mix over Transparent(1)),
+    all constant: bit for bit the untextured Mix of the Principled of that roughness and colour (the
+    levels' models take the per-vertex base colour and follow the vertices the Mix gives them)."""
+    colour = (1.0, 0.25, 0.125)
+    half = et.ImageTexture(_image([[0.5]]), interpolation="closest")
+    rough = et.ImageTexture(_image([[0.375]]), interpolation="closest")
+    base = et.ImageTexture(np.tile(colour, (1, 1, 1)), interpolation="closest")
+    readings = []
+    for roughness, textures in ((0.9, {"base_color": base, "mix_factor": half, "roughness": rough}),
+                                (0.375, {"mix_factor": half})):
+        bsdf = et.Mix([et.Transparent(1.0), et.Principled(rgb_to_spectrum(colour), roughness=roughness)], [1.0, 0.0],
+                      slopes=[-1.0, 1.0])
+        readings.append(_lit_quad(et.Material(bsdf=bsdf, textures=textures), base))
+    np.testing.assert_array_equal(readings[0], readings[1])
