@@ -22,15 +22,16 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       Roughness, IOR (at least 1), Specular IOR Level, Specular Tint, Coat Weight, Coat Roughness, Coat
       IOR (at least 1) and Coat Tint. Against Cycles (bpy, tests/addon/test_principled_parity.py and
       test_cycles_parity.py) it agrees per image region within noise (4 sigma). Glass: ``Dielectric(IOR,
-      alpha)``, not under the coat (a coat over transmission gives a warning); Cycles tints its transmission
-      by sqrt(base colour) at each crossing, the engine's dielectric has no tint: a non-white base colour
-      gives a warning. Not traced, each with one warning stating its measured size (the image regions of a
-      Cycles parity scene, tests/addon/test_cycles_parity.py, where that size is asserted): Sheen (Weight 1 on
-      a default material: -13 % to +12 %), Diffuse Roughness (Cycles' Oren-Nayar; roughness 1: -44 % to
-      +22 %, Blender 4.5: +27 %), the coat over the transmission (Coat Weight 1 over a smooth glass sphere:
-      -23 % to +7 %) and the base colour's transmission tint (0.5 grey: -1 % to +96 %). Warned (one line per
-      node listing them) when not at their defaults, and ignored: Subsurface Weight, Anisotropic,
-      Transmission Dispersion Scale, Thin Film Thickness and Thin Wall.
+      alpha)``, not under the coat (a coat over transmission gives a warning), tinted as Cycles tints it:
+      its refraction by sqrt(base colour) at each crossing (an image texture's base colour does not tint
+      it: noted), its reflection untinted (as in Cycles: a Specular Tint of 0.5 moves no parity region
+      beyond noise). Not traced, each with one warning stating its
+      measured size (the image regions of a Cycles parity scene, tests/addon/test_cycles_parity.py, where
+      that size is asserted): Sheen (Weight 1 on a default material: -13 % to +12 %), Diffuse Roughness
+      (Cycles' Oren-Nayar; roughness 1: -44 % to +22 %, Blender 4.5: +27 %) and the coat over the
+      transmission (Coat Weight 1 over a smooth glass sphere: -23 % to +7 %). Warned (one line per node
+      listing them) when not at their defaults, and ignored: Subsurface Weight, Anisotropic, Transmission
+      Dispersion Scale, Thin Film Thickness and Thin Wall.
     * Metal colour fit (:func:`conductor_index`, for the Glossy BSDF): Gulbrandsen's (2014) n and k, wavelength by
       wavelength, from F0 and the edge tint F82 = Schlick's reflectance at cos = 1/7, as Cycles maps its
       own F82 metal to n and k for thin films. Cycles' Principled metal is Schlick's F0 + (1 - F0)
@@ -51,8 +52,8 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       reflectance, brighter towards grazing incidence (albedo up to 0.07 above the colour's), no
       warning: a roughness 0.3 grey sphere's image regions agree with Cycles' Multiscatter GGX within
       noise. Anisotropy is ignored (warning).
-    * Glass BSDF: ``Dielectric(IOR, alpha)``; a non-white colour is ignored with a warning (measured size
-      as for Principled). Refraction BSDF: the same dielectric, with a warning: its Fresnel reflection
+    * Glass BSDF: ``Dielectric(IOR, alpha)`` whose reflection and refraction its colour tints at each
+      crossing. Refraction BSDF: the same dielectric, with a warning: its Fresnel reflection
       is traced too (Cycles' Refraction BSDF only refracts; a smooth sphere of IOR 1.5: image regions
       -8 % to +53 %).
     * Transparent BSDF: ``Transparent(colour)``; Translucent BSDF: ``ThinLambertian(0, colour)``.
@@ -106,8 +107,8 @@ from ...engine import (BlackbodySpectrum, Conductor, ConstantSpectrum, Dielectri
                        Principled, TabulatedSpectrum, ThinLambertian, Transparent)
 from ...engine.spectral import optical_data
 from ...engine.spectral.optical_data import BoundedTable, fitted_conductor
-from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, etendue_settings, follow, format_value, linked_to_output,
-                    nodes_in_use)
+from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, etendue_settings, follow, format_value, linked_output,
+                    linked_to_output, nodes_in_use)
 from .tables import parse_rows, parse_table
 from .textures import image_texture
 from .units import colour_spectrum, emitted, reflectance, rgb_key
@@ -308,9 +309,11 @@ def _glossy(inputs):
     return _one(Conductor(*conductor_index(colour), alpha=alpha) if alpha > 0 else Mirror(reflectance(colour)))
 
 
-def _dielectric(inputs):
-    """Dielectric of the node's IOR (at least 1e-5, as in Cycles) and roughness."""
-    return Dielectric(max(inputs.value("IOR", 1.5), 1e-5), alpha=roughness_alpha(inputs.value("Roughness")))
+def _dielectric(inputs, reflection_tint=WHITE, transmission_tint=WHITE):
+    """Dielectric of the node's IOR (at least 1e-5, as in Cycles) and roughness, reflecting and refracting
+    the tints' (RGB) reflectances at each crossing."""
+    return Dielectric(max(inputs.value("IOR", 1.5), 1e-5), alpha=roughness_alpha(inputs.value("Roughness")),
+                      reflection_tint=reflectance(reflection_tint), transmission_tint=reflectance(transmission_tint))
 
 
 def _diffuse_roughness(inputs, name):
@@ -323,25 +326,18 @@ def _diffuse_roughness(inputs, name):
                     f"parity regions {size})")
 
 
-def _untinted(inputs, name, size):
-    """One note when ``name`` is not white: the glass is traced clear (``size``: its measured effect)."""
-    colour = inputs.colour(name, WHITE)
-    if not np.allclose(colour, WHITE, atol=1e-6):
-        inputs.note(f"{name} {format_value(colour)} does not tint the glass (the engine's dielectric has no tint): "
-                    f"traced as clear ({size})")
-
-
 def _glass(inputs):
+    """Cycles' Glass BSDF: its colour tints the reflection and the refraction at each crossing."""
     inputs.ignored(("Anisotropy", 0.0), ("Thin Film Thickness", 0.0))
-    _untinted(inputs, "Color", _TINT_SIZE)
-    return _one(_dielectric(inputs))
+    colour = inputs.colour("Color", WHITE)
+    return _one(_dielectric(inputs, colour, colour))
 
 
 def _refraction(inputs):
     inputs.note("traced as a dielectric interface with its Fresnel reflection (Blender's Refraction BSDF "
                 "has none; a smooth sphere of IOR 1.5: parity regions -8 % to +53 %)")
-    _untinted(inputs, "Color", _TINT_SIZE)
-    return _one(_dielectric(inputs))
+    colour = inputs.colour("Color", WHITE)
+    return _one(_dielectric(inputs, colour, colour))
 
 
 def _transparent(inputs):
@@ -357,7 +353,6 @@ _PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Anisotropic", 0.0), ("Trans
                        ("Thin Film Thickness", 0.0), ("Thin Wall", 0.0))
 # Measured sizes of what is not traced: image regions of the Cycles parity scenes (tests/addon/test_cycles_parity.py).
 _SHEEN_SIZE = "Cycles' Sheen Weight 1 on a default material: parity regions -13 % to +12 %"
-_TINT_SIZE = "a smooth glass sphere tinted 0.5 grey in Cycles: parity regions -1 % to +96 %"
 _COATED_GLASS_SIZE = "Coat Weight 1 over a smooth Principled glass sphere: parity regions -23 % to +7 %"
 
 
@@ -397,7 +392,9 @@ def _principled(inputs):
     metallic = _factor_texture(inputs, "Metallic")
     alpha = None if metallic is not None else _factor_texture(inputs, "Alpha")
     if t > 0 and (m < 1 or metallic is not None):
-        _untinted(inputs, "Base Color", _TINT_SIZE)
+        feed = linked_output(inputs.node.inputs["Base Color"])
+        if feed is not None and feed.node.bl_idname == "ShaderNodeTexImage":
+            inputs.note("the transmission is tinted by the unlinked Base Color, not its image texture")
         if _fraction(inputs, "Coat Weight", 0.0) > 0:
             inputs.note(f"the coat is traced over the opaque layers only, not over the transmission "
                         f"({_COATED_GLASS_SIZE})")
@@ -435,6 +432,12 @@ def _roughened(surface, texture):
         surface.rough_owners = tuple(f for _, _, f in surface.terms if isinstance(f, Principled))
 
 
+def _transmission(inputs):
+    """The Principled BSDF's transmission as Cycles tints it: its refraction by the square root of the Base
+    Color at each crossing (a slab shows the base colour), its reflection not at all."""
+    return _dielectric(inputs, transmission_tint=np.sqrt(np.clip(inputs.colour("Base Color"), 0.0, 1.0)))
+
+
 def _closures(inputs, a, m, t, metallic):
     """The Principled node's closures at alpha ``a``, transmission ``t`` and metallic ``m``, or where
     ``metallic`` is a texture, x its value at a hit: a x Principled(metal 1) + a (1 - x)(1 - t)
@@ -443,10 +446,10 @@ def _closures(inputs, a, m, t, metallic):
     if metallic is None:
         opaque, glass = m + (1.0 - m) * (1.0 - t), (1.0 - m) * t
         return _Surface.of((a * opaque, 0.0, lambda: _principled_layers(inputs, m / opaque)),
-                           (a * glass, 0.0, lambda: _dielectric(inputs)), clear)
+                           (a * glass, 0.0, lambda: _transmission(inputs)), clear)
     surface = _Surface.of((0.0, a, lambda: _principled_layers(inputs, 1.0)),
                           (a * (1.0 - t), -a * (1.0 - t), lambda: _principled_layers(inputs, 0.0)),
-                          (a * t, -a * t, lambda: _dielectric(inputs)), clear)
+                          (a * t, -a * t, lambda: _transmission(inputs)), clear)
     surface.textures, surface.fallback = {"mix_factor": metallic}, m
     return surface
 

@@ -5,17 +5,21 @@ carries (n_o / n_i)^2 of the radiance (:mod:`~etendue.engine.surfaces.base`). Es
 interface reflects with probability F(cos_o) and refracts otherwise (weights 1 and 1 / etap^2, the
 Fresnel factor cancelling its choice probability); a rough one samples the GGX normals visible from
 wo, then reflects with probability F(wo . wm) or refracts (Walter et al. 2007), weight G / G1 (over
-etap^2 for refraction), so every bin has the same weight (bins = 1).
+etap^2 for refraction), so every bin has the same weight (bins = 1) unless the interface is tinted:
+reflection then weighs the reflection tint's bin averages in, refraction the transmission tint's, at
+every crossing (Cycles' Glass BSDF tints both by its colour; its Principled BSDF's transmission by the
+square root of the base colour, so that a slab, crossed twice, shows the base colour).
 """
 
 import numpy as np
 
 from ..geometry.vectors import dot
+from ..spectral.spectrum import ConstantSpectrum, as_spectrum
 from . import fresnel
 from .base import BSDF, BoundModel, FastPath, Lobe, ScatterSample
 from .local import NORMAL, reflect, reflect_z, refract
 from .microfacet import GGX
-from .parameters import positive_number, refractive_index
+from .parameters import albedo, positive_number, refractive_index
 
 
 class Dielectric(BSDF):
@@ -25,23 +29,36 @@ class Dielectric(BSDF):
     :mod:`~etendue.engine.spectral.optical_data`): a wavelength-dependent one disperses, and paths that meet
     it are traced at one wavelength from then on (see the integrator). ``alpha`` = 0: smooth (Fresnel
     reflection and Snell refraction, total internal reflection past the critical angle); ``alpha`` > 0:
-    GGX microfacets (Walter et al. 2007).
+    GGX microfacets (Walter et al. 2007). ``reflection_tint`` and ``transmission_tint`` (dimensionless
+    spectra in [0, 1], default 1) multiply what is reflected and what is refracted at each crossing.
     """
 
-    def __init__(self, ior, outside_ior=1.0, alpha=0.0):
+    def __init__(self, ior, outside_ior=1.0, alpha=0.0, reflection_tint=1.0, transmission_tint=1.0):
         self.ior = refractive_index(ior, "ior")
         self.outside_ior = refractive_index(outside_ior, "outside_ior")
         self.alpha = positive_number(alpha, "alpha", allow_zero=True)
+        self.reflection_tint = as_spectrum(reflection_tint, "reflection_tint")
+        self.transmission_tint = as_spectrum(transmission_tint, "transmission_tint")
+
+    @property
+    def tinted(self):
+        """A tint is not 1."""
+        return not all(isinstance(t, ConstantSpectrum) and t.value == 1.0
+                       for t in (self.reflection_tint, self.transmission_tint))
 
     def spectra(self):
-        return (self.ior, self.outside_ior)
+        return (self.ior, self.outside_ior, self.reflection_tint, self.transmission_tint)
 
     def bind(self, binning):
+        tints = None
+        if self.tinted:
+            tints = (albedo(binning, self.reflection_tint, "reflection_tint"),
+                     albedo(binning, self.transmission_tint, "transmission_tint"))
         if self.ior.is_constant and self.outside_ior.is_constant:
-            return _DielectricModel(self._eta(np.array([550.0]))[0], self.alpha)
+            return _DielectricModel(self._eta(np.array([550.0]))[0], self.alpha, tints=tints)
         if not np.all(np.asarray(binning(self.ior)) > 0) or not np.all(np.asarray(binning(self.outside_ior)) > 0):
             raise ValueError("refractive indices must be finite and > 0 over the observation band")
-        return _DielectricModel(None, self.alpha, self._eta)
+        return _DielectricModel(None, self.alpha, self._eta, tints)
 
     def _eta(self, wavelength_nm):
         eta = self.ior(wavelength_nm) / self.outside_ior(wavelength_nm)
@@ -51,25 +68,35 @@ class Dielectric(BSDF):
 
 
 class _DielectricModel(BoundModel):
+    """``tints``: None, or the reflection and transmission tints' bin averages (bins, 1) each."""
+
     refracts = True
 
-    def __init__(self, eta, alpha, index=None):
-        super().__init__(1)  # the same weights in every bin (dispersive: the path has one wavelength)
-        self.eta, self.alpha, self.index = eta, alpha, index
+    def __init__(self, eta, alpha, index=None, tints=None):
+        # Untinted, the same weights in every bin (dispersive: the path has one wavelength).
+        super().__init__(1 if tints is None else tints[0].shape[0])
+        self.eta, self.alpha, self.index, self.tints = eta, alpha, index, tints
         self.dispersive = index is not None
         self.ggx = GGX(alpha) if alpha > 0 else None
         width = Lobe.SPECULAR if self.ggx is None else Lobe.GLOSSY
         self.lobes = (Lobe.REFLECTION | width, Lobe.TRANSMISSION | width)
 
     def fast_path(self):
-        """A smooth interface of one index takes the integrator's kernel (weights need no reflectance)."""
-        if self.ggx is None and not self.dispersive:
+        """A smooth untinted interface of one index takes the integrator's kernel (weights need no
+        reflectance)."""
+        if self.ggx is None and not self.dispersive and self.tints is None:
             return FastPath.SMOOTH_DIELECTRIC, np.ones(self.bins)
         return None
 
     def at(self, wavelength_nm):
         """The interface at one wavelength per path: eta (k,) from the indices."""
-        return _DielectricModel(self.index(wavelength_nm), self.alpha) if self.dispersive else self
+        return _DielectricModel(self.index(wavelength_nm), self.alpha, tints=self.tints) if self.dispersive else self
+
+    def _tinted(self, weight, reflected):
+        """Weights (1 or bins, k) times the reflection or transmission tint where ``reflected`` (k,)."""
+        if self.tints is None:
+            return weight
+        return weight * np.where(reflected, self.tints[0], self.tints[1])
 
     def sample(self, wo, u):
         k = wo.shape[1]
@@ -79,7 +106,7 @@ class _DielectricModel(BoundModel):
             wt, etap, ok = refract(wo, NORMAL, self.eta)
             wi = np.where(reflected, reflect_z(wo), wt)
             weight = np.where(reflected, 1.0, 1.0 / (etap * etap)) * (wo[2] != 0)
-            return self.delta_sample(wi, weight[None, :], np.where(reflected, R, 1.0 - R))
+            return self.delta_sample(wi, self._tinted(weight[None, :], reflected), np.where(reflected, R, 1.0 - R))
         wm = self.ggx.sample_visible(wo, u[1:])
         cos_om = dot(wo, wm)
         R = fresnel.dielectric(cos_om, self.eta)
@@ -94,7 +121,8 @@ class _DielectricModel(BoundModel):
             weight = np.where(reflected, ratio, ratio / (etap * etap))
         weight = np.where(ok & np.isfinite(weight), weight, 0.0)
         pdf = np.where(ok, self.pdf(wo, wi), 0.0)
-        return ScatterSample(wi, np.broadcast_to(weight, (self.bins, k)), pdf, np.zeros(k, dtype=bool))
+        weight = np.broadcast_to(self._tinted(weight[None, :], reflected), (self.bins, k))
+        return ScatterSample(wi, weight, pdf, np.zeros(k, dtype=bool))
 
     def _half(self, wo, wi):
         """The generalised half vector (z >= 0), etap and the validity of the pair (wo, wi)."""
@@ -123,7 +151,7 @@ class _DielectricModel(BoundModel):
                 etap * etap)
         value = np.where(reflected, f_cos_r, f_cos_t)
         value = np.where(ok & np.isfinite(value), value, 0.0)
-        return np.broadcast_to(value, (self.bins, wo.shape[1]))
+        return np.broadcast_to(self._tinted(value[None, :], reflected), (self.bins, wo.shape[1]))
 
     def pdf(self, wo, wi):
         if self.ggx is None:

@@ -27,6 +27,7 @@ from cycles_parity import (AREA_LIGHT, add_camera, add_light, add_plane, add_sph
                            new_material, shader_material, shader_node)
 
 GREY = (0.8, 0.8, 0.8, 1.0)
+HALF = (0.5, 0.5, 0.5, 1.0)
 
 
 def _diffuse(grey=0.8):
@@ -66,6 +67,15 @@ SHADERS = {
     "glass": floor_and_sphere(_node("ShaderNodeBsdfGlass", Roughness=0.0, IOR=1.5), floor=_diffuse()),
     "rough glass ggx": floor_and_sphere(_node("ShaderNodeBsdfGlass", GGX, Roughness=0.3, IOR=1.5),
                                         floor=_diffuse()),
+    # Tinted at each crossing: the Glass BSDF's colour tints reflection and refraction, the Principled
+    # BSDF's base colour its refraction by its square root, and its Specular Tint not its reflection (a
+    # glass sphere tinted 0.5 grey was traced clear before: regions -1 % to +96 %, whole image 1.067).
+    "glass tinted": floor_and_sphere(_node("ShaderNodeBsdfGlass", Roughness=0.0, IOR=1.5, Color=HALF),
+                                     floor=_diffuse()),
+    "principled transmission tinted": floor_and_sphere(_principled(Transmission_Weight=1.0, Roughness=0.0,
+                                                                   Base_Color=HALF), floor=_diffuse()),
+    "principled transmission specular tint": floor_and_sphere(_principled(Transmission_Weight=1.0, Roughness=0.0,
+                                                                          Specular_Tint=HALF), floor=_diffuse()),
     "translucent": floor_and_sphere(_node("ShaderNodeBsdfTranslucent", Color=GREY), floor=_diffuse()),
     "transparent": floor_and_sphere(_node("ShaderNodeBsdfTransparent", Color=(0.5, 0.5, 0.5, 1.0)),
                                     floor=_diffuse()),
@@ -180,9 +190,6 @@ APPROXIMATE = {
     "refraction": floor_and_sphere(_node("ShaderNodeBsdfRefraction", Roughness=0.0, IOR=1.5), floor=_diffuse()),
     "principled sheen": floor_and_sphere(_principled(Sheen_Weight=1.0)),
     "principled diffuse roughness": floor_and_sphere(_principled(Diffuse_Roughness=1.0)),
-    "principled transmission tinted": floor_and_sphere(_principled(Transmission_Weight=1.0, Roughness=0.0,
-                                                                   Base_Color=(0.5, 0.5, 0.5, 1.0)),
-                                                       floor=_diffuse()),
     "principled transmission coat": floor_and_sphere(_principled(Transmission_Weight=1.0, Roughness=0.0,
                                                                  Coat_Weight=1.0, Base_Color=(1.0, 1.0, 1.0, 1.0)),
                                                      floor=_diffuse()),
@@ -195,7 +202,7 @@ APPROXIMATE = {
 _BLENDER_5 = bpy.app.version >= (5, 0, 0)
 IMAGE_RATIOS = {  # measured whole-image ratios E / C, the same for bpy 5.3 and 4.5 but Oren-Nayar's
     "diffuse roughness": 1.049 if _BLENDER_5 else 1.082, "refraction": 1.050, "principled sheen": 1.064,
-    "principled diffuse roughness": 1.053 if _BLENDER_5 else 1.086, "principled transmission tinted": 1.067,
+    "principled diffuse roughness": 1.053 if _BLENDER_5 else 1.086,
     "principled transmission coat": 0.981, "point soft falloff": 1.023, "spot radius": 1.028,
     "smooth shading": 1.003,
 }

@@ -915,8 +915,11 @@ def test_mix_add_and_simple_shaders(scene):
                                               Color=(1.0, 0.2, 0.2, 1.0)))
     assert type(glass.bsdf) is et.Dielectric
     assert index_of(glass.bsdf) == pytest.approx(1.33) and glass.bsdf.alpha == pytest.approx(0.16)
-    [warning] = warnings
-    assert "'Tinted'" in warning and "Glass BSDF" in warning and "tint" in warning
+    nm = np.array([450.0, 550.0, 650.0])  # the colour tints reflection and refraction, without a warning
+    red = units.reflectance((1.0, 0.2, 0.2))(nm)
+    np.testing.assert_allclose(glass.bsdf.reflection_tint(nm), red)
+    np.testing.assert_allclose(glass.bsdf.transmission_tint(nm), red)
+    assert warnings == [] and red[2] > 2 * red[1]
     refraction, warnings = convert(shader_material("Bent", "ShaderNodeBsdfRefraction"))
     assert type(refraction.bsdf) is et.Dielectric and index_of(refraction.bsdf) == pytest.approx(1.45)
     [warning] = warnings
@@ -929,7 +932,7 @@ def test_principled_layers(scene):
     """Alpha a = 0.5, metallic m = 0.5, transmission t = 0.5: weights a (m + (1-m)(1-t)) = 0.375 (a
     Principled of metallic m / (m + (1-m)(1-t)) = 2/3: metal a m = 0.25, specular and base a (1-m)(1-t) =
     0.125), a (1-m) t = 0.125 (Dielectric), 1 - a = 0.5 (Transparent(1)); the emission (strength 4) is
-    weighted by a. The default base colour (0.8) tints Cycles' glass: one warning."""
+    weighted by a. The default base colour (0.8) tints the glass's refraction by its square root."""
     mat = principled("Layered", **{"Alpha": 0.5, "Metallic": 0.5, "Transmission Weight": 0.5,
                                    "Emission Strength": 4.0})
     material, warnings = convert(mat)
@@ -938,8 +941,10 @@ def test_principled_layers(scene):
     assert bsdf.weights == (0.375, 0.125, 0.5) and bsdf.components[0].metallic == pytest.approx(2.0 / 3.0)
     assert bsdf.components[2].transmittance.value == 1.0
     assert material.emission.value == pytest.approx(0.5 * 4.0 / 400)
-    [warning] = warnings
-    assert "'Layered'" in warning and "Base Color (0.8, 0.8, 0.8)" in warning and "tint" in warning
+    glass = bsdf.components[1]
+    nm = np.array([450.0, 550.0, 650.0])
+    np.testing.assert_allclose(glass.transmission_tint(nm), units.reflectance(np.sqrt([0.8] * 3))(nm))
+    assert glass.reflection_tint.value == 1.0 and warnings == []
 
 
 def test_library_and_tabulated_surfaces(scene):

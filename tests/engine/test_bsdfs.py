@@ -53,6 +53,8 @@ _three_bins = Binning(BAND3)
 METAL_N = TabulatedSpectrum([400.0, 550.0, 700.0], [1.5, 0.6, 0.2])
 METAL_K = TabulatedSpectrum([400.0, 550.0, 700.0], [1.9, 2.4, 4.0])
 ALPHAS = (0.05, 0.3, 0.8)
+TINT_R = TabulatedSpectrum([400.0, 550.0, 700.0], [0.9, 0.5, 0.7])
+TINT_T = TabulatedSpectrum([400.0, 550.0, 700.0], [0.3, 0.8, 0.6])
 
 
 def _rng(key):
@@ -260,6 +262,11 @@ SMOOTH = {
     **{f"conductor-a{a}": _conductor(a, _three_bins if a == 0.3 else _one_bin) for a in ALPHAS},
     **{f"dielectric-1.5-a{a}": _dielectric(a, 1.5, 1.0) for a in ALPHAS},
     **{f"dielectric-1/1.5-a{a}": _dielectric(a, 1.0, 1.5) for a in ALPHAS},
+    # Reflection and transmission tinted differently in each of three bins (Cycles' Glass colour, its
+    # Principled transmission's sqrt(base colour)): every lobe test holds bin by bin.
+    "dielectric-1.5-tinted-a0.3": _Spec(lambda: et.Dielectric(1.5, alpha=0.3, reflection_tint=TINT_R,
+                                                              transmission_tint=TINT_T), _three_bins, 0.3, 1.0, 1.5,
+                                        True),
     "mix-lambertian-conductor": _Spec(
         lambda: et.Mix([et.Lambertian(0.5), et.Conductor(METAL_N, METAL_K, alpha=0.3)], [0.4, 0.6]),
         _three_bins, 0.3),
@@ -1180,3 +1187,26 @@ def test_visible_normal_pdf_is_zero_for_normals_facing_away():
     assert float((w * away).sum()) < 0 < float((w * towards).sum())
     assert ggx.pdf_visible(w, away)[0] == 0.0 == ggx.pdf_visible(-w, away)[0]
     assert ggx.pdf_visible(w, towards)[0] > 0.0 and ggx.pdf_visible(-w, towards)[0] == ggx.pdf_visible(w, towards)[0]
+
+
+def test_a_smooth_tinted_dielectric_weighs_each_event_by_its_tint():
+    """A smooth interface of eta 1.5 tinted R (reflection) and T (transmission), per bin: it still reflects
+    with probability F(cos_o) (the choice and its pdf do not see the tints), a reflection weighs R, a
+    refraction into the dense side T / 1.5^2 (the n^2 rule), from the dense side T 1.5^2 (where it does
+    not reflect totally); tinted, it takes no fast path (the bounce rounds' interface is untinted)."""
+    tinted = et.Dielectric(1.5, reflection_tint=TINT_R, transmission_tint=TINT_T)
+    model = tinted.bind(_three_bins)
+    R, T = _three_bins(TINT_R), _three_bins(TINT_T)
+    k = 4000
+    rng = _rng(77)
+    for side, scale in ((1, 1.0 / 2.25), (-1, 2.25)):
+        wo = np.repeat(_wo(30, side), k, axis=1)
+        s = model.sample(wo, rng.random((3, k)))
+        reflected = s.wi[2] * wo[2] > 0
+        F = fresnel.dielectric(wo[2], 1.5)
+        assert s.delta.all() and 0 < reflected.sum() < k
+        np.testing.assert_allclose(s.pdf, np.where(reflected, F, 1.0 - F), rtol=1e-14)
+        np.testing.assert_allclose(s.weight[:, reflected], np.repeat(R[:, None], reflected.sum(), axis=1), rtol=1e-14)
+        np.testing.assert_allclose(s.weight[:, ~reflected], np.repeat(T[:, None] * scale, (~reflected).sum(), axis=1),
+                                   rtol=1e-12)
+    assert model.fast_path() is None and et.Dielectric(1.5).bind(_three_bins).fast_path() is not None
