@@ -53,9 +53,9 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       warning: a roughness 0.3 grey sphere's image regions agree with Cycles' Multiscatter GGX within
       noise. Anisotropy is ignored (warning).
     * Glass BSDF: ``Dielectric(IOR, alpha)`` whose reflection and refraction its colour tints at each
-      crossing. Refraction BSDF: the same dielectric, with a warning: its Fresnel reflection
-      is traced too (Cycles' Refraction BSDF only refracts; a smooth sphere of IOR 1.5: image regions
-      -8 % to +53 %).
+      crossing. Refraction BSDF: the same refracting without Fresnel (``reflects=False``: nothing
+      reflected, every ray refracted, tinted by the colour), as Cycles does (a smooth sphere of IOR 1.5
+      agrees per region within noise; traced with Fresnel reflection it was -8 % to +53 %).
     * Transparent BSDF: ``Transparent(colour)``; Translucent BSDF: ``ThinLambertian(0, colour)``.
     * Mix Shader (Fac clipped to [0, 1]: weights 1 - Fac and Fac) and Add Shader (1 and 1) of any of
       these, recursively, emission included; an unlinked shader input adds nothing.
@@ -309,11 +309,12 @@ def _glossy(inputs):
     return _one(Conductor(*conductor_index(colour), alpha=alpha) if alpha > 0 else Mirror(reflectance(colour)))
 
 
-def _dielectric(inputs, reflection_tint=WHITE, transmission_tint=WHITE):
-    """Dielectric of the node's IOR (at least 1e-5, as in Cycles) and roughness, reflecting and refracting
-    the tints' (RGB) reflectances at each crossing."""
+def _dielectric(inputs, reflection_tint=WHITE, transmission_tint=WHITE, reflects=True):
+    """Dielectric of the node's IOR (at least 1e-5, as in Cycles) and roughness, reflecting (where it
+    ``reflects``) and refracting the tints' (RGB) reflectances at each crossing."""
     return Dielectric(max(inputs.value("IOR", 1.5), 1e-5), alpha=roughness_alpha(inputs.value("Roughness")),
-                      reflection_tint=reflectance(reflection_tint), transmission_tint=reflectance(transmission_tint))
+                      reflection_tint=reflectance(reflection_tint), transmission_tint=reflectance(transmission_tint),
+                      reflects=reflects)
 
 
 def _diffuse_roughness(inputs, name):
@@ -334,10 +335,8 @@ def _glass(inputs):
 
 
 def _refraction(inputs):
-    inputs.note("traced as a dielectric interface with its Fresnel reflection (Blender's Refraction BSDF "
-                "has none; a smooth sphere of IOR 1.5: parity regions -8 % to +53 %)")
-    colour = inputs.colour("Color", WHITE)
-    return _one(_dielectric(inputs, colour, colour))
+    """Cycles' Refraction BSDF: it refracts without Fresnel (nothing reflected), tinted by its colour."""
+    return _one(_dielectric(inputs, transmission_tint=inputs.colour("Color", WHITE), reflects=False))
 
 
 def _transparent(inputs):

@@ -31,14 +31,19 @@ class Dielectric(BSDF):
     reflection and Snell refraction, total internal reflection past the critical angle); ``alpha`` > 0:
     GGX microfacets (Walter et al. 2007). ``reflection_tint`` and ``transmission_tint`` (dimensionless
     spectra in [0, 1], default 1) multiply what is reflected and what is refracted at each crossing.
+    ``reflects`` False: Cycles' Refraction BSDF, which only refracts, without Fresnel: every ray refracts
+    (through its microfacet), with the transmission tint over etap^2; where it would reflect totally
+    nothing leaves.
     """
 
-    def __init__(self, ior, outside_ior=1.0, alpha=0.0, reflection_tint=1.0, transmission_tint=1.0):
+    def __init__(self, ior, outside_ior=1.0, alpha=0.0, reflection_tint=1.0, transmission_tint=1.0,
+                 reflects=True):
         self.ior = refractive_index(ior, "ior")
         self.outside_ior = refractive_index(outside_ior, "outside_ior")
         self.alpha = positive_number(alpha, "alpha", allow_zero=True)
         self.reflection_tint = as_spectrum(reflection_tint, "reflection_tint")
         self.transmission_tint = as_spectrum(transmission_tint, "transmission_tint")
+        self.reflects = bool(reflects)
 
     @property
     def tinted(self):
@@ -55,10 +60,10 @@ class Dielectric(BSDF):
             tints = (albedo(binning, self.reflection_tint, "reflection_tint"),
                      albedo(binning, self.transmission_tint, "transmission_tint"))
         if self.ior.is_constant and self.outside_ior.is_constant:
-            return _DielectricModel(self._eta(np.array([550.0]))[0], self.alpha, tints=tints)
+            return _DielectricModel(self._eta(np.array([550.0]))[0], self.alpha, tints=tints, reflects=self.reflects)
         if not np.all(np.asarray(binning(self.ior)) > 0) or not np.all(np.asarray(binning(self.outside_ior)) > 0):
             raise ValueError("refractive indices must be finite and > 0 over the observation band")
-        return _DielectricModel(None, self.alpha, self._eta, tints)
+        return _DielectricModel(None, self.alpha, self._eta, tints, self.reflects)
 
     def _eta(self, wavelength_nm):
         eta = self.ior(wavelength_nm) / self.outside_ior(wavelength_nm)
@@ -68,29 +73,37 @@ class Dielectric(BSDF):
 
 
 class _DielectricModel(BoundModel):
-    """``tints``: None, or the reflection and transmission tints' bin averages (bins, 1) each."""
+    """``tints``: None, or the reflection and transmission tints' bin averages (bins, 1) each;
+    ``reflects``: see :class:`Dielectric` (without, F is taken as 0 wherever a ray can refract)."""
 
     refracts = True
 
-    def __init__(self, eta, alpha, index=None, tints=None):
+    def __init__(self, eta, alpha, index=None, tints=None, reflects=True):
         # Untinted, the same weights in every bin (dispersive: the path has one wavelength).
         super().__init__(1 if tints is None else tints[0].shape[0])
-        self.eta, self.alpha, self.index, self.tints = eta, alpha, index, tints
+        self.eta, self.alpha, self.index, self.tints, self.reflects = eta, alpha, index, tints, reflects
         self.dispersive = index is not None
         self.ggx = GGX(alpha) if alpha > 0 else None
         width = Lobe.SPECULAR if self.ggx is None else Lobe.GLOSSY
-        self.lobes = (Lobe.REFLECTION | width, Lobe.TRANSMISSION | width)
+        self.lobes = ((Lobe.REFLECTION | width,) if reflects else ()) + (Lobe.TRANSMISSION | width,)
 
     def fast_path(self):
         """A smooth untinted interface of one index takes the integrator's kernel (weights need no
         reflectance)."""
-        if self.ggx is None and not self.dispersive and self.tints is None:
+        if self.ggx is None and not self.dispersive and self.tints is None and self.reflects:
             return FastPath.SMOOTH_DIELECTRIC, np.ones(self.bins)
         return None
 
     def at(self, wavelength_nm):
         """The interface at one wavelength per path: eta (k,) from the indices."""
-        return _DielectricModel(self.index(wavelength_nm), self.alpha, tints=self.tints) if self.dispersive else self
+        if not self.dispersive:
+            return self
+        return _DielectricModel(self.index(wavelength_nm), self.alpha, tints=self.tints, reflects=self.reflects)
+
+    def _fresnel(self, cos):
+        """The Fresnel reflectance F at cosines ``cos``, 0 where the interface does not reflect."""
+        F = fresnel.dielectric(cos, self.eta)
+        return F if self.reflects else np.zeros_like(F)
 
     def _tinted(self, weight, reflected):
         """Weights (1 or bins, k) times the reflection or transmission tint where ``reflected`` (k,)."""
@@ -101,19 +114,19 @@ class _DielectricModel(BoundModel):
     def sample(self, wo, u):
         k = wo.shape[1]
         if self.ggx is None:
-            R = fresnel.dielectric(wo[2], self.eta)
+            R = self._fresnel(wo[2])
             reflected = u[0] < R
             wt, etap, ok = refract(wo, NORMAL, self.eta)
-            wi = np.where(reflected, reflect_z(wo), wt)
-            weight = np.where(reflected, 1.0, 1.0 / (etap * etap)) * (wo[2] != 0)
+            wi = np.where(reflected | ~ok, reflect_z(wo), wt)  # no refraction (not reflecting): weight 0
+            weight = np.where(reflected, 1.0, np.where(ok, 1.0 / (etap * etap), 0.0)) * (wo[2] != 0)
             return self.delta_sample(wi, self._tinted(weight[None, :], reflected), np.where(reflected, R, 1.0 - R))
         wm = self.ggx.sample_visible(wo, u[1:])
         cos_om = dot(wo, wm)
-        R = fresnel.dielectric(cos_om, self.eta)
+        R = self._fresnel(cos_om)
         reflected = u[0] < R
         wr = reflect(wo, wm)
         wt, etap, refracted = refract(wo, wm, self.eta)
-        wi = np.where(reflected, wr, wt)
+        wi = np.where(reflected | ~refracted, wr, wt)
         same = wo[2] * wi[2] > 0
         ok = np.where(reflected, same, refracted & ~same & (wi[2] != 0)) & (wo[2] != 0)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -142,7 +155,7 @@ class _DielectricModel(BoundModel):
             return super().eval(wo, wi)
         reflected, etap, wm, ok = self._half(wo, wi)
         D, G = self.ggx.D(wm), self.ggx.G(wo, wi)
-        F = fresnel.dielectric(dot(wo, wm), self.eta)
+        F = self._fresnel(dot(wo, wm))
         cos_om, cos_im = dot(wo, wm), dot(wi, wm)
         with np.errstate(divide="ignore", invalid="ignore"):
             f_cos_r = D * G * F / (4.0 * np.abs(wo[2]))
@@ -157,7 +170,7 @@ class _DielectricModel(BoundModel):
         if self.ggx is None:
             return super().pdf(wo, wi)
         reflected, etap, wm, ok = self._half(wo, wi)
-        F = fresnel.dielectric(dot(wo, wm), self.eta)
+        F = self._fresnel(dot(wo, wm))
         cos_om, cos_im = dot(wo, wm), dot(wi, wm)
         visible = self.ggx.pdf_visible(wo, wm)
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -922,8 +922,7 @@ def test_mix_add_and_simple_shaders(scene):
     assert warnings == [] and red[2] > 2 * red[1]
     refraction, warnings = convert(shader_material("Bent", "ShaderNodeBsdfRefraction"))
     assert type(refraction.bsdf) is et.Dielectric and index_of(refraction.bsdf) == pytest.approx(1.45)
-    [warning] = warnings
-    assert "Refraction BSDF" in warning and "reflection" in warning
+    assert not refraction.bsdf.reflects and warnings == []  # it refracts without Fresnel, as Cycles
     glossy, warnings = convert(shader_material("Brushed", "ShaderNodeBsdfGlossy", Roughness=0.5))
     assert type(glossy.bsdf) is et.Conductor and glossy.bsdf.alpha == 0.25 and warnings == []
 

@@ -267,6 +267,10 @@ SMOOTH = {
     "dielectric-1.5-tinted-a0.3": _Spec(lambda: et.Dielectric(1.5, alpha=0.3, reflection_tint=TINT_R,
                                                               transmission_tint=TINT_T), _three_bins, 0.3, 1.0, 1.5,
                                         True),
+    # Cycles' Refraction BSDF: refraction alone, without Fresnel (reflect nothing, refract through every
+    # visible microfacet that lets the ray through).
+    "dielectric-1.5-refraction-a0.3": _Spec(lambda: et.Dielectric(1.5, alpha=0.3, transmission_tint=TINT_T,
+                                                                  reflects=False), _three_bins, 0.3, 1.0, 1.5, True),
     "mix-lambertian-conductor": _Spec(
         lambda: et.Mix([et.Lambertian(0.5), et.Conductor(METAL_N, METAL_K, alpha=0.3)], [0.4, 0.6]),
         _three_bins, 0.3),
@@ -380,7 +384,7 @@ def _closed_form_integral(name, degrees, side):
     if name == "mix-lambertian-conductor":
         return 0.4 + 0.6 / (1.0 + 0.09)
     dense_side = spec.n_of(np.array(float(side))) > spec.n_of(np.array(-float(side)))
-    if spec.refracts and dense_side:
+    if spec.refracts and dense_side and "refraction" not in name:  # refraction alone loses the reflected mass
         return 1.0 / (1.0 + spec.alpha**2)
     return None
 
@@ -555,7 +559,7 @@ def test_generalised_reciprocity(name):
     backward = model.eval(wi, wo) / np.abs(wo[2]) / n_i**2
     np.testing.assert_array_equal(forward == 0, backward == 0)
     nonzero = np.any(forward != 0, axis=0)
-    assert nonzero.mean() > 0.3
+    assert nonzero.mean() > (0.05 if "refraction" in name else 0.3)  # refraction alone: crossing pairs only
     tolerance = np.full(k, 1e-10)
     if spec.refracts:
         crossing = nonzero & (wo[2] * wi[2] < 0)
@@ -1155,7 +1159,9 @@ def test_grazing_and_normal_incidence_are_finite(name):
         if good.any():
             value, pdf = model.eval(wo[:, good], s.wi[:, good]), model.pdf(wo[:, good], s.wi[:, good])
             np.testing.assert_allclose(s.weight[:, good], value / pdf, rtol=1e-9)
-        assert np.any(good | s.delta)  # something scatters
+        # Something scatters, but where refraction alone meets total internal reflection (grazing from the
+        # dense side: nothing leaves, as in Cycles' Refraction BSDF).
+        assert np.any(good | s.delta) or ("refraction" in name and -1e-5 < w[2] < 0)
 
 
 def test_mix_of_dispersive_glass_and_transparency_samples_per_path_wavelengths():
@@ -1210,3 +1216,20 @@ def test_a_smooth_tinted_dielectric_weighs_each_event_by_its_tint():
         np.testing.assert_allclose(s.weight[:, ~reflected], np.repeat(T[:, None] * scale, (~reflected).sum(), axis=1),
                                    rtol=1e-12)
     assert model.fast_path() is None and et.Dielectric(1.5).bind(_three_bins).fast_path() is not None
+
+
+def test_a_smooth_refraction_alone_refracts_every_ray_without_fresnel():
+    """Cycles' Refraction BSDF (reflects=False): every sample refracts (delta, choice probability 1) with
+    weight T / etap^2 whatever the incidence (no 1 - F), and beyond the critical angle from the dense
+    side (asin(1 / 1.5) = 41.8 deg) nothing leaves (weight 0)."""
+    model = et.Dielectric(1.5, transmission_tint=TINT_T, reflects=False).bind(_three_bins)
+    T = _three_bins(TINT_T)
+    rng = _rng(78)
+    for degrees, side, scale in ((0, 1, 1.0 / 2.25), (80, 1, 1.0 / 2.25), (30, -1, 2.25), (60, -1, 0.0)):
+        wo = np.repeat(_wo(degrees, side), 100, axis=1)
+        s = model.sample(wo, rng.random((3, 100)))
+        assert s.delta.all() and np.all(s.pdf == 1.0)
+        if scale:
+            assert np.all(s.wi[2] * wo[2] < 0)
+        np.testing.assert_allclose(s.weight, np.repeat(T[:, None] * scale, 100, axis=1), rtol=1e-12)
+    assert len(model.lobes) == 1 and model.fast_path() is None
