@@ -42,7 +42,8 @@ _MEDIA = "etendue/tests/engine/test_radiometry_media.py"
 _FLUORESCENCE = "etendue/tests/engine/test_radiometry_fluorescence.py"
 _VOXELS = "etendue/tests/engine/test_voxels.py"
 _ENCLOSURE = "etendue/tests/engine/test_radiometry_enclosure.py"
-_SURFACES = [_MODELS, "etendue/tests/engine/test_radiometry_surfaces.py", _TRANSPORT]
+_SURFACES = [_MODELS, "etendue/tests/engine/test_radiometry_surfaces.py", _TRANSPORT,
+             "etendue/tests/engine/test_bsdfs.py", "etendue/tests/engine/test_textures.py"]
 _LIGHTS = [_INPUTS, "etendue/tests/engine/test_radiometry_lights.py", _TRANSPORT]
 _OBSERVERS = [_INPUTS, "etendue/tests/engine/test_radiometry_fibre.py", _ENCLOSURE,
               "etendue/tests/engine/test_radiometry_lights.py", _TRANSPORT]

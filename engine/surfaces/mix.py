@@ -7,7 +7,7 @@ Metallic read from an image; :class:`~etendue.engine.scene.materials.Material`).
 Estimator: one-sample mixture sampling, component j with probability w_j / sum(w) at the vertex; a
 smooth sample's weight is then the whole mixture's f |cos| / pdf (eval and pdf summed over the
 components, Veach's balance over them), a delta sample's the component's weight times w_j over its
-choice probability.
+choice probability; a component's failed sample (pdf 0) weighs 0.
 """
 
 import copy
@@ -163,7 +163,9 @@ class _MixModel(BoundModel):
             delta[rows] = s.delta
             weight[:, rows] = s.weight * (w / choice)
             pdf[rows] = s.pdf * choice
-        smooth = np.flatnonzero(~delta)
+        # A component's failed sample (pdf 0: below the horizon, a refraction back to wo's side) stays 0:
+        # its direction is not drawn from that component's density, so the mixture's weight would bias it.
+        smooth = np.flatnonzero(~delta & (pdf > 0))
         if smooth.size:
             view = self.rows(smooth)
             p = view.pdf(wo[:, smooth], wi[:, smooth])

@@ -274,6 +274,10 @@ SMOOTH = {
     "mix-lambertian-conductor": _Spec(
         lambda: et.Mix([et.Lambertian(0.5), et.Conductor(METAL_N, METAL_K, alpha=0.3)], [0.4, 0.6]),
         _three_bins, 0.3),
+    # A component that reads the choice's uniform (the dielectric's reflect-or-refract): the Mix hands it
+    # the remapped uniform, (u0 - the cdf below) / its choice.
+    "mix-lambertian-dielectric": _Spec(lambda: et.Mix([et.Lambertian(0.5), et.Dielectric(1.5, alpha=0.3)], [0.4, 0.6]),
+                                       _one_bin, 0.3, 1.0, 1.5, True),
     "mix-lambertian-transparent": _Spec(
         lambda: et.Mix([et.Lambertian(0.6), et.Transparent(0.9)], [0.3, 0.7]), _one_bin),
 }
@@ -383,6 +387,8 @@ def _closed_form_integral(name, degrees, side):
         return 1.0 / (1.0 + spec.alpha**2)
     if name == "mix-lambertian-conductor":
         return 0.4 + 0.6 / (1.0 + 0.09)
+    if name == "mix-lambertian-dielectric":  # the dielectric's share as below, from the dense side only
+        return 0.4 + 0.6 / (1.0 + 0.09) if side < 0 else None
     dense_side = spec.n_of(np.array(float(side))) > spec.n_of(np.array(-float(side)))
     if spec.refracts and dense_side and "refraction" not in name:  # refraction alone loses the reflected mass
         return 1.0 / (1.0 + spec.alpha**2)
@@ -1233,3 +1239,17 @@ def test_a_smooth_refraction_alone_refracts_every_ray_without_fresnel():
             assert np.all(s.wi[2] * wo[2] < 0)
         np.testing.assert_allclose(s.weight, np.repeat(T[:, None] * scale, 100, axis=1), rtol=1e-12)
     assert len(model.lobes) == 1 and model.fast_path() is None
+
+
+def test_a_mix_picks_a_component_with_weight_where_rounding_leaves_u_past_the_sum():
+    """Weights (a, b, 0, 0) whose normalised cumulative sum rounds to 1 - 2^-53: a uniform of 1 - 2^-53 lies
+    at that sum, and the pick falls back to the last component with a weight (the second), never to one of
+    weight 0 (its delta sample would be 0 / 0). Delta components (Transparent of 0.2, 0.4, 0.6, 0.8):
+    the sample weighs that component's 0.4 times (a + b) / (a + b), exactly."""
+    a, b = 0.48519097443163506, 0.9807371998012386
+    bsdf = et.Mix([et.Transparent(x) for x in (0.2, 0.4, 0.6, 0.8)], [a, b, 0.0, 0.0], slopes=[0.0, 0.0, 1.0, 1.0])
+    model = bsdf.bind(_one_bin).with_factor(np.zeros(1))
+    assert np.cumsum(model.choice[:, 0])[-1] == np.nextafter(1.0, 0.0)
+    s = model.sample(_wo(30), np.array([[np.nextafter(1.0, 0.0)], [0.5], [0.5]]))
+    assert s.delta[0] and np.isfinite(s.weight).all()
+    np.testing.assert_allclose(s.weight, 0.4 * (a + b), rtol=1e-15)

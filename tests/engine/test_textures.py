@@ -368,6 +368,14 @@ def test_each_quadrant_mixes_by_its_factor_texel():
     assert np.all(error[..., 0] < 0.01 * expected)
     # Wholly transparent or wholly Lambertian quadrants: one component of weight 1, no noise.
     np.testing.assert_allclose(mean[1, :, 0], [L_B, L_B * rho], rtol=1e-12)
+    # Two Lambertians (0.2 and 0.8) by the same factor: L_b ((1 - t) 0.2 + t 0.8), a Mix that takes no
+    # fast path (its weights vary), without noise (every path ends on the background).
+    scene = et.Scene(background=L_B)
+    scene.add(_quad(), et.Material(bsdf=et.Mix([et.Lambertian(0.2), et.Lambertian(0.8)], [1.0, 0.0], slopes=[-1.0, 1.0]),
+                                   textures={"mix_factor": et.ImageTexture(texels, interpolation="closest")}))
+    mean, _ = _radiance(scene, _camera((2, 2)), 16)
+    t = np.clip(texels.astype(np.float32).astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722]), 0.0, 1.0)
+    np.testing.assert_allclose(mean[..., 0], L_B * ((1.0 - t) * 0.2 + t * 0.8)[::-1], rtol=1e-12)
 
 
 def test_mix_factor_settings_are_checked():
