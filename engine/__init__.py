@@ -56,7 +56,7 @@ from .spectral.spectrum import (
 from .surfaces.base import BSDF, BoundModel, Lobe
 from .surfaces.conductor import Conductor
 from .surfaces.dielectric import Dielectric
-from .surfaces.diffuse import ThinLambertian
+from .surfaces.diffuse import OrenNayar, ThinLambertian
 from .surfaces.mix import Mix
 from .surfaces.principled import Principled
 from .surfaces.transparent import Transparent
@@ -66,7 +66,7 @@ __all__ = [
     "BSDF", "BoundModel", "Band", "BlackbodySpectrum", "CCDArray", "CancelToken", "Conductor", "ConstantSpectrum",
     "DEFAULT_BAND", "DegenerateMeshError", "Dielectric", "Disk", "DistantLight", "Fibre", "Fluorescence",
     "HenyeyGreenstein", "ImageTexture", "Instances", "Lambertian", "Light", "Lobe", "Medium", "ProductSpectrum", "SumSpectrum", "VoxelGrid",
-    "Material", "Mirror", "Mix", "Observer", "Principled",
+    "Material", "Mirror", "Mix", "Observer", "OrenNayar", "Principled",
     "PinholeCamera", "Pixel", "PointLight", "Primitive", "Progress", "RayBatch", "RayKind", "Reading", "Rectangle",
     "Scene",
     "Session", "SightLine", "SpectralFunction", "Sphere", "SpotProfile", "TabulatedSpectrum", "ThinLambertian",

@@ -44,8 +44,10 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       reflectance over each bin (Gauss-Legendre, at least 16 points per bin), not n and k, so a bin's
       normal reflectance is the bin average of the colour's spectrum (the fit is exact point by point; the
       average within 1e-6 in 10 nm bins).
-    * Diffuse BSDF: Lambertian (a roughness > 0, Oren-Nayar in Cycles, is ignored with a warning of its
-      measured size, as Principled's Diffuse Roughness).
+    * Diffuse BSDF: Lambertian; Roughness > 0 (clipped to 1): ``OrenNayar``, Cycles' energy-preserving
+      Oren-Nayar (Blender 4.5's form on 4.5), which agrees per parity region within noise at roughness 1;
+      with an image texture into Color, Lambertian (the roughness noted with its measured size, as
+      Principled's Diffuse Roughness).
     * Glossy BSDF: Cycles' Glossy has no Fresnel term (it reflects the colour at every angle). Roughness
       0: ``Mirror`` of the colour, as Cycles does. Roughness > 0: the engine has no GGX lobe without
       Fresnel, so a GGX conductor fitted to the colour (:func:`conductor_index`): the same normal
@@ -104,7 +106,7 @@ import bpy
 import numpy as np
 
 from ...engine import (BlackbodySpectrum, Conductor, ConstantSpectrum, Dielectric, Lambertian, Material, Mirror, Mix,
-                       Principled, TabulatedSpectrum, ThinLambertian, Transparent)
+                       OrenNayar, Principled, TabulatedSpectrum, ThinLambertian, Transparent)
 from ...engine.spectral import optical_data
 from ...engine.spectral.optical_data import BoundedTable, fitted_conductor
 from .nodes import (DEFAULT_GREY, WHITE, Inputs, Notes, etendue_settings, follow, format_value, linked_output,
@@ -299,8 +301,16 @@ def _emitting(surface, inputs, colour, strength, default):
 
 
 def _diffuse(inputs):
-    _diffuse_roughness(inputs, "Roughness")
-    return _one(Lambertian(reflectance(inputs.colour("Color"))), _base_texture(inputs, "Color"))
+    """Lambertian, or Cycles' Oren-Nayar where Roughness > 0 (its 4.5 form on Blender 4.5); a textured
+    colour stays Lambertian (the engine's Oren-Nayar takes no texture), the roughness noted."""
+    texture = _base_texture(inputs, "Color")
+    roughness = float(np.clip(inputs.value("Roughness", 0.0), 0.0, 1.0))
+    if roughness < 1e-5 or texture:
+        if texture:
+            _diffuse_roughness(inputs, "Roughness")
+        return _one(Lambertian(reflectance(inputs.colour("Color"))), texture)
+    power = 1 if bpy.app.version >= (5, 0, 0) else 2
+    return _one(OrenNayar(reflectance(inputs.colour("Color")), roughness, albedo_power=power))
 
 
 def _glossy(inputs):

@@ -259,6 +259,8 @@ def _dielectric(alpha, ior, outside):
 SMOOTH = {
     "lambertian": _Spec(lambda: et.Lambertian(0.7), _one_bin),
     "thin-lambertian": _Spec(lambda: et.ThinLambertian(0.3, 0.5), _one_bin),
+    "oren-nayar": _Spec(lambda: et.OrenNayar(TINT_T, 0.7), _three_bins),
+    "oren-nayar-4.5": _Spec(lambda: et.OrenNayar(0.6, 1.0, albedo_power=2), _one_bin),
     **{f"conductor-a{a}": _conductor(a, _three_bins if a == 0.3 else _one_bin) for a in ALPHAS},
     **{f"dielectric-1.5-a{a}": _dielectric(a, 1.5, 1.0) for a in ALPHAS},
     **{f"dielectric-1/1.5-a{a}": _dielectric(a, 1.0, 1.5) for a in ALPHAS},
@@ -377,7 +379,7 @@ def _closed_form_integral(name, degrees, side):
       < 90 deg, always leaves on the far side. A Mix integrates to the choice-weighted sum.
     """
     spec = SMOOTH[name]
-    if name in ("lambertian", "thin-lambertian"):
+    if name in ("lambertian", "thin-lambertian") or name.startswith("oren-nayar"):
         return 1.0
     if name == "mix-lambertian-transparent":
         return 0.3
@@ -1253,3 +1255,30 @@ def test_a_mix_picks_a_component_with_weight_where_rounding_leaves_u_past_the_su
     s = model.sample(_wo(30), np.array([[np.nextafter(1.0, 0.0)], [0.5], [0.5]]))
     assert s.delta[0] and np.isfinite(s.weight).all()
     np.testing.assert_allclose(s.weight, 0.4 * (a + b), rtol=1e-15)
+
+
+@pytest.mark.parametrize("roughness", [0.2, 0.6, 1.0])
+def test_a_white_oren_nayar_surface_keeps_its_energy(roughness):
+    """Cycles' Oren-Nayar with its multiple-scattering term: a white surface (rho = 1) reflects all it
+    receives, albedo E(v) = E_ss(v) + (1 - E_ss(v)) E_avg' / E_avg', within Cycles' fit of E_avg
+    (E_avg = A pi + B (2 pi - 5.6) / 3 against the exact 2 int E_ss mu dmu): quadrature of eval over the
+    hemisphere within 1e-3 of 1 at every incidence (measured: 1.0000), and the single-scattering part
+    alone (the multiple-scattering term dropped: rho^2 E_ms -> 0 as rho -> 0, so at rho = 1e-6 f / rho)
+    loses energy, the most at normal view (E_ss(0) < E_ss(80 deg) < 1 for sigma > 0; at sigma 1 it is
+    0.78 face-on). Roughness 0 is the Lambertian (the same model)."""
+    white = et.OrenNayar(1.0, roughness).bind(_one_bin)
+    dim = et.OrenNayar(1e-6, roughness).bind(_one_bin)
+    x, w = np.polynomial.legendre.leggauss(64)
+    mu, weight_mu = 0.5 * (x + 1.0), 0.5 * w
+    phi = np.linspace(0.0, 2.0 * np.pi, 129)[:-1]
+    M, P = np.meshgrid(mu, phi, indexing="ij")
+    S = np.sqrt(1.0 - M * M)
+    wi = np.stack([S * np.cos(P), S * np.sin(P), M]).reshape(3, -1)
+    areas = np.repeat(weight_mu, phi.size) * (2.0 * np.pi / phi.size)
+    single = []
+    for degrees in (0, 30, 60, 80, 89):
+        wo = np.repeat(_wo(degrees, azimuth=0.3), wi.shape[1], axis=1)
+        assert abs(np.sum(white.eval(wo, wi)[0] * areas) - 1.0) < 1e-3, degrees
+        single.append(np.sum(dim.eval(wo, wi)[0] * areas) / 1e-6)
+    assert single[0] < single[3] < 1.0
+    assert type(et.OrenNayar(0.5, 0.0).bind(_one_bin)) is type(et.Lambertian(0.5).bind(_one_bin))
