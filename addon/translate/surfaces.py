@@ -25,11 +25,12 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       alpha)``, not under the coat (a coat over transmission gives a warning), tinted as Cycles tints it:
       its refraction by sqrt(base colour) at each crossing (an image texture's base colour does not tint
       it: noted), its reflection untinted (as in Cycles: a Specular Tint of 0.5 moves no parity region
-      beyond noise). Not traced, each with one warning stating its
-      measured size (the image regions of a Cycles parity scene, tests/addon/test_cycles_parity.py, where
-      that size is asserted): Sheen (Weight 1 on a default material: -13 % to +12 %), Diffuse Roughness
-      (Cycles' Oren-Nayar; roughness 1: -44 % to +22 %, Blender 4.5: +27 %) and the coat over the
-      transmission (Coat Weight 1 over a smooth glass sphere: -23 % to +7 %). Warned (one line per node
+      beyond noise). Diffuse Roughness: the base is Cycles' Oren-Nayar of the base colour (``Principled``'s
+      ``diffuse_roughness``, 4.5's form on 4.5; agrees per parity region within noise at 1). Not traced,
+      each with one warning stating its measured size (the image regions of a Cycles parity scene,
+      tests/addon/test_cycles_parity.py, where that size is asserted): Sheen (Weight 1 on a default
+      material: -13 % to +12 %) and the coat over the transmission (Coat Weight 1 over a smooth glass
+      sphere: -23 % to +7 %). Warned (one line per node
       listing them) when not at their defaults, and ignored: Subsurface Weight, Anisotropic, Transmission
       Dispersion Scale, Thin Film Thickness and Thin Wall.
     * Metal colour fit (:func:`conductor_index`, for the Glossy BSDF): Gulbrandsen's (2014) n and k, wavelength by
@@ -46,8 +47,8 @@ Materials (the Cycles output of the node tree; the shader linked to Surface)
       average within 1e-6 in 10 nm bins).
     * Diffuse BSDF: Lambertian; Roughness > 0 (clipped to 1): ``OrenNayar``, Cycles' energy-preserving
       Oren-Nayar (Blender 4.5's form on 4.5), which agrees per parity region within noise at roughness 1;
-      with an image texture into Color, Lambertian (the roughness noted with its measured size, as
-      Principled's Diffuse Roughness).
+      with an image texture into Color, Lambertian (the roughness noted with its measured size: roughness
+      1, -44 % to +22 %).
     * Glossy BSDF: Cycles' Glossy has no Fresnel term (it reflects the colour at every angle). Roughness
       0: ``Mirror`` of the colour, as Cycles does. Roughness > 0: the engine has no GGX lobe without
       Fresnel, so a GGX conductor fitted to the colour (:func:`conductor_index`): the same normal
@@ -300,17 +301,25 @@ def _emitting(surface, inputs, colour, strength, default):
     return surface
 
 
+def _rough_diffuse(inputs, name):
+    """The Oren-Nayar settings of a diffuse roughness input (clipped to [0, 1]; below 1e-5 Lambertian, as
+    in Cycles): {diffuse_roughness, albedo_power} (Blender 4.5's form of the multiple scattering on 4.5)."""
+    roughness = float(np.clip(inputs.value(name, 0.0), 0.0, 1.0))
+    return {"diffuse_roughness": roughness if roughness >= 1e-5 else 0.0,
+            "albedo_power": 1 if bpy.app.version >= (5, 0, 0) else 2}
+
+
 def _diffuse(inputs):
-    """Lambertian, or Cycles' Oren-Nayar where Roughness > 0 (its 4.5 form on Blender 4.5); a textured
-    colour stays Lambertian (the engine's Oren-Nayar takes no texture), the roughness noted."""
+    """Lambertian, or Cycles' Oren-Nayar where Roughness > 0; a textured colour stays Lambertian (the
+    engine's standalone Oren-Nayar takes no texture), the roughness noted."""
     texture = _base_texture(inputs, "Color")
-    roughness = float(np.clip(inputs.value("Roughness", 0.0), 0.0, 1.0))
-    if roughness < 1e-5 or texture:
+    rough = _rough_diffuse(inputs, "Roughness")
+    if not rough["diffuse_roughness"] or texture:
         if texture:
             _diffuse_roughness(inputs, "Roughness")
         return _one(Lambertian(reflectance(inputs.colour("Color"))), texture)
-    power = 1 if bpy.app.version >= (5, 0, 0) else 2
-    return _one(OrenNayar(reflectance(inputs.colour("Color")), roughness, albedo_power=power))
+    return _one(OrenNayar(reflectance(inputs.colour("Color")), rough["diffuse_roughness"],
+                          albedo_power=rough["albedo_power"]))
 
 
 def _glossy(inputs):
@@ -378,7 +387,8 @@ def _principled_layers(inputs, metallic):
                       specular_tint=tint("Specular Tint"), coat_weight=_fraction(inputs, "Coat Weight", 0.0),
                       coat_roughness=_fraction(inputs, "Coat Roughness", 0.03),
                       coat_ior=max(inputs.value("Coat IOR", 1.5), 1.0), coat_tint=tint("Coat Tint"),
-                      multiscatter=inputs.node.distribution == "MULTI_GGX")
+                      multiscatter=inputs.node.distribution == "MULTI_GGX",
+                      **_rough_diffuse(inputs, "Diffuse Roughness"))
 
 
 def _tint(inputs, name):
@@ -393,7 +403,6 @@ def _principled(inputs):
     textured Alpha: x [the closures at alpha 1] + (1 - x) Transparent(1), where the node emits nothing
     (its emission scales with the alpha: noted, the unlinked alpha)."""
     inputs.ignored(*_PRINCIPLED_IGNORED)
-    _diffuse_roughness(inputs, "Diffuse Roughness")
     a, m, t = (_fraction(inputs, name, default)
                for name, default in (("Alpha", 1.0), ("Metallic", 0.0), ("Transmission Weight", 0.0)))
     if inputs.value("Sheen Weight", 0.0) > 0:

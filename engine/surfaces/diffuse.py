@@ -73,15 +73,23 @@ def _oren_nayar_g(mu):
 
 
 class _OrenNayarModel(BoundModel):
+    """``rho`` (bins, 1), or (bins, k) per vertex (:meth:`with_base_color`, a Principled BSDF's texture)."""
+
     lobes = (Lobe.REFLECTION | Lobe.DIFFUSE,)
 
     def __init__(self, rho, roughness, albedo_power):
         super().__init__(rho.shape[0])
-        self.rho = rho
+        self.rho, self.roughness, self.albedo_power = rho, roughness, albedo_power
         self.a = 1.0 / (np.pi + roughness * (np.pi / 2.0 - 2.0 / 3.0))
         self.b = roughness * self.a
         e_avg = self.a * np.pi + (2.0 * np.pi - 5.6) / 3.0 * self.b
         self.e_ms = rho ** albedo_power / np.pi * (e_avg / (1.0 - e_avg)) / (1.0 - rho * (1.0 - e_avg))
+
+    def with_base_color(self, rho):
+        return _OrenNayarModel(rho, self.roughness, self.albedo_power)
+
+    def rows(self, rows):
+        return self if self.rho.shape[1] == 1 else self.with_base_color(self.rho[:, rows])
 
     def _f(self, up, ui):
         """f (bins, k) for wo and wi mirrored to the front (z > 0 both where they are on one side)."""

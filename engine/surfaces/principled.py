@@ -18,7 +18,8 @@ mu only (dimensionless, per bin) and GGX lobes f_ss = D F G / (4 cos_o cos_i) of
   (1 - sqrt f0), f0 < 0.99; no layer where eta = 1); F_spec = f0' + (1 - f0') s(cos) with f0' =
   clip(f0 Specular Tint, 0, 1) and s Cycles' remap of the real Fresnel of eta
   (:func:`~etendue.engine.surfaces.albedo.dielectric_remap`); it takes A_s of the light from the base;
-* the base: Lambertian, rho the base colour.
+* the base: Lambertian, rho the base colour (Cycles' Oren-Nayar of rho where the diffuse roughness is
+  > 0: its weight then carries everything but rho, which the Oren-Nayar lobe holds).
 
 Energy (Cycles' ``microfacet_ggx_preserve_energy``, after Kulla and Conty): with E(mu) the albedo of
 f_ss for F = 1, E_avg its cosine-weighted average and F_ss the cosine-weighted average of F,
@@ -58,7 +59,7 @@ from .albedo import (
 )
 from .base import BSDF, BoundModel, Lobe, ScatterSample
 from .conductor import FRESNEL_TABLE_STEPS, ConductorModel
-from .diffuse import Lambertian
+from .diffuse import Lambertian, OrenNayar, _OrenNayarModel
 from .local import flip_to, side
 from .parameters import albedo, positive_number
 
@@ -111,12 +112,15 @@ class Principled(BSDF):
     Spectra (dimensionless, per bin): ``base_color`` in [0, 1], ``specular_tint`` and ``coat_tint``
     >= 0. Numbers: ``roughness``, ``metallic``, ``coat_weight``, ``coat_roughness`` in [0, 1];
     ``ior``, ``coat_ior`` >= 1; ``specular_ior_level`` >= 0 (0.5 keeps the IOR's reflectance);
-    ``multiscatter``: Blender's "Multiscatter GGX" distribution (True) or "GGX". Defaults are Blender's.
+    ``multiscatter``: Blender's "Multiscatter GGX" distribution (True) or "GGX". ``diffuse_roughness``
+    in [0, 1]: the base is Cycles' Oren-Nayar of the base colour (:class:`~etendue.engine.surfaces.diffuse.
+    OrenNayar`, ``albedo_power`` its form: 1 Cycles 5.x, 2 Blender 4.5) instead of the Lambertian where it
+    is > 0. Defaults are Blender's.
     """
 
     def __init__(self, base_color=0.8, roughness=0.5, metallic=0.0, ior=1.5, specular_ior_level=0.5,
                  specular_tint=1.0, coat_weight=0.0, coat_roughness=0.03, coat_ior=1.5, coat_tint=1.0,
-                 multiscatter=True):
+                 multiscatter=True, diffuse_roughness=0.0, albedo_power=1):
         self.base_color = as_spectrum(base_color, "base_color")
         self.specular_tint = as_spectrum(specular_tint, "specular_tint")
         self.coat_tint = as_spectrum(coat_tint, "coat_tint")
@@ -128,6 +132,8 @@ class Principled(BSDF):
         self.coat_roughness = _fraction(coat_roughness, "coat_roughness")
         self.coat_ior = _index(coat_ior, "coat_ior")
         self.multiscatter = bool(multiscatter)
+        self.diffuse_roughness = _fraction(diffuse_roughness, "diffuse_roughness")
+        self.albedo_power = albedo_power
 
     def spectra(self):
         return (self.base_color, self.specular_tint, self.coat_tint)
@@ -156,8 +162,11 @@ class Principled(BSDF):
             s_avg = np.clip((dielectric_average(eta) - real_f0) / (1.0 - real_f0), 0.0, 1.0)
             table = f0 + (1.0 - f0) * dielectric_remap(_COS, eta)
             layers.append(_Layer("specular", alpha, table, eta, f0, f0 + (1.0 - f0) * s_avg, self.multiscatter))
-        return _PrincipledModel(rho, self.metallic, self.coat_weight, self.coat_ior, coat_tint, layers,
-                                Lambertian(1.0).bind(binning) if self.metallic < 1 else None)
+        base = None
+        if self.metallic < 1:  # the diffuse base; an Oren-Nayar one carries the base colour itself
+            base = (Lambertian(1.0) if self.diffuse_roughness == 0 else
+                    OrenNayar(self.base_color, self.diffuse_roughness, self.albedo_power)).bind(binning)
+        return _PrincipledModel(rho, self.metallic, self.coat_weight, self.coat_ior, coat_tint, layers, base)
 
 
 class _Layer:
@@ -220,6 +229,7 @@ class _PrincipledModel(BoundModel):
         self.coat_weight, self.coat_ior, self.coat_tint = coat_weight, coat_ior, coat_tint
         self.layers = {layer.name: layer for layer in layers}
         self.base = base
+        self.coloured_base = isinstance(base, _OrenNayarModel)  # it holds the base colour, not its coefficient
         self.levels = {}  # this model at roughness levels (at_level), shared by its copies
         self.models = [layer.model for layer in layers] + ([base] if base is not None else [])
         self.lobes = tuple(dict.fromkeys(
@@ -236,6 +246,9 @@ class _PrincipledModel(BoundModel):
             raise ValueError("a per-vertex base colour needs metallic 0")
         model = copy.copy(self)
         model.rho = rho
+        if self.coloured_base:
+            model.base = self.base.with_base_color(rho)
+            model.models = self.models[:-1] + [model.base]
         return model
 
     def rows(self, rows):
@@ -287,8 +300,8 @@ class _PrincipledModel(BoundModel):
             albedos.append(below * layer_albedo)
             below = below * np.clip(1.0 - layer_albedo, 0.0, 1.0)
         if self.base is not None:
-            coefficients.append(below * self.rho)
-            albedos.append(coefficients[-1])
+            coefficients.append(below if self.coloured_base else below * self.rho)
+            albedos.append(below * self.rho)
         choice = np.array([a.mean(axis=0) for a in albedos])
         total = choice.sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -311,7 +324,7 @@ class _PrincipledModel(BoundModel):
             p = choice[j, rows]
             v = u[:, rows].copy()
             v[0] = np.clip((v[0] - (cdf[j, rows] - p)) / p, 0.0, np.nextafter(1.0, 0.0))
-            s = model.sample(up[:, rows], v)
+            s = model.rows(rows).sample(up[:, rows], v)
             wi[:, rows] = s.wi
             delta[rows] = s.delta
             with np.errstate(divide="ignore", invalid="ignore"):

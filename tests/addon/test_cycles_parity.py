@@ -73,6 +73,7 @@ SHADERS = {
     # Cycles' energy-preserving Oren-Nayar (4.5's form on 4.5; traced Lambertian before: regions -44 % to
     # +22 %, whole image 1.049, and 4.5 1.082).
     "diffuse roughness": floor_and_sphere(_node("ShaderNodeBsdfDiffuse", Color=GREY, Roughness=1.0)),
+    "principled diffuse roughness": floor_and_sphere(_principled(Diffuse_Roughness=1.0)),
     "diffuse roughness half": floor_and_sphere(_node("ShaderNodeBsdfDiffuse", Color=(0.5, 0.3, 0.2, 1.0),
                                                      Roughness=0.5), floor=_diffuse()),
     # Refraction alone, without Fresnel (traced with Fresnel reflection: regions -8 % to +53 %).
@@ -196,7 +197,6 @@ def test_exact_mappings_agree_with_cycles(blank, name, tmp_path):
 
 APPROXIMATE = {
     "principled sheen": floor_and_sphere(_principled(Sheen_Weight=1.0)),
-    "principled diffuse roughness": floor_and_sphere(_principled(Diffuse_Roughness=1.0)),
     "principled transmission coat": floor_and_sphere(_principled(Transmission_Weight=1.0, Roughness=0.0,
                                                                  Coat_Weight=1.0, Base_Color=(1.0, 1.0, 1.0, 1.0)),
                                                      floor=_diffuse()),
@@ -206,10 +206,8 @@ APPROXIMATE = {
 }
 """Scenes of what Étendue approximates; each warns, stating the size measured in its scene."""
 
-_BLENDER_5 = bpy.app.version >= (5, 0, 0)
-IMAGE_RATIOS = {  # measured whole-image ratios E / C, the same for bpy 5.3 and 4.5 but Oren-Nayar's
+IMAGE_RATIOS = {  # measured whole-image ratios E / C, the same for bpy 5.3 and 4.5
     "principled sheen": 1.064,
-    "principled diffuse roughness": 1.053 if _BLENDER_5 else 1.086,
     "principled transmission coat": 0.981, "point soft falloff": 1.023, "spot radius": 1.028,
     "smooth shading": 1.003,
 }

@@ -432,3 +432,30 @@ def test_furnace_plane_reads_the_directional_albedo(mu):
     value, error = reading.radiance_W_m2_sr / 100.0, reading.radiance_error_W_m2_sr / 100.0
     expected = _albedo(bsdf.bind(Binning(band)), mu)[0]
     assert abs(value - expected) < 4.0 * error and error < 3e-3, (value, error, expected)
+
+
+def test_a_rough_diffuse_base_is_the_oren_nayar_of_the_base_colour():
+    """Principled of IOR 1 (no specular layer: eta = 1), metallic 0 and no coat is its diffuse base alone: with
+    diffuse_roughness sigma it evaluates (and samples) exactly as OrenNayar(base colour, sigma), and with
+    0 as the Lambertian of the base colour; a per-vertex base colour (a texture's) gives each vertex's
+    Oren-Nayar."""
+    binning = Binning(et.Band(400.0, 700.0, 3))
+    colour = et.TabulatedSpectrum([400.0, 700.0], [0.2, 0.9])
+    rng = np.random.default_rng(5)
+    wo, wi = rng.normal(size=(2, 3, 500))
+    wo, wi = wo / np.linalg.norm(wo, axis=0), wi / np.linalg.norm(wi, axis=0)
+    for sigma, power in ((0.6, 1), (1.0, 2)):
+        rough = et.Principled(colour, ior=1.0, diffuse_roughness=sigma, albedo_power=power).bind(binning)
+        alone = et.OrenNayar(colour, sigma, albedo_power=power).bind(binning)
+        np.testing.assert_allclose(rough.eval(wo, wi), alone.eval(wo, wi), rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(rough.pdf(wo, wi), alone.pdf(wo, wi), rtol=1e-12, atol=1e-300)
+        u = rng.random((3, 500))
+        np.testing.assert_allclose(rough.sample(wo, u).weight, alone.sample(wo, u).weight, rtol=1e-12)
+    smooth = et.Principled(colour, ior=1.0).bind(binning)
+    np.testing.assert_allclose(smooth.eval(wo, wi), et.Lambertian(colour).bind(binning).eval(wo, wi), rtol=1e-12)
+    rho = rng.random((3, 500))
+    textured = et.Principled(colour, ior=1.0, diffuse_roughness=0.6).bind(binning).with_base_color(rho)
+    for i in (0, 7, 499):
+        one = et.OrenNayar(et.ConstantSpectrum(1.0), 0.6).bind(binning).with_base_color(rho[:, i:i + 1])
+        np.testing.assert_allclose(textured.eval(wo, wi)[:, i], one.eval(wo[:, i:i + 1], wi[:, i:i + 1])[:, 0],
+                                   rtol=1e-12)
