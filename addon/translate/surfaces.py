@@ -157,9 +157,11 @@ class _Surface:
         return self.textures.get("mix_factor")
 
     def scaled(self, weight):
+        """This surface times ``weight``; nothing (its textures with it) at 0."""
+        if not weight > 0:
+            return _Surface()
         return replace(self, emission=self.emission * weight,
-                       terms=tuple((w * weight, b * weight, f) for w, b, f in self.terms
-                                   if weight > 0 and (w > 0 or w + b > 0)))
+                       terms=tuple((w * weight, b * weight, f) for w, b, f in self.terms))
 
     def factored(self, texture, fallback, complement=False):
         """This surface's closures times the factor t of ``texture`` (1 - t where ``complement``), t's
@@ -207,6 +209,8 @@ class _Surface:
             del textures["roughness"]
             notes("an image texture into a Principled BSDF's Roughness mixed with another Principled BSDF is not "
                   "traced: its unlinked roughness is")
+        if not any(b for _, b, _ in self.terms):  # the closures a factor weighed are gone
+            textures.pop("mix_factor", None)
         emission = [name for name in textures if name.startswith("emission")]
         if emission and (self.emitters != 1 or not emits):
             for name in emission:

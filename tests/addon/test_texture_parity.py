@@ -257,6 +257,17 @@ def test_factor_textures_become_a_textured_mix_and_a_second_one_is_noted(blank, 
                                        socket="Fac", shaders=shaders), warnings.append)
     assert mixed.bsdf.weights == (1.0, 0.0) and mixed.bsdf.slopes == (-1.0, 1.0) and not warnings
     assert [name for name, _ in mixed.textures] == ["mix_factor"]
+    # A Mix Shader of constant Fac 1 whose first shader (weight 0) holds the factor texture: its textures go
+    # with it (the engine material has none, and no Mix).
+    hidden = _material(_image(_checker(GREYS, alpha=True), tmp_path=tmp_path), shader="ShaderNodeBsdfPrincipled",
+                       socket="Alpha", output="Alpha")
+    nodes, links = hidden.node_tree.nodes, hidden.node_tree.links
+    outer = shader_node(nodes, "ShaderNodeMixShader", Fac=1.0)
+    links.new(next(n for n in nodes if n.bl_idname == "ShaderNodeBsdfPrincipled").outputs[0], outer.inputs[1])
+    links.new(shader_node(nodes, "ShaderNodeBsdfDiffuse").outputs[0], outer.inputs[2])
+    links.new(outer.outputs[0], next(n for n in nodes if n.type == "OUTPUT_MATERIAL").inputs["Surface"])
+    unseen = convert_material(hidden, warnings.append)
+    assert unseen.textures == () and isinstance(unseen.bsdf, et.Lambertian)
     overridden = _material(_image(_checker(GREYS), tmp_path=tmp_path), shader="ShaderNodeMixShader", socket="Fac",
                            shaders=shaders)
     overridden.etendue.surface = "LIBRARY_METAL"  # replaces the BSDF the factor belongs to
