@@ -231,6 +231,7 @@ class _PrincipledModel(BoundModel):
         self.base = base
         self.coloured_base = isinstance(base, _OrenNayarModel)  # it holds the base colour, not its coefficient
         self.levels = {}  # this model at roughness levels (at_level), shared by its copies
+        self.bound = (rho, base)  # its own base colour and base, which copies with per-vertex ones keep
         self.models = [layer.model for layer in layers] + ([base] if base is not None else [])
         self.lobes = tuple(dict.fromkeys(
             [Lobe.REFLECTION | (Lobe.SPECULAR if layer.delta else Lobe.GLOSSY) for layer in layers]
@@ -261,17 +262,19 @@ class _PrincipledModel(BoundModel):
         the nearest level j / :data:`ROUGHNESS_LEVELS` (clipped to [0, 1]), where the model is bound
         anew (:class:`_RoughnessLevels`)."""
         level = np.rint(np.clip(roughness, 0.0, 1.0) * ROUGHNESS_LEVELS).astype(np.int64)
-        return _RoughnessLevels(self, level, None if self.rho.shape[1] == 1 else self.rho)
+        return _RoughnessLevels(self, level, None if self.rho is self.bound[0] else self.rho)
 
     def at_level(self, j):
         """This model at roughness j / :data:`ROUGHNESS_LEVELS` (the metal and specular layers at GGX width
         (j / 32)^2, their Fresnel tables shared; made once per level and model, the new widths' albedo
-        tables taking 0.05-0.3 s each), with this model's base colour where it is one per bin."""
+        tables taking 0.05-0.3 s each), of the base colour it was bound with (per-vertex ones are applied
+        to it by :class:`_RoughnessLevels`)."""
         if j not in self.levels:
             alpha = (j / ROUGHNESS_LEVELS) ** 2
             layers = [layer if layer.name == "coat" else layer.at(alpha) for layer in self.layers.values()]
-            self.levels[j] = _PrincipledModel(self.rho, self.metallic, self.coat_weight, self.coat_ior,
-                                              self.coat_tint, layers, self.base)
+            rho, base = self.bound
+            self.levels[j] = _PrincipledModel(rho, self.metallic, self.coat_weight, self.coat_ior, self.coat_tint,
+                                              layers, base)
         return self.levels[j]
 
     def weights(self, mu):

@@ -371,8 +371,8 @@ def test_each_quadrant_mixes_by_its_factor_texel():
     # Two Lambertians (0.2 and 0.8) by the same factor: L_b ((1 - t) 0.2 + t 0.8), a Mix that takes no
     # fast path (its weights vary), without noise (every path ends on the background).
     scene = et.Scene(background=L_B)
-    scene.add(_quad(), et.Material(bsdf=et.Mix([et.Lambertian(0.2), et.Lambertian(0.8)], [1.0, 0.0], slopes=[-1.0, 1.0]),
-                                   textures={"mix_factor": et.ImageTexture(texels, interpolation="closest")}))
+    two = et.Mix([et.Lambertian(0.2), et.Lambertian(0.8)], [1.0, 0.0], slopes=[-1.0, 1.0])
+    scene.add(_quad(), et.Material(bsdf=two, textures={"mix_factor": et.ImageTexture(texels, interpolation="closest")}))
     mean, _ = _radiance(scene, _camera((2, 2)), 16)
     t = np.clip(texels.astype(np.float32).astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722]), 0.0, 1.0)
     np.testing.assert_allclose(mean[..., 0], L_B * ((1.0 - t) * 0.2 + t * 0.8)[::-1], rtol=1e-12)
@@ -468,3 +468,18 @@ def test_a_roughness_texture_in_a_textured_mix_with_a_base_colour():
                       slopes=[-1.0, 1.0])
         readings.append(_lit_quad(et.Material(bsdf=bsdf, textures=textures), base))
     np.testing.assert_array_equal(readings[0], readings[1])
+
+
+def test_roughness_levels_keep_their_own_base_colour_whatever_bound_them_first():
+    """A Principled model's roughness levels are made once and shared by its copies; a copy with per-vertex
+    base colours (a texture's) asking for a level first must not leave its colours in the shared level:
+    the original's level then evaluates as the Principled bound at that roughness, exactly."""
+    binning = Binning(BAND)
+    model = et.Principled(0.6, roughness=0.5).bind(binning)
+    rng = np.random.default_rng(3)
+    wo, wi = rng.normal(size=(2, 3, 50))
+    wo, wi = wo / np.linalg.norm(wo, axis=0), wi / np.linalg.norm(wi, axis=0)
+    wo[2], wi[2] = np.abs(wo[2]), np.abs(wi[2])
+    model.with_base_color(rng.random((BAND.bins, 50))).with_roughness(np.full(50, 0.25)).eval(wo, wi)
+    level = model.with_roughness(np.full(50, 0.25))
+    np.testing.assert_array_equal(level.eval(wo, wi), et.Principled(0.6, roughness=0.25).bind(binning).eval(wo, wi))
