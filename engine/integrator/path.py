@@ -266,8 +266,9 @@ def _textured(bounce, kind, groups, k, rows, rho, mixed, factor, rough, roughnes
     bound models in ``groups`` ((material, vertices, model)) for the others; mix factors ``factor`` at
     the vertices ``mixed`` (their materials' :class:`~etendue.engine.surfaces.mix.Mix`); roughnesses
     ``roughness`` at the vertices ``rough``. Returns the groups with those models."""
-    lam = kind[rows] == LAMBERT
-    bounce.weight[:, rows[lam]] = rho[:, lam]
+    if rows.size:
+        lam = kind[rows] == LAMBERT
+        bounce.weight[:, rows[lam]] = rho[:, lam]
     column, share, level = np.full(k, -1), np.full(k, -1), np.full(k, -1)
     column[rows] = np.arange(rows.size)
     share[mixed] = np.arange(mixed.size)
@@ -412,6 +413,9 @@ def _shading(cs, hits, rows, mat, point):
     for name in ("base_color", "mix_factor", "roughness"):
         texture = cs.textures.index[name][mat]
         at = np.flatnonzero(texture >= 0)
+        if not at.size:  # nothing to look up (the values are then never read)
+            looked_up += [at, None]
+            continue
         hit = rows[at]
         lookup = cs.textures.reflectance if name == "base_color" else cs.textures.luminance
         looked_up += [at, lookup(hits.prim[hit], hits.part[hit], point[:, at], texture[at])]

@@ -104,6 +104,11 @@ class Material:
         return self.interior is not None and self.bsdf is None
 
 
+def _components(bsdf):
+    """A Mix's components, or the BSDF alone (the BSDFs a texture of the material can reach)."""
+    return bsdf.components if isinstance(bsdf, Mix) else (bsdf,)
+
+
 def _textures(textures, bsdf, emission):
     """``textures`` ({input: ImageTexture} or (input, texture) pairs) as sorted pairs, checked."""
     pairs = sorted(dict(textures).items())
@@ -113,13 +118,11 @@ def _textures(textures, bsdf, emission):
         if not isinstance(texture, ImageTexture):
             raise ValueError(f"textures[{name!r}] must be an ImageTexture, got {texture!r}")
     if "base_color" in dict(pairs):
-        readers = [c for c in (bsdf.components if isinstance(bsdf, Mix) else (bsdf,))
-                   if isinstance(c, (Lambertian, Principled))]
+        readers = [c for c in _components(bsdf) if isinstance(c, (Lambertian, Principled))]
         if len(readers) != 1 or (isinstance(readers[0], Principled) and readers[0].metallic != 0):
             raise ValueError("a base_color texture needs a Lambertian or a Principled BSDF of metallic 0, or a Mix "
                              f"with exactly one of them and no other Lambertian or Principled, got {bsdf!r}")
-    if "roughness" in dict(pairs) and not any(isinstance(c, Principled) for c in (
-            bsdf.components if isinstance(bsdf, Mix) else (bsdf,))):
+    if "roughness" in dict(pairs) and not any(isinstance(c, Principled) for c in _components(bsdf)):
         raise ValueError(f"a roughness texture needs a Principled BSDF, alone or in a Mix, got {bsdf!r}")
     if "mix_factor" in dict(pairs) and not (isinstance(bsdf, Mix) and bsdf.textured):
         raise ValueError(f"a mix_factor texture needs a Mix BSDF whose weights vary (slopes not all 0), got {bsdf!r}")
